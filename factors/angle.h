@@ -1,0 +1,23 @@
+// Angle wrapping to (-pi, pi]. Every residual and innovation that contains an
+// angle goes through WrapAngle (ARCHITECTURE rule 2).
+//
+// The templated form works with ceres::Jet: the wrap subtracts a multiple of
+// 2*pi chosen by ceil(), whose derivative is zero, so d wrap(a) / d a = 1.
+#pragma once
+
+#include <cmath>
+
+namespace splam {
+
+constexpr double kPi = 3.14159265358979323846;
+constexpr double kTwoPi = 2.0 * kPi;
+
+template <typename T>
+T WrapAngle(const T& angle_radians) {
+  using std::ceil;
+  // a - 2*pi*ceil((a - pi) / (2*pi)) lies in (-pi, pi]: a = pi maps to pi and
+  // a = -pi maps to pi.
+  return angle_radians - T(kTwoPi) * ceil((angle_radians - T(kPi)) / T(kTwoPi));
+}
+
+}  // namespace splam
