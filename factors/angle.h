@@ -17,7 +17,12 @@ T WrapAngle(const T& angle_radians) {
   using std::ceil;
   // a - 2*pi*ceil((a - pi) / (2*pi)) lies in (-pi, pi]: a = pi maps to pi and
   // a = -pi maps to pi.
-  return angle_radians - T(kTwoPi) * ceil((angle_radians - T(kPi)) / T(kTwoPi));
+  T wrapped =
+      angle_radians - T(kTwoPi) * ceil((angle_radians - T(kPi)) / T(kTwoPi));
+  // Rounding of the quotient can leave a value a few ulps above pi (e.g. the
+  // double just above -pi); fold it back so that (-pi, pi] holds exactly.
+  if (wrapped > T(kPi)) wrapped -= T(kTwoPi);
+  return wrapped;
 }
 
 }  // namespace splam

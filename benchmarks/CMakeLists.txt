@@ -1,0 +1,3 @@
+add_executable(solve_driver solve_driver.cc)
+target_link_libraries(solve_driver PRIVATE splam::solvers splam::datasets splam_warnings)
+target_compile_definitions(solve_driver PRIVATE SPLAM_SOURCE_DIR="${PROJECT_SOURCE_DIR}")

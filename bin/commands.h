@@ -1,0 +1,9 @@
+// Subcommands of the `splam` CLI. Each takes the arguments after its name
+// (argv[0] is the subcommand) and returns the process exit status.
+#pragma once
+
+namespace splam {
+
+int SolveCommand(int argc, char** argv);
+
+}  // namespace splam

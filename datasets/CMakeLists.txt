@@ -1,0 +1,10 @@
+splam_add_library(datasets
+  SOURCES
+    format.cc
+    g2o_reader.cc
+    g2o_writer.cc
+    initial_guess.cc
+    internal/text_parser.cc
+    tum_writer.cc
+    victoria_park_reader.cc
+  PUBLIC_DEPS splam::factors)

@@ -1,0 +1,65 @@
+// Runs a Smoother over a whole Graph, batch or incrementally (pose by pose),
+// and reports what it cost. This is the main job's loop (ARCHITECTURE, data
+// flow); the CLI only wires flags to it.
+#pragma once
+
+#include <functional>
+#include <vector>
+
+#include "factors/graph.h"
+#include "factors/status.h"
+#include "solvers/smoother.h"
+
+namespace splam {
+
+struct RunOptions {
+  SmootherOptions smoother;
+  /// Incremental only: solve the whole problem once at the end, from the
+  /// incremental estimate (the "final batch polish").
+  bool final_full_solve = true;
+  /// Called after every incremental step (step index from 0, step count).
+  std::function<void(int, int, const UpdateSummary&)> progress;
+};
+
+struct RunSummary {
+  int poses = 0;
+  int landmarks = 0;
+  int factors = 0;
+  int components = 0;       ///< connected components (one gauge each).
+  double initial_cost = 0;  ///< cost of the graph's initial guess.
+  double final_cost = 0;    ///< cost of the final estimate.
+  int iterations = 0;       ///< LM iterations, summed over every solve.
+  double seconds = 0;       ///< wall time of the solve(s), not of I/O.
+  bool converged = false;   ///< the last full solve met a tolerance.
+  std::string message;      ///< the last full solve's termination message.
+  // Incremental only.
+  int steps = 0;
+  int composed_steps = 0;
+  int window_steps = 0;
+  int full_steps = 0;
+  double max_step_ms = 0;
+  double p50_step_ms = 0;
+  double p99_step_ms = 0;
+  double final_solve_seconds = 0;
+  double cost_before_final_solve = 0;
+  std::vector<double> step_ms;  ///< per step, in order.
+};
+
+/// Adds every pose, landmark and edge of `graph` to `smoother` (which must be
+/// empty), with the graph's initial values, and fixes one gauge per connected
+/// component that has no prior. Poses without an initial value are an error
+/// (complete them first, e.g. with datasets' CompleteInitialGuess).
+Status LoadGraph(const Graph& graph, Smoother* smoother, int* components);
+
+/// Batch: load everything, one full solve.
+Status RunBatch(const Graph& graph, const RunOptions& options,
+                Smoother* smoother, RunSummary* summary);
+
+/// Incremental: one step per pose, in the graph's pose order; a step adds the
+/// pose and every edge whose latest pose it is, then calls Update(). Landmark
+/// initial values come from their first observation; new poses are composed
+/// from the current estimate through their odometry edge.
+Status RunIncremental(const Graph& graph, const RunOptions& options,
+                      Smoother* smoother, RunSummary* summary);
+
+}  // namespace splam

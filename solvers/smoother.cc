@@ -1,0 +1,743 @@
+#include "solvers/smoother.h"
+
+#include <glog/logging.h>
+
+#include <algorithm>
+#include <chrono>
+#include <sstream>
+#include <unordered_set>
+#include <utility>
+
+#include "factors/bearing_factor.h"
+#include "factors/chi_square.h"
+#include "factors/line_factor.h"
+#include "factors/noise.h"
+#include "factors/point_factor.h"
+#include "factors/pose_prior_factor.h"
+#include "factors/range_bearing_factor.h"
+#include "factors/relative_pose_factor.h"
+
+namespace splam {
+
+struct Smoother::Variable {
+  enum class Type { kPose, kPoint, kLine };
+  Type type = Type::kPose;
+  int64_t id = 0;
+  double value[3] = {0.0, 0.0, 0.0};
+  bool initialised = true;
+  bool constant = false;
+  int order = -1;            ///< index in pose_order_ (poses only).
+  bool composed = false;     ///< warm-started by composition (poses only).
+  std::vector<int> factors;  ///< indices into factors_.
+  int size() const { return type == Type::kPose ? 3 : 2; }
+};
+
+struct Smoother::Factor {
+  std::unique_ptr<ceres::CostFunction> cost;
+  std::vector<Variable*> variables;
+  EdgeKind kind = EdgeKind::kRelativePose;
+  FactorFamily family = FactorFamily::kOdometry;
+  int dim = 0;
+  Eigen::Vector3d measurement = Eigen::Vector3d::Zero();  ///< first dim used.
+};
+
+namespace {
+
+double Milliseconds(std::chrono::steady_clock::time_point since) {
+  return std::chrono::duration<double, std::milli>(
+             std::chrono::steady_clock::now() - since)
+      .count();
+}
+
+std::string IdText(const char* what, int64_t id) {
+  std::ostringstream os;
+  os << what << " " << id;
+  return os.str();
+}
+
+SolveSummary ToSummary(const ceres::Solver::Summary& s) {
+  SolveSummary out;
+  out.usable = s.IsSolutionUsable();
+  out.converged = s.termination_type == ceres::CONVERGENCE;
+  out.message = s.message;
+  out.initial_cost = s.initial_cost;
+  out.final_cost = s.final_cost;
+  out.iterations = static_cast<int>(s.iterations.size()) - 1;
+  out.seconds = s.total_time_in_seconds;
+  return out;
+}
+
+}  // namespace
+
+const char* UpdateKindName(UpdateSummary::Kind kind) {
+  switch (kind) {
+    case UpdateSummary::Kind::kNothing:
+      return "nothing";
+    case UpdateSummary::Kind::kComposed:
+      return "composed";
+    case UpdateSummary::Kind::kWindow:
+      return "window";
+    case UpdateSummary::Kind::kFull:
+      return "full";
+  }
+  return "?";
+}
+
+bool SmootherOptions::IsValid(std::string* error) const {
+  std::ostringstream os;
+  if (max_iterations < 1) os << "max_iterations must be >= 1; ";
+  if (window_poses < 1) os << "window_poses must be >= 1; ";
+  if (window_max_iterations < 1) os << "window_max_iterations must be >= 1; ";
+  if (window_growth < 2) os << "window_growth must be >= 2; ";
+  if (!(full_solve_chi2_probability > 0.0 && full_solve_chi2_probability < 1.0))
+    os << "full_solve_chi2_probability must be in (0, 1); ";
+  if (!(function_tolerance >= 0.0) || !(incremental_function_tolerance >= 0.0) || !(gradient_tolerance >= 0.0) ||
+      !(parameter_tolerance >= 0.0))
+    os << "tolerances must be >= 0; ";
+  if (!(initial_trust_region_radius > 0.0))
+    os << "initial_trust_region_radius must be > 0; ";
+  if (num_threads < 1) os << "num_threads must be >= 1; ";
+  if (error != nullptr) *error = os.str();
+  return os.str().empty();
+}
+
+Smoother::Smoother(SmootherOptions options) : options_(std::move(options)) {
+  std::string error;
+  CHECK(options_.IsValid(&error)) << "invalid SmootherOptions: " << error;
+  ceres::Problem::Options problem_options;
+  problem_options.cost_function_ownership = ceres::DO_NOT_TAKE_OWNERSHIP;
+  problem_options.loss_function_ownership = ceres::DO_NOT_TAKE_OWNERSHIP;
+  problem_options.manifold_ownership = ceres::DO_NOT_TAKE_OWNERSHIP;
+  problem_ = std::make_unique<ceres::Problem>(problem_options);
+}
+
+Smoother::~Smoother() = default;
+
+Smoother::Variable* Smoother::FindPose(PoseId id) const {
+  auto it = poses_.find(id);
+  return it == poses_.end() ? nullptr : it->second.get();
+}
+
+Smoother::Variable* Smoother::FindLandmark(LandmarkId id) const {
+  auto it = landmarks_.find(id);
+  return it == landmarks_.end() ? nullptr : it->second.get();
+}
+
+Status Smoother::AddPose(PoseId id, const Eigen::Vector3d& T_w_initial) {
+  if (poses_.count(id) != 0) {
+    return Status::Error("duplicate " + IdText("pose", id));
+  }
+  if (!T_w_initial.allFinite()) {
+    return Status::Error(IdText("pose", id) + ": initial value is not finite");
+  }
+  auto v = std::make_unique<Variable>();
+  v->type = Variable::Type::kPose;
+  v->id = id;
+  v->value[0] = T_w_initial(0);
+  v->value[1] = T_w_initial(1);
+  v->value[2] = WrapAngle(T_w_initial(2));
+  v->order = static_cast<int>(pose_order_.size());
+  problem_->AddParameterBlock(v->value, 3, &se2_manifold_);
+  pose_order_.push_back(v.get());
+  poses_.emplace(id, std::move(v));
+  return Status::Ok();
+}
+
+Status Smoother::AddLandmark(LandmarkId id, LandmarkKind kind,
+                             const Eigen::Vector2d* initial) {
+  if (landmarks_.count(id) != 0) {
+    return Status::Error("duplicate " + IdText("landmark", id));
+  }
+  if (initial != nullptr && !initial->allFinite()) {
+    return Status::Error(IdText("landmark", id) +
+                         ": initial value is not finite");
+  }
+  auto v = std::make_unique<Variable>();
+  v->type = kind == LandmarkKind::kLine ? Variable::Type::kLine
+                                        : Variable::Type::kPoint;
+  v->id = id;
+  v->initialised = initial != nullptr;
+  if (initial != nullptr) {
+    v->value[0] = (*initial)(0);
+    v->value[1] = (*initial)(1);
+  }
+  if (v->type == Variable::Type::kLine) {
+    v->value[0] = WrapAngle(v->value[0]);
+    problem_->AddParameterBlock(v->value, 2, &line_manifold_);
+  } else {
+    problem_->AddParameterBlock(v->value, 2);
+  }
+  landmarks_.emplace(id, std::move(v));
+  return Status::Ok();
+}
+
+Status Smoother::AddFactor(std::unique_ptr<ceres::CostFunction> cost,
+                           std::vector<Variable*> variables, EdgeKind kind,
+                           FactorFamily family, int dim,
+                           const Eigen::Vector3d& measurement) {
+  auto f = std::make_unique<Factor>();
+  f->measurement = measurement;
+  f->cost = std::move(cost);
+  f->variables = std::move(variables);
+  f->kind = kind;
+  f->family = family;
+  f->dim = dim;
+  std::vector<double*> blocks;
+  for (Variable* v : f->variables) blocks.push_back(v->value);
+  problem_->AddResidualBlock(f->cost.get(), nullptr, blocks);
+  const int index = static_cast<int>(factors_.size());
+  for (Variable* v : f->variables) v->factors.push_back(index);
+  factors_.push_back(std::move(f));
+  return Status::Ok();
+}
+
+Status Smoother::AddRelativePose(PoseId a, PoseId b,
+                                 const Eigen::Vector3d& T_ab,
+                                 const Eigen::Matrix3d& information) {
+  Variable* va = FindPose(a);
+  Variable* vb = FindPose(b);
+  if (va == nullptr || vb == nullptr) {
+    return Status::Error("relative pose " + std::to_string(a) + " -> " +
+                         std::to_string(b) + ": unknown " +
+                         IdText("pose", va == nullptr ? a : b));
+  }
+  if (a == b) return Status::Error("relative pose from " + IdText("pose", a) + " to itself");
+  if (!T_ab.allFinite()) {
+    return Status::Error("relative pose " + std::to_string(a) + " -> " +
+                         std::to_string(b) + ": measurement is not finite");
+  }
+  Eigen::Matrix3d sqrt_information;
+  Status s = SqrtInformationFromInformation<3>(information, &sqrt_information);
+  if (!s.ok()) {
+    return Status::Error("relative pose " + std::to_string(a) + " -> " +
+                         std::to_string(b) + ": " + s.message());
+  }
+  const bool sequential = std::abs(va->order - vb->order) == 1;
+  return AddFactor(RelativePoseFactor::Create(T_ab, sqrt_information), {va, vb},
+                   EdgeKind::kRelativePose,
+                   sequential ? FactorFamily::kOdometry : FactorFamily::kLoop, 3,
+                   T_ab);
+}
+
+Status Smoother::AddPosePrior(PoseId a, const Eigen::Vector3d& T_w_a,
+                              const Eigen::Matrix3d& information) {
+  Variable* va = FindPose(a);
+  if (va == nullptr) return Status::Error("pose prior: unknown " + IdText("pose", a));
+  if (!T_w_a.allFinite()) {
+    return Status::Error("pose prior on " + IdText("pose", a) + ": not finite");
+  }
+  Eigen::Matrix3d sqrt_information;
+  Status s = SqrtInformationFromInformation<3>(information, &sqrt_information);
+  if (!s.ok()) {
+    return Status::Error("pose prior on " + IdText("pose", a) + ": " + s.message());
+  }
+  has_prior_ = true;
+  return AddFactor(PosePriorFactor::Create(T_w_a, sqrt_information), {va},
+                   EdgeKind::kPosePrior, FactorFamily::kPrior, 3, T_w_a);
+}
+
+namespace {
+// Shared validation of a landmark observation's ids, kind and information.
+template <int N>
+Status CheckObservation(const char* what, int64_t pose, int64_t landmark,
+                        bool pose_ok, bool landmark_ok, bool kind_ok,
+                        bool measurement_finite,
+                        const Eigen::Matrix<double, N, N>& information,
+                        Eigen::Matrix<double, N, N>* sqrt_information) {
+  std::ostringstream prefix;
+  prefix << what << " " << pose << " -> " << landmark << ": ";
+  if (!pose_ok) return Status::Error(prefix.str() + "unknown " + IdText("pose", pose));
+  if (!landmark_ok) {
+    return Status::Error(prefix.str() + "unknown " + IdText("landmark", landmark));
+  }
+  if (!kind_ok) {
+    return Status::Error(prefix.str() + "landmark is of the wrong kind");
+  }
+  if (!measurement_finite) {
+    return Status::Error(prefix.str() + "measurement is not finite");
+  }
+  Status s = SqrtInformationFromInformation<N>(information, sqrt_information);
+  if (!s.ok()) return Status::Error(prefix.str() + s.message());
+  return Status::Ok();
+}
+}  // namespace
+
+Status Smoother::AddPointObservation(PoseId a, LandmarkId l,
+                                     const Eigen::Vector2d& p_a,
+                                     const Eigen::Matrix2d& information) {
+  Variable* va = FindPose(a);
+  Variable* vl = FindLandmark(l);
+  Eigen::Matrix2d u;
+  Status s = CheckObservation<2>(
+      "point observation", a, l, va != nullptr, vl != nullptr,
+      vl != nullptr && vl->type == Variable::Type::kPoint, p_a.allFinite(),
+      information, &u);
+  if (!s.ok()) return s;
+  return AddFactor(PointFactor::Create(p_a, u), {va, vl}, EdgeKind::kPoint,
+                   FactorFamily::kLandmark, 2, Eigen::Vector3d(p_a(0), p_a(1), 0.0));
+}
+
+Status Smoother::AddRangeBearing(PoseId a, LandmarkId l, double range_m,
+                                 double bearing_rad,
+                                 const Eigen::Matrix2d& information) {
+  Variable* va = FindPose(a);
+  Variable* vl = FindLandmark(l);
+  Eigen::Matrix2d u;
+  Status s = CheckObservation<2>(
+      "range-bearing", a, l, va != nullptr, vl != nullptr,
+      vl != nullptr && vl->type == Variable::Type::kPoint,
+      std::isfinite(range_m) && std::isfinite(bearing_rad), information, &u);
+  if (!s.ok()) return s;
+  return AddFactor(RangeBearingFactor::Create(range_m, bearing_rad, u), {va, vl},
+                   EdgeKind::kRangeBearing, FactorFamily::kLandmark, 2,
+                   Eigen::Vector3d(range_m, bearing_rad, 0.0));
+}
+
+Status Smoother::AddBearing(PoseId a, LandmarkId l, double bearing_rad,
+                            double information) {
+  Variable* va = FindPose(a);
+  Variable* vl = FindLandmark(l);
+  Eigen::Matrix<double, 1, 1> info;
+  info(0, 0) = information;
+  Eigen::Matrix<double, 1, 1> u = Eigen::Matrix<double, 1, 1>::Zero();
+  Status s = CheckObservation<1>(
+      "bearing", a, l, va != nullptr, vl != nullptr,
+      vl != nullptr && vl->type == Variable::Type::kPoint,
+      std::isfinite(bearing_rad), info, &u);
+  if (!s.ok()) return s;
+  return AddFactor(BearingFactor::Create(bearing_rad, u(0, 0)), {va, vl},
+                   EdgeKind::kBearing, FactorFamily::kLandmark, 1,
+                   Eigen::Vector3d(bearing_rad, 0.0, 0.0));
+}
+
+Status Smoother::AddLineObservation(PoseId a, LandmarkId l,
+                                    const Eigen::Vector2d& line_a,
+                                    const Eigen::Matrix2d& information) {
+  Variable* va = FindPose(a);
+  Variable* vl = FindLandmark(l);
+  Eigen::Matrix2d u;
+  Status s = CheckObservation<2>(
+      "line observation", a, l, va != nullptr, vl != nullptr,
+      vl != nullptr && vl->type == Variable::Type::kLine, line_a.allFinite(),
+      information, &u);
+  if (!s.ok()) return s;
+  return AddFactor(LineFactor::Create(line_a, u), {va, vl}, EdgeKind::kLine,
+                   FactorFamily::kLandmark, 2,
+                   Eigen::Vector3d(line_a(0), line_a(1), 0.0));
+}
+
+Status Smoother::AddEdge(const Edge& e) {
+  switch (e.kind) {
+    case EdgeKind::kRelativePose:
+      return AddRelativePose(e.pose, e.other, e.measurement, e.information);
+    case EdgeKind::kPosePrior:
+      return AddPosePrior(e.pose, e.measurement, e.information);
+    case EdgeKind::kPoint:
+      return AddPointObservation(e.pose, e.other, e.measurement.head<2>(),
+                                 e.information.topLeftCorner<2, 2>());
+    case EdgeKind::kRangeBearing:
+      return AddRangeBearing(e.pose, e.other, e.measurement(0),
+                             e.measurement(1),
+                             e.information.topLeftCorner<2, 2>());
+    case EdgeKind::kBearing:
+      return AddBearing(e.pose, e.other, e.measurement(0), e.information(0, 0));
+    case EdgeKind::kLine:
+      return AddLineObservation(e.pose, e.other, e.measurement.head<2>(),
+                                e.information.topLeftCorner<2, 2>());
+  }
+  return Status::Error("unknown edge kind");
+}
+
+Status Smoother::SetPoseConstant(PoseId id) {
+  Variable* v = FindPose(id);
+  if (v == nullptr) return Status::Error("SetPoseConstant: unknown " + IdText("pose", id));
+  v->constant = true;
+  problem_->SetParameterBlockConstant(v->value);
+  gauge_fixed_ = true;
+  return Status::Ok();
+}
+
+void Smoother::FixGaugeIfNeeded() {
+  if (gauge_fixed_ || has_prior_ || pose_order_.empty()) return;
+  Variable* first = pose_order_.front();
+  first->constant = true;
+  problem_->SetParameterBlockConstant(first->value);
+  gauge_fixed_ = true;
+}
+
+// Landmarks added without an initial value take it from their first
+// observation, through the inverse of that observation's model.
+void Smoother::InitialiseLandmarks() {
+  for (size_t i = first_new_factor_; i < factors_.size(); ++i) {
+    Factor& f = *factors_[i];
+    if (!IsLandmarkEdge(f.kind)) continue;
+    Variable* l = f.variables[1];
+    if (l->initialised) continue;
+    const Eigen::Vector3d T_w_a(f.variables[0]->value);
+    const Eigen::Vector3d& z = f.measurement;
+    Eigen::Vector2d value;
+    switch (f.kind) {
+      case EdgeKind::kPoint:
+        value = TransformPoint<double>(T_w_a, z.head<2>());
+        break;
+      case EdgeKind::kRangeBearing:
+        value = RangeBearingToWorld(T_w_a, z(0), z(1));
+        break;
+      case EdgeKind::kBearing:
+        // Depth is unobservable from one bearing: start 1 m along the ray.
+        value = RangeBearingToWorld(T_w_a, 1.0, z(0));
+        break;
+      case EdgeKind::kLine:
+        value = LineToWorld<double>(T_w_a, z.head<2>());
+        break;
+      default:
+        continue;
+    }
+    l->value[0] = value(0);
+    l->value[1] = value(1);
+    l->initialised = true;
+  }
+}
+
+bool Smoother::TryCompose() {
+  // Every new factor must be odometry from an already-estimated pose to a new
+  // pose, with each new pose touched by exactly that one factor. Then the new
+  // poses' factors have zero residual at the composed values, and the rest
+  // of the problem is unchanged: the previous optimum extended by
+  // composition is the new optimum.
+  if (first_new_pose_ >= pose_order_.size()) return false;
+  const int first_new = static_cast<int>(first_new_pose_);
+  std::vector<bool> done(pose_order_.size() - first_new_pose_, false);
+  for (size_t i = first_new_pose_; i < pose_order_.size(); ++i) {
+    done[i - first_new_pose_] = pose_order_[i]->constant;  // gauge anchors
+  }
+  std::vector<std::pair<const Factor*, bool>> plan;  // (factor, target is b)
+  for (size_t i = first_new_factor_; i < factors_.size(); ++i) {
+    const Factor& f = *factors_[i];
+    if (f.kind != EdgeKind::kRelativePose) return false;
+    const Variable* a = f.variables[0];
+    const Variable* b = f.variables[1];
+    auto known = [&](const Variable* v) {
+      return v->order < first_new || done[v->order - first_new];
+    };
+    const Variable* target = nullptr;
+    if (known(a) && !known(b)) target = b;
+    if (known(b) && !known(a)) target = a;
+    if (target == nullptr || target->factors.size() != 1 || target->constant) {
+      return false;
+    }
+    done[target->order - first_new] = true;
+    plan.emplace_back(&f, target == b);
+  }
+  for (bool d : done) {
+    if (!d) return false;
+  }
+  for (const auto& [f, target_is_b] : plan) {
+    const Eigen::Vector3d T_ab = f->measurement;
+    Variable* a = f->variables[0];
+    Variable* b = f->variables[1];
+    if (target_is_b) {
+      const Eigen::Vector3d T_w_b = Compose<double>(Eigen::Vector3d(a->value), T_ab);
+      std::copy(T_w_b.data(), T_w_b.data() + 3, b->value);
+    } else {
+      const Eigen::Vector3d T_w_a =
+          Compose<double>(Eigen::Vector3d(b->value), Inverse<double>(T_ab));
+      std::copy(T_w_a.data(), T_w_a.data() + 3, a->value);
+    }
+  }
+  return true;
+}
+
+// Warm start for new poses: compose them from an already-estimated neighbour
+// through their first odometry edge.
+void Smoother::ComposeNewPoses() {
+  const int first_new = static_cast<int>(first_new_pose_);
+  for (size_t i = first_new_factor_; i < factors_.size(); ++i) {
+    const Factor& f = *factors_[i];
+    if (f.kind != EdgeKind::kRelativePose) continue;
+    Variable* a = f.variables[0];
+    Variable* b = f.variables[1];
+    if (b->order >= first_new && !b->composed && a->order < b->order &&
+        !b->constant) {
+      const Eigen::Vector3d T_w_b =
+          Compose<double>(Eigen::Vector3d(a->value), f.measurement);
+      std::copy(T_w_b.data(), T_w_b.data() + 3, b->value);
+      b->composed = true;
+    } else if (a->order >= first_new && !a->composed && b->order < a->order &&
+               !a->constant) {
+      const Eigen::Vector3d T_w_a = Compose<double>(
+          Eigen::Vector3d(b->value), Inverse<double>(f.measurement));
+      std::copy(T_w_a.data(), T_w_a.data() + 3, a->value);
+      a->composed = true;
+    }
+  }
+}
+
+double Smoother::FactorCost(const Factor& f) const {
+  std::vector<const double*> blocks;
+  for (const Variable* v : f.variables) blocks.push_back(v->value);
+  double r[3];
+  f.cost->Evaluate(blocks.data(), r, nullptr);
+  double sq = 0.0;
+  for (int i = 0; i < f.dim; ++i) sq += r[i] * r[i];
+  return 0.5 * sq;
+}
+
+double Smoother::Cost() const {
+  double cost = 0.0;
+  for (const auto& f : factors_) cost += FactorCost(*f);
+  return cost;
+}
+
+SolveSummary Smoother::SolveFull(bool incremental) {
+  FixGaugeIfNeeded();
+  ceres::Solver::Options o;
+  o.linear_solver_type = ceres::SPARSE_NORMAL_CHOLESKY;
+  o.max_num_iterations = options_.max_iterations;
+  o.initial_trust_region_radius = options_.initial_trust_region_radius;
+  o.function_tolerance = incremental ? options_.incremental_function_tolerance
+                                     : options_.function_tolerance;
+  o.gradient_tolerance = options_.gradient_tolerance;
+  o.parameter_tolerance = options_.parameter_tolerance;
+  o.num_threads = options_.num_threads;
+  o.logging_type = ceres::SILENT;
+  ceres::Solver::Summary summary;
+  ceres::Solve(o, problem_.get(), &summary);
+  ++num_full_solves_;
+  return ToSummary(summary);
+}
+
+SolveSummary Smoother::Solve() {
+  InitialiseLandmarks();
+  SolveSummary s = SolveFull(/*incremental=*/false);
+  first_new_factor_ = factors_.size();
+  first_new_pose_ = pose_order_.size();
+  return s;
+}
+
+SolveSummary Smoother::SolveWindow(int window_poses, int max_iterations,
+                                   int* free_poses, double* old_cost_before,
+                                   std::vector<Saved>* saved) {
+  std::unordered_set<Variable*> active;
+  const int n = static_cast<int>(pose_order_.size());
+  const int first = std::max(
+      0, std::min(n - window_poses, static_cast<int>(first_new_pose_)));
+  for (int i = first; i < n; ++i) active.insert(pose_order_[i]);
+  for (size_t i = first_new_factor_; i < factors_.size(); ++i) {
+    for (Variable* v : factors_[i]->variables) active.insert(v);
+  }
+  // Landmarks observed from the window's poses move with them.
+  std::vector<Variable*> active_poses(active.begin(), active.end());
+  for (Variable* p : active_poses) {
+    if (p->type != Variable::Type::kPose) continue;
+    for (int fi : p->factors) {
+      for (Variable* v : factors_[fi]->variables) {
+        if (v->type != Variable::Type::kPose) active.insert(v);
+      }
+    }
+  }
+  ceres::Problem::Options po;
+  po.cost_function_ownership = ceres::DO_NOT_TAKE_OWNERSHIP;
+  po.loss_function_ownership = ceres::DO_NOT_TAKE_OWNERSHIP;
+  po.manifold_ownership = ceres::DO_NOT_TAKE_OWNERSHIP;
+  po.enable_fast_removal = false;
+  ceres::Problem local(po);
+  saved->clear();
+  for (Variable* v : active) {
+    Saved sv;
+    sv.variable = v;
+    std::copy(v->value, v->value + 3, sv.value);
+    saved->push_back(sv);
+  }
+  std::unordered_set<int> factor_set;
+  for (Variable* v : active) {
+    for (int fi : v->factors) factor_set.insert(fi);
+  }
+  std::vector<int> factor_list(factor_set.begin(), factor_set.end());
+  std::sort(factor_list.begin(), factor_list.end());
+  int tangent = 0;
+  *free_poses = 0;
+  *old_cost_before = 0.0;
+  for (int fi : factor_list) {
+    if (fi < static_cast<int>(first_new_factor_)) {
+      *old_cost_before += FactorCost(*factors_[fi]);
+    }
+  }
+  auto add_block = [&](Variable* v) {
+    if (local.HasParameterBlock(v->value)) return;
+    if (v->type == Variable::Type::kPose) {
+      local.AddParameterBlock(v->value, 3, &se2_manifold_);
+    } else if (v->type == Variable::Type::kLine) {
+      local.AddParameterBlock(v->value, 2, &line_manifold_);
+    } else {
+      local.AddParameterBlock(v->value, 2);
+    }
+    if (v->constant || active.count(v) == 0) {
+      local.SetParameterBlockConstant(v->value);
+    } else {
+      tangent += v->size();
+      if (v->type == Variable::Type::kPose) ++*free_poses;
+    }
+  };
+  for (int fi : factor_list) {
+    Factor& f = *factors_[fi];
+    std::vector<double*> blocks;
+    for (Variable* v : f.variables) {
+      add_block(v);
+      blocks.push_back(v->value);
+    }
+    local.AddResidualBlock(f.cost.get(), nullptr, blocks);
+  }
+  ceres::Solver::Options o;
+  o.linear_solver_type = tangent <= 300 ? ceres::DENSE_NORMAL_CHOLESKY
+                                        : ceres::SPARSE_NORMAL_CHOLESKY;
+  o.max_num_iterations = max_iterations;
+  o.initial_trust_region_radius = options_.initial_trust_region_radius;
+  o.function_tolerance = options_.incremental_function_tolerance;
+  o.gradient_tolerance = options_.gradient_tolerance;
+  o.parameter_tolerance = options_.parameter_tolerance;
+  o.logging_type = ceres::SILENT;
+  ceres::Solver::Summary summary;
+  ceres::Solve(o, &local, &summary);
+  return ToSummary(summary);
+}
+
+UpdateSummary Smoother::Update() {
+  const auto start = std::chrono::steady_clock::now();
+  UpdateSummary out;
+  out.new_factors = static_cast<int>(factors_.size() - first_new_factor_);
+  if (out.new_factors == 0 && first_new_pose_ == pose_order_.size()) {
+    out.milliseconds = Milliseconds(start);
+    return out;
+  }
+  FixGaugeIfNeeded();
+  if (TryCompose()) {
+    out.kind = UpdateSummary::Kind::kComposed;
+  } else {
+    if (options_.compose_new_poses) ComposeNewPoses();
+    InitialiseLandmarks();
+    // Cost of the old factors in the window before the new ones arrived is
+    // (close to) the previous window optimum; the rise after the window solve
+    // measures how well the window absorbed the new information.
+    int new_dim = 0;
+    for (size_t i = first_new_factor_; i < factors_.size(); ++i) {
+      new_dim += factors_[i]->dim;
+    }
+    out.rise_bound =
+        0.5 * ChiSquareQuantile(options_.full_solve_chi2_probability,
+                                std::max(1, new_dim));
+    // Escalate: window, window * growth, ... until the rise is explained by
+    // the new residuals' chi-square bound, or the window would cover every
+    // pose, in which case solve the full problem. Each failed attempt is
+    // rolled back so the next one starts from the pre-update state.
+    const int n = static_cast<int>(pose_order_.size());
+    int window = options_.window_poses;
+    int iterations = options_.window_max_iterations;
+    std::vector<Saved> saved;
+    out.kind = UpdateSummary::Kind::kFull;
+    while (window < n) {
+      double old_cost_before = 0.0;
+      out.window = SolveWindow(window, iterations, &out.window_poses,
+                               &old_cost_before, &saved);
+      out.cost_rise = out.window.final_cost - old_cost_before;
+      if (out.window.usable && out.cost_rise <= out.rise_bound) {
+        out.kind = UpdateSummary::Kind::kWindow;
+        break;
+      }
+      for (const Saved& sv : saved) {
+        std::copy(sv.value, sv.value + 3, sv.variable->value);
+      }
+      ++out.escalations;
+      window *= options_.window_growth;
+      iterations = options_.max_iterations;
+    }
+    if (out.kind == UpdateSummary::Kind::kFull) {
+      out.full = SolveFull(/*incremental=*/true);
+      out.window_poses = n;
+    }
+  }
+  first_new_factor_ = factors_.size();
+  first_new_pose_ = pose_order_.size();
+  out.milliseconds = Milliseconds(start);
+  return out;
+}
+
+bool Smoother::HasPose(PoseId id) const { return poses_.count(id) != 0; }
+bool Smoother::HasLandmark(LandmarkId id) const {
+  return landmarks_.count(id) != 0;
+}
+
+Eigen::Vector3d Smoother::Pose(PoseId id) const {
+  const Variable* v = FindPose(id);
+  CHECK(v != nullptr) << "unknown pose id " << id;
+  return Eigen::Vector3d(v->value[0], v->value[1], v->value[2]);
+}
+
+Eigen::Vector2d Smoother::Landmark(LandmarkId id) const {
+  const Variable* v = FindLandmark(id);
+  CHECK(v != nullptr) << "unknown landmark id " << id;
+  return Eigen::Vector2d(v->value[0], v->value[1]);
+}
+
+Estimate Smoother::GetEstimate() const {
+  Estimate e;
+  for (const auto& [id, v] : poses_) e.poses[id] = Pose(id);
+  for (const auto& [id, v] : landmarks_) e.landmarks[id] = Landmark(id);
+  return e;
+}
+
+Status Smoother::MarginalCovariance(const std::vector<PoseId>& poses,
+                                    const std::vector<LandmarkId>& landmarks,
+                                    Eigen::MatrixXd* covariance) {
+  std::vector<const Variable*> vars;
+  for (PoseId id : poses) {
+    const Variable* v = FindPose(id);
+    if (v == nullptr) return Status::Error("MarginalCovariance: unknown " + IdText("pose", id));
+    vars.push_back(v);
+  }
+  for (LandmarkId id : landmarks) {
+    const Variable* v = FindLandmark(id);
+    if (v == nullptr) {
+      return Status::Error("MarginalCovariance: unknown " + IdText("landmark", id));
+    }
+    vars.push_back(v);
+  }
+  FixGaugeIfNeeded();
+  ceres::Covariance::Options co;
+  co.algorithm_type = ceres::SPARSE_QR;
+  co.null_space_rank = 0;
+  ceres::Covariance cov(co);
+  std::vector<std::pair<const double*, const double*>> pairs;
+  for (size_t i = 0; i < vars.size(); ++i) {
+    for (size_t j = i; j < vars.size(); ++j) {
+      pairs.emplace_back(vars[i]->value, vars[j]->value);
+    }
+  }
+  if (!cov.Compute(pairs, problem_.get())) {
+    return Status::Error(
+        "MarginalCovariance: the information matrix is rank deficient or "
+        "ill-conditioned (is the gauge fixed, is every landmark observed "
+        "enough?)");
+  }
+  int total = 0;
+  std::vector<int> offset;
+  for (const Variable* v : vars) {
+    offset.push_back(total);
+    total += v->size();
+  }
+  covariance->setZero(total, total);
+  for (size_t i = 0; i < vars.size(); ++i) {
+    for (size_t j = i; j < vars.size(); ++j) {
+      Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>
+          block(vars[i]->size(), vars[j]->size());
+      cov.GetCovarianceBlock(vars[i]->value, vars[j]->value, block.data());
+      covariance->block(offset[i], offset[j], vars[i]->size(), vars[j]->size()) =
+          block;
+      covariance->block(offset[j], offset[i], vars[j]->size(), vars[i]->size()) =
+          block.transpose();
+    }
+  }
+  return Status::Ok();
+}
+
+}  // namespace splam

@@ -1,0 +1,213 @@
+// Smoother: a Ceres factor-graph smoother over SE(2) poses and point / line
+// landmarks, addressed by id (ARCHITECTURE rule 3).
+//
+// Usage:
+//   splam::Smoother smoother;
+//   smoother.AddPose(0, Eigen::Vector3d::Zero());
+//   smoother.AddPose(1, guess);
+//   smoother.AddRelativePose(0, 1, T_01, information);
+//   smoother.Update();                // incremental, or Solve() for batch
+//   Eigen::Vector3d T_w_1 = smoother.Pose(1);
+//
+// Gauge (STYLE rule 12): SE(2) pose graphs are invariant to a global rigid
+// motion. Unless the caller adds a pose prior or calls SetPoseConstant, the
+// first pose added is held constant, which fixes the gauge without changing
+// the optimum's shape. A graph with several disconnected components needs one
+// constant pose (or prior) per component: SetPoseConstant.
+//
+// Incremental processing (Update) picks the cheapest step that keeps the
+// estimate useful:
+//   1. nothing but odometry extending the trajectory to new poses: the new
+//      poses are composed; the previous optimum stays the optimum (exact);
+//   2. otherwise a window solve: the last `window_poses` poses, the new poses
+//      and the landmarks they observe are optimised with every factor that
+//      touches them; everything else is held constant at its estimate;
+//   3. if the window cannot absorb the new information (its cost rises by
+//      more than the chi-square bound of the new residuals), the step is
+//      rolled back and retried with a window `window_growth` times larger,
+//      and so on up to a full solve of the whole problem.
+// Solve() (and Finish(), at the end of a run) solve the whole problem.
+// Every solve re-uses the same cost functions: nothing is copied per step.
+#pragma once
+
+#include <ceres/ceres.h>
+
+#include <Eigen/Core>
+#include <memory>
+#include <string>
+#include <unordered_map>
+#include <vector>
+
+#include "factors/graph.h"
+#include "factors/manifold.h"
+#include "factors/status.h"
+
+namespace splam {
+
+/// Factor families, for per-family robust losses and reporting.
+enum class FactorFamily { kOdometry, kLoop, kLandmark, kPrior };
+
+struct SmootherOptions {
+  // Full (batch) solves.
+  int max_iterations = 100;
+  double function_tolerance = 1e-10;
+  double gradient_tolerance = 1e-12;
+  double parameter_tolerance = 1e-10;
+  int num_threads = 1;
+  /// Levenberg-Marquardt's first trust region. Large = start as Gauss-Newton:
+  /// from odometry, pose graphs converge in 8 iterations on manhattan instead
+  /// of 29 with Ceres' default 1e4; LM still shrinks it when a step fails.
+  double initial_trust_region_radius = 1e8;
+
+  // Incremental (Update) window solves.
+  int window_poses = 15;           ///< recent poses re-optimised per step.
+  int window_max_iterations = 10;  ///< LM iterations per window solve.
+  /// Relative cost-change tolerance of the solves inside Update(): a step's
+  /// estimate only needs to be good enough for association and planning; the
+  /// final Solve() uses function_tolerance.
+  double incremental_function_tolerance = 1e-6;
+  /// When a window cannot absorb a step, retry with this many times more
+  /// poses (rolled back first), up to the full problem.
+  int window_growth = 8;
+  /// Full solve when the window cost rises by more than this chi-square
+  /// quantile of the new residual dimensions (2 * delta cost > chi2(p, m)).
+  double full_solve_chi2_probability = 0.99;
+  /// Compose new poses from the current estimate through their odometry
+  /// edge (a better warm start than a stale initial guess).
+  bool compose_new_poses = true;
+
+  bool IsValid(std::string* error) const;
+};
+
+struct SolveSummary {
+  bool usable = false;     ///< the solver returned a usable estimate.
+  bool converged = false;  ///< a convergence tolerance was met.
+  std::string message;     ///< Ceres' termination message.
+  double initial_cost = 0.0;  ///< 1/2 sum ||whitened r||^2 of the solved problem.
+  double final_cost = 0.0;
+  int iterations = 0;
+  double seconds = 0.0;
+};
+
+struct UpdateSummary {
+  enum class Kind { kNothing, kComposed, kWindow, kFull };
+  Kind kind = Kind::kNothing;
+  int new_factors = 0;
+  int window_poses = 0;  ///< free poses in the accepted window solve.
+  int escalations = 0;   ///< windows rejected (grown) before acceptance.
+  double cost_rise = 0;  ///< cost rise of the last window tried.
+  double rise_bound = 0; ///< its chi-square bound.
+  SolveSummary window;   ///< valid for kWindow and kFull.
+  SolveSummary full;     ///< valid for kFull.
+  double milliseconds = 0.0;
+};
+
+const char* UpdateKindName(UpdateSummary::Kind kind);
+
+class Smoother {
+ public:
+  explicit Smoother(SmootherOptions options = SmootherOptions());
+  ~Smoother();
+  Smoother(const Smoother&) = delete;
+  Smoother& operator=(const Smoother&) = delete;
+
+  /// Adds a pose with its initial guess. Errors: duplicate id, NaN/Inf.
+  Status AddPose(PoseId id, const Eigen::Vector3d& T_w_initial);
+  /// Adds a landmark. With `initial == nullptr` it is initialised from its
+  /// first observation (using that pose's current estimate) at the next
+  /// Update() or Solve().
+  Status AddLandmark(LandmarkId id, LandmarkKind kind,
+                     const Eigen::Vector2d* initial = nullptr);
+
+  /// Factors. Information matrices must be finite, symmetric, positive
+  /// definite; ids must exist. A rejected factor leaves the estimate as is.
+  Status AddRelativePose(PoseId a, PoseId b, const Eigen::Vector3d& T_ab,
+                         const Eigen::Matrix3d& information);
+  Status AddPosePrior(PoseId a, const Eigen::Vector3d& T_w_a,
+                      const Eigen::Matrix3d& information);
+  Status AddPointObservation(PoseId a, LandmarkId l,
+                             const Eigen::Vector2d& p_a,
+                             const Eigen::Matrix2d& information);
+  Status AddRangeBearing(PoseId a, LandmarkId l, double range_m,
+                         double bearing_rad,
+                         const Eigen::Matrix2d& information);
+  Status AddBearing(PoseId a, LandmarkId l, double bearing_rad,
+                    double information);
+  Status AddLineObservation(PoseId a, LandmarkId l,
+                            const Eigen::Vector2d& line_a,
+                            const Eigen::Matrix2d& information);
+  /// Adds any Graph edge (dispatches on edge.kind).
+  Status AddEdge(const Edge& edge);
+
+  /// Holds a pose constant (gauge of an extra connected component).
+  Status SetPoseConstant(PoseId id);
+
+  /// Full solve of everything added so far.
+  SolveSummary Solve();
+  /// Incremental step (see the file comment).
+  UpdateSummary Update();
+
+  bool HasPose(PoseId id) const;
+  bool HasLandmark(LandmarkId id) const;
+  /// Estimate of a pose / landmark. CHECK-fails on an unknown id (use
+  /// HasPose / HasLandmark first): an unknown id here is a programming error.
+  Eigen::Vector3d Pose(PoseId id) const;
+  Eigen::Vector2d Landmark(LandmarkId id) const;
+  Estimate GetEstimate() const;
+
+  /// 1/2 sum ||whitened r||^2 over every factor at the current estimate.
+  double Cost() const;
+
+  /// Joint marginal covariance of the given poses and landmarks, in that
+  /// order (3 rows per pose, 2 per landmark), from ceres::Covariance on the
+  /// full problem. Errors: unknown ids, rank deficiency (gauge not fixed).
+  Status MarginalCovariance(const std::vector<PoseId>& poses,
+                            const std::vector<LandmarkId>& landmarks,
+                            Eigen::MatrixXd* covariance);
+
+  int num_poses() const { return static_cast<int>(pose_order_.size()); }
+  int num_landmarks() const { return static_cast<int>(landmarks_.size()); }
+  int num_factors() const { return static_cast<int>(factors_.size()); }
+  int num_full_solves() const { return num_full_solves_; }
+  const SmootherOptions& options() const { return options_; }
+
+ private:
+  struct Variable;
+  struct Factor;
+
+  Variable* FindPose(PoseId id) const;
+  Variable* FindLandmark(LandmarkId id) const;
+  Status AddFactor(std::unique_ptr<ceres::CostFunction> cost,
+                   std::vector<Variable*> variables, EdgeKind kind,
+                   FactorFamily family, int dim,
+                   const Eigen::Vector3d& measurement);
+  void InitialiseLandmarks();
+  void FixGaugeIfNeeded();
+  bool TryCompose();
+  void ComposeNewPoses();
+  SolveSummary SolveFull(bool incremental);
+  struct Saved {
+    Variable* variable;
+    double value[3];
+  };
+  SolveSummary SolveWindow(int window_poses, int max_iterations,
+                           int* free_poses, double* old_cost_before,
+                           std::vector<Saved>* saved);
+  double FactorCost(const Factor& factor) const;
+
+  SmootherOptions options_;
+  Se2Manifold se2_manifold_;
+  LineManifold line_manifold_;
+  std::unique_ptr<ceres::Problem> problem_;
+  std::unordered_map<PoseId, std::unique_ptr<Variable>> poses_;
+  std::unordered_map<LandmarkId, std::unique_ptr<Variable>> landmarks_;
+  std::vector<Variable*> pose_order_;
+  std::vector<std::unique_ptr<Factor>> factors_;
+  size_t first_new_factor_ = 0;  ///< factors_[first_new_factor_..] are new.
+  size_t first_new_pose_ = 0;    ///< pose_order_[first_new_pose_..] are new.
+  bool has_prior_ = false;
+  bool gauge_fixed_ = false;
+  int num_full_solves_ = 0;
+};
+
+}  // namespace splam

@@ -1,0 +1,8 @@
+splam_add_test(g2o_reader_test SOURCES g2o_reader_test.cc LIBS splam::datasets)
+splam_add_test(victoria_park_reader_test SOURCES victoria_park_reader_test.cc
+               LIBS splam::datasets)
+splam_add_test(format_test SOURCES format_test.cc LIBS splam::datasets)
+splam_add_test(initial_guess_test SOURCES initial_guess_test.cc
+               LIBS splam::datasets)
+splam_add_test(g2o_writer_test SOURCES g2o_writer_test.cc LIBS splam::datasets)
+splam_add_test(tum_writer_test SOURCES tum_writer_test.cc LIBS splam::datasets)

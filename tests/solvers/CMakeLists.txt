@@ -1,0 +1,1 @@
+splam_add_test(smoother_test SOURCES smoother_test.cc LIBS splam::solvers)

@@ -1,0 +1,289 @@
+#include "solvers/smoother.h"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <random>
+
+#include "factors/se2.h"
+#include "solvers/graph_runner.h"
+
+namespace splam {
+namespace {
+
+// A noisy simulated pose graph: a random walk with odometry between
+// consecutive poses and loop closures to earlier poses within `loop_radius`
+// metres; optional point landmarks observed as robot-frame points.
+struct Simulated {
+  Graph graph;
+  std::vector<Eigen::Vector3d> truth;
+};
+
+Simulated Simulate(int num_poses, int max_loops_per_pose, int num_landmarks,
+                   unsigned seed) {
+  std::mt19937 rng(seed);
+  std::normal_distribution<double> n01(0.0, 1.0);
+  std::uniform_real_distribution<double> u01(0.0, 1.0);
+  const Eigen::Vector3d sigma(0.05, 0.05, 0.02);
+  Eigen::Matrix3d information = Eigen::Matrix3d::Zero();
+  // Off-diagonal information on purpose (whitening must use L^T).
+  information << 400, 50, 20, 50, 300, 10, 20, 10, 2500;
+  Eigen::Matrix3d cov = information.inverse();
+  Eigen::Matrix3d chol = cov.llt().matrixL();
+  Simulated s;
+  s.graph.source = "simulated";
+  Eigen::Vector3d pose = Eigen::Vector3d::Zero();
+  for (int i = 0; i < num_poses; ++i) {
+    if (i > 0) {
+      const double turn = (i % 25 < 10) ? 0.3 : 0.0;
+      pose = Compose<double>(pose, Eigen::Vector3d(1.0, 0.0, turn));
+    }
+    s.truth.push_back(pose);
+    PoseVertex v;
+    v.id = i;
+    s.graph.poses.push_back(v);
+  }
+  auto noisy_between = [&](int a, int b) {
+    Eigen::Vector3d noise(n01(rng), n01(rng), n01(rng));
+    return Compose<double>(Between<double>(s.truth[a], s.truth[b]),
+                           Eigen::Vector3d(chol * noise));
+  };
+  std::vector<Eigen::Vector2d> landmarks;
+  for (int j = 0; j < num_landmarks; ++j) {
+    landmarks.emplace_back(-5.0 + 15.0 * u01(rng), -5.0 + 15.0 * u01(rng));
+    LandmarkVertex l;
+    l.id = 100000 + j;
+    s.graph.landmarks.push_back(l);
+  }
+  const Eigen::Matrix2d point_information =
+      (Eigen::Matrix2d() << 100, 20, 20, 80).finished();
+  const Eigen::Matrix2d point_chol =
+      Eigen::Matrix2d(point_information.inverse()).llt().matrixL();
+  for (int i = 1; i < num_poses; ++i) {
+    Edge e;
+    e.kind = EdgeKind::kRelativePose;
+    e.pose = i - 1;
+    e.other = i;
+    e.measurement = noisy_between(i - 1, i);
+    e.information = information;
+    s.graph.edges.push_back(e);
+    int loops = 0;
+    for (int j = 0; j + 10 < i && loops < max_loops_per_pose; ++j) {
+      if ((s.truth[i].head<2>() - s.truth[j].head<2>()).norm() < 1.5 &&
+          u01(rng) < 0.5) {
+        e.pose = j;
+        e.other = i;
+        e.measurement = noisy_between(j, i);
+        s.graph.edges.push_back(e);
+        ++loops;
+      }
+    }
+    for (int j = 0; j < num_landmarks; ++j) {
+      const Eigen::Vector2d p = InverseTransformPoint<double>(s.truth[i], landmarks[j]);
+      if (p.norm() > 4.0) continue;
+      Edge o;
+      o.kind = EdgeKind::kPoint;
+      o.pose = i;
+      o.other = 100000 + j;
+      o.measurement.head<2>() = p + point_chol * Eigen::Vector2d(n01(rng), n01(rng));
+      o.information.topLeftCorner<2, 2>() = point_information;
+      s.graph.edges.push_back(o);
+    }
+  }
+  // Initial guess: odometry composed from the first pose.
+  s.graph.poses[0].has_initial = true;
+  s.graph.poses[0].initial = Eigen::Vector3d::Zero();
+  for (const Edge& e : s.graph.edges) {
+    if (e.kind == EdgeKind::kRelativePose && e.other == e.pose + 1) {
+      s.graph.poses[e.other].initial =
+          Compose<double>(s.graph.poses[e.pose].initial, e.measurement);
+      s.graph.poses[e.other].has_initial = true;
+    }
+  }
+  return s;
+}
+
+TEST(SmootherTest, OptionsValidation) {
+  SmootherOptions o;
+  std::string error;
+  EXPECT_TRUE(o.IsValid(&error)) << error;
+  o.window_poses = 0;
+  EXPECT_FALSE(o.IsValid(&error));
+  EXPECT_NE(error.find("window_poses"), std::string::npos);
+  o = SmootherOptions();
+  o.full_solve_chi2_probability = 1.0;
+  EXPECT_FALSE(o.IsValid(&error));
+}
+
+TEST(SmootherTest, BadInputIsAnErrorAndLeavesTheEstimate) {
+  Smoother s;
+  ASSERT_TRUE(s.AddPose(0, Eigen::Vector3d::Zero()).ok());
+  ASSERT_TRUE(s.AddPose(1, Eigen::Vector3d(1, 0, 0)).ok());
+  ASSERT_TRUE(s.AddRelativePose(0, 1, Eigen::Vector3d(1, 0, 0),
+                                Eigen::Matrix3d::Identity())
+                  .ok());
+  s.Solve();
+  const Eigen::Vector3d before = s.Pose(1);
+
+  Status st = s.AddPose(1, Eigen::Vector3d::Zero());
+  EXPECT_FALSE(st.ok());
+  EXPECT_NE(st.message().find("duplicate pose 1"), std::string::npos) << st.message();
+  st = s.AddPose(2, Eigen::Vector3d(NAN, 0, 0));
+  EXPECT_FALSE(st.ok());
+  st = s.AddRelativePose(0, 7, Eigen::Vector3d(1, 0, 0), Eigen::Matrix3d::Identity());
+  EXPECT_FALSE(st.ok());
+  EXPECT_NE(st.message().find("unknown pose 7"), std::string::npos) << st.message();
+  Eigen::Matrix3d indefinite = Eigen::Matrix3d::Identity();
+  indefinite(2, 2) = -1.0;
+  st = s.AddRelativePose(0, 1, Eigen::Vector3d(5, 0, 0), indefinite);
+  EXPECT_FALSE(st.ok());
+  EXPECT_NE(st.message().find("positive definite"), std::string::npos) << st.message();
+  Eigen::Matrix3d with_nan = Eigen::Matrix3d::Identity();
+  with_nan(0, 1) = NAN;
+  EXPECT_FALSE(s.AddRelativePose(0, 1, Eigen::Vector3d(5, 0, 0), with_nan).ok());
+  EXPECT_FALSE(s.AddRelativePose(0, 1, Eigen::Vector3d(INFINITY, 0, 0),
+                                 Eigen::Matrix3d::Identity())
+                   .ok());
+  EXPECT_FALSE(s.AddPointObservation(0, 3, Eigen::Vector2d(1, 1),
+                                     Eigen::Matrix2d::Identity())
+                   .ok());
+  ASSERT_TRUE(s.AddLandmark(3, LandmarkKind::kLine).ok());
+  st = s.AddPointObservation(0, 3, Eigen::Vector2d(1, 1), Eigen::Matrix2d::Identity());
+  EXPECT_FALSE(st.ok());
+  EXPECT_NE(st.message().find("wrong kind"), std::string::npos) << st.message();
+
+  EXPECT_EQ(s.num_factors(), 1);
+  s.Update();
+  EXPECT_TRUE(s.Pose(1).isApprox(before, 1e-12));
+}
+
+TEST(SmootherTest, OdometryOnlyStepIsComposedExactly) {
+  Smoother s;
+  ASSERT_TRUE(s.AddPose(0, Eigen::Vector3d(1, 2, 0.5)).ok());
+  const Eigen::Vector3d T_01(1.0, 0.2, 0.3);
+  const Eigen::Vector3d T_12(0.5, -0.1, -2.9);
+  // A deliberately wrong initial guess: composition replaces it.
+  ASSERT_TRUE(s.AddPose(1, Eigen::Vector3d(50, 50, 0)).ok());
+  ASSERT_TRUE(s.AddRelativePose(0, 1, T_01, Eigen::Matrix3d::Identity() * 10).ok());
+  UpdateSummary u = s.Update();
+  EXPECT_EQ(u.kind, UpdateSummary::Kind::kComposed);
+  ASSERT_TRUE(s.AddPose(2, Eigen::Vector3d::Zero()).ok());
+  ASSERT_TRUE(s.AddRelativePose(1, 2, T_12, Eigen::Matrix3d::Identity() * 10).ok());
+  u = s.Update();
+  EXPECT_EQ(u.kind, UpdateSummary::Kind::kComposed);
+  const Eigen::Vector3d expected = Compose<double>(
+      Compose<double>(Eigen::Vector3d(1, 2, 0.5), T_01), T_12);
+  EXPECT_TRUE(s.Pose(2).isApprox(expected, 1e-12)) << s.Pose(2).transpose();
+  EXPECT_NEAR(s.Cost(), 0.0, 1e-20);
+  // A loop closure is not odometry-only: it needs a solve.
+  ASSERT_TRUE(s.AddRelativePose(0, 2, Eigen::Vector3d(1.2, 0.5, 0.5),
+                                Eigen::Matrix3d::Identity())
+                  .ok());
+  u = s.Update();
+  EXPECT_NE(u.kind, UpdateSummary::Kind::kComposed);
+  EXPECT_NE(u.kind, UpdateSummary::Kind::kNothing);
+}
+
+// With pose 0 held fixed at the identity and one odometry edge, the marginal
+// covariance of pose 1 is J^-1 Omega^-1 J^-T with J = blockdiag(R_m^T, 1)
+// (derivative of the g2o error at the optimum).
+TEST(SmootherTest, MarginalCovarianceOfOneEdge) {
+  Smoother s;
+  const Eigen::Vector3d T_01(1.0, 0.5, 0.7);
+  Eigen::Matrix3d information;
+  information << 40, 5, 2, 5, 30, 1, 2, 1, 200;
+  ASSERT_TRUE(s.AddPose(0, Eigen::Vector3d::Zero()).ok());
+  ASSERT_TRUE(s.AddPose(1, T_01 + Eigen::Vector3d(0.1, -0.1, 0.05)).ok());
+  ASSERT_TRUE(s.AddRelativePose(0, 1, T_01, information).ok());
+  ASSERT_TRUE(s.Solve().converged);
+  Eigen::MatrixXd cov;
+  ASSERT_TRUE(s.MarginalCovariance({1}, {}, &cov).ok());
+  Eigen::Matrix3d j_inv = Eigen::Matrix3d::Identity();
+  j_inv.topLeftCorner<2, 2>() = Rotation2(T_01(2));
+  const Eigen::Matrix3d expected = j_inv * information.inverse() * j_inv.transpose();
+  EXPECT_TRUE(cov.isApprox(expected, 1e-6)) << cov << "\nvs\n" << expected;
+}
+
+TEST(SmootherTest, MarginalCovarianceRankDeficiencyIsAnError) {
+  Smoother s;
+  ASSERT_TRUE(s.AddPose(0, Eigen::Vector3d::Zero()).ok());
+  ASSERT_TRUE(s.AddLandmark(5, LandmarkKind::kPoint).ok());
+  // One bearing does not determine a point's depth.
+  ASSERT_TRUE(s.AddBearing(0, 5, 0.3, 100.0).ok());
+  s.Solve();
+  Eigen::MatrixXd cov;
+  Status st = s.MarginalCovariance({}, {5}, &cov);
+  EXPECT_FALSE(st.ok());
+  EXPECT_NE(st.message().find("rank deficient"), std::string::npos) << st.message();
+  EXPECT_FALSE(s.MarginalCovariance({42}, {}, &cov).ok());
+}
+
+TEST(SmootherTest, BatchRecoversTruthWithinNoise) {
+  Simulated sim = Simulate(200, 2, 0, 7);
+  Smoother s;
+  RunSummary run;
+  ASSERT_TRUE(RunBatch(sim.graph, RunOptions(), &s, &run).ok());
+  EXPECT_TRUE(run.converged) << run.message;
+  EXPECT_LT(run.final_cost, run.initial_cost);
+  // At the optimum 2*cost ~ chi2(m - n): residual dims minus free variables.
+  const int m = 3 * run.factors;
+  const int n = 3 * (run.poses - 1);
+  const double dof = m - n;
+  EXPECT_NEAR(2.0 * run.final_cost, dof, 5.0 * std::sqrt(2.0 * dof));
+}
+
+// Incremental processing ends where batch does (the final full solve starts
+// from the incremental estimate); on a w100-sized graph (100 poses, ~300
+// edges) and on a graph with landmarks.
+TEST(SmootherTest, IncrementalEndsAtTheBatchOptimum) {
+  for (int landmarks : {0, 12}) {
+    Simulated sim = Simulate(100, 3, landmarks, 11);
+    Smoother batch;
+    RunSummary b;
+    Graph g = sim.graph;
+    for (LandmarkVertex& l : g.landmarks) {
+      // Batch needs landmark initial values; take them from the first
+      // observation through the composed initial poses.
+      for (const Edge& e : g.edges) {
+        if (e.kind == EdgeKind::kPoint && e.other == l.id) {
+          l.initial = TransformPoint<double>(g.poses[e.pose].initial,
+                                             e.measurement.head<2>());
+          l.has_initial = true;
+          break;
+        }
+      }
+    }
+    ASSERT_TRUE(RunBatch(g, RunOptions(), &batch, &b).ok());
+    Smoother inc;
+    RunSummary i;
+    ASSERT_TRUE(RunIncremental(sim.graph, RunOptions(), &inc, &i).ok());
+    EXPECT_GT(i.window_steps + i.full_steps, 10);
+    EXPECT_NEAR(i.final_cost, b.final_cost, 1e-6 * b.final_cost)
+        << "landmarks " << landmarks;
+
+    // Both stop on the relative function tolerance (1e-10); the weakest
+    // direction of this graph may still differ by ~1e-4 m at that point,
+    // far below the odometry noise (0.05 m).
+    for (int k = 0; k < 100; k += 9) {
+      EXPECT_LT((inc.Pose(k) - batch.Pose(k)).norm(), 2e-3) << k;
+    }
+  }
+}
+
+// Before the final solve, each step's estimate must already be usable: the
+// incremental trajectory stays close to the optimum.
+TEST(SmootherTest, IncrementalEstimateTracksTheOptimum) {
+  Simulated sim = Simulate(300, 2, 20, 3);
+  RunOptions options;
+  options.final_full_solve = false;
+  Smoother inc;
+  RunSummary i;
+  ASSERT_TRUE(RunIncremental(sim.graph, options, &inc, &i).ok());
+  const double before = inc.Cost();
+  inc.Solve();
+  const double optimum = inc.Cost();
+  EXPECT_LT(before, 1.05 * optimum) << "incremental " << before << " vs optimum " << optimum;
+}
+
+}  // namespace
+}  // namespace splam
