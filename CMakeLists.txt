@@ -14,6 +14,7 @@ set(CMAKE_POSITION_INDEPENDENT_CODE ON)
 include(CTest)  # defines BUILD_TESTING (ON by default)
 option(BUILD_BENCHMARKS "Build the benchmarks in benchmarks/" ON)
 option(SPLAM_SANITIZE "Build with AddressSanitizer + UndefinedBehaviorSanitizer" OFF)
+option(SPLAM_FUZZ "Build the libFuzzer harnesses in tests/fuzz (needs clang)" OFF)
 
 find_package(Ceres 2.1 REQUIRED)
 find_package(Eigen3 3.3 REQUIRED NO_MODULE)
@@ -69,6 +70,9 @@ install(FILES ${CMAKE_CURRENT_BINARY_DIR}/splamConfig.cmake
 
 if(BUILD_TESTING)
   add_subdirectory(tests)
+endif()
+if(SPLAM_FUZZ AND EXISTS ${PROJECT_SOURCE_DIR}/tests/fuzz/CMakeLists.txt)
+  add_subdirectory(tests/fuzz)
 endif()
 if(BUILD_BENCHMARKS AND EXISTS ${PROJECT_SOURCE_DIR}/benchmarks/CMakeLists.txt)
   add_subdirectory(benchmarks)
