@@ -24,8 +24,10 @@ DEFINE_string(format, "auto", "input format: auto | g2o | toro | victoria");
 DEFINE_string(mode, "incremental", "batch | incremental");
 DEFINE_string(out, "", "output directory (created if missing)");
 DEFINE_int32(window, 15, "incremental: poses re-optimised per step");
-DEFINE_double(window_probability, 0.99,
+DEFINE_double(window_probability, 0.9999,
               "incremental: chi-square probability of the window acceptance test");
+DEFINE_double(boundary_tolerance, 0.2,
+              "incremental: largest cost decrease that freeing a window's boundary may promise");
 DEFINE_int32(max_iterations, 100, "Levenberg-Marquardt iterations per full solve");
 DEFINE_bool(final_solve, true, "incremental: one full solve at the end");
 DEFINE_bool(progress, true, "incremental: progress bar on stderr");
@@ -59,10 +61,14 @@ flags:
   --mode M            batch | incremental                     (default incremental)
   --out DIR           output directory, created if missing
   --window N          incremental: poses re-optimised per step (default 15)
-  --window_probability P  incremental: a window is accepted when its cost rises
-                      by less than chi2(P, new residual dims)/2; otherwise the
-                      step is retried on a window 8x larger, up to a full solve
-                      (default 0.99; smaller = closer to the optimum, slower)
+  --window_probability P  incremental: a window is accepted only if its cost
+                      rises by less than chi2(P, new residual dims)/2 (default 0.9999)
+  --boundary_tolerance T  incremental: ... and if freeing the poses and landmarks
+                      held fixed at its boundary would lower the cost by at most
+                      T (one Gauss-Newton step each; default 0.2). Otherwise the
+                      step is rolled back and retried on a window grown by graph
+                      distance (15, 120, 960, ... hops), up to a full solve.
+                      Smaller T = closer to the optimum at every step, slower.
   --max_iterations N  iterations per full solve              (default 100)
   --final_solve B     incremental: full solve at the end      (default true)
   --progress B        incremental: progress bar on stderr     (default true)
@@ -82,10 +88,10 @@ class ProgressBar {
     if (verbose_ && u.escalations > 0) {
       std::fprintf(stderr,
                    "\rstep %d: %d window(s) rejected; accepted %s solve over "
-                   "%d poses (cost rise %.3g, bound %.3g), %d iterations, "
-                   "%.1f ms\n",
+                   "%d poses (cost rise %.3g, bound %.3g; boundary %.3g), %d "
+                   "iterations, %.1f ms\n",
                    step, u.escalations, UpdateKindName(u.kind), u.window_poses,
-                   u.cost_rise, u.rise_bound,
+                   u.cost_rise, u.rise_bound, u.boundary_decrease,
                    u.kind == UpdateSummary::Kind::kFull ? u.full.iterations
                                                         : u.window.iterations,
                    u.milliseconds);
@@ -136,6 +142,7 @@ int SolveCommand(int argc, char** argv) {
   RunOptions options;
   options.smoother.window_poses = FLAGS_window;
   options.smoother.full_solve_chi2_probability = FLAGS_window_probability;
+  options.smoother.boundary_decrease_tolerance = FLAGS_boundary_tolerance;
   options.smoother.max_iterations = FLAGS_max_iterations;
   options.final_full_solve = FLAGS_final_solve;
   std::string error;

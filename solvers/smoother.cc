@@ -89,6 +89,8 @@ bool SmootherOptions::IsValid(std::string* error) const {
   if (window_poses < 1) os << "window_poses must be >= 1; ";
   if (window_max_iterations < 1) os << "window_max_iterations must be >= 1; ";
   if (window_growth < 2) os << "window_growth must be >= 2; ";
+  if (!(boundary_decrease_tolerance >= 0.0))
+    os << "boundary_decrease_tolerance must be >= 0; ";
   if (!(full_solve_chi2_probability > 0.0 && full_solve_chi2_probability < 1.0))
     os << "full_solve_chi2_probability must be in (0, 1); ";
   if (!(function_tolerance >= 0.0) || !(incremental_function_tolerance >= 0.0) || !(gradient_tolerance >= 0.0) ||
@@ -515,27 +517,57 @@ SolveSummary Smoother::Solve() {
   return s;
 }
 
-SolveSummary Smoother::SolveWindow(int window_poses, int max_iterations,
-                                   int* free_poses, double* old_cost_before,
-                                   std::vector<Saved>* saved) {
-  std::unordered_set<Variable*> active;
+SolveSummary Smoother::SolveWindow(int radius, int max_iterations,
+                                   WindowResult* result) {
   const int n = static_cast<int>(pose_order_.size());
+  // Seeds: the last window_poses poses and everything the new factors touch
+  // (a loop closure's old end, a re-observed landmark).
+  std::unordered_map<Variable*, int> distance;
+  std::vector<Variable*> frontier;
+  auto seed = [&](Variable* v) {
+    if (distance.emplace(v, 0).second) frontier.push_back(v);
+  };
   const int first = std::max(
-      0, std::min(n - window_poses, static_cast<int>(first_new_pose_)));
-  for (int i = first; i < n; ++i) active.insert(pose_order_[i]);
+      0, std::min(n - options_.window_poses, static_cast<int>(first_new_pose_)));
+  for (int i = first; i < n; ++i) seed(pose_order_[i]);
   for (size_t i = first_new_factor_; i < factors_.size(); ++i) {
-    for (Variable* v : factors_[i]->variables) active.insert(v);
+    for (Variable* v : factors_[i]->variables) seed(v);
   }
+  // Grow by graph distance: both ends of a loop bend, not only the recent one.
+  for (int d = 1; d <= radius && !frontier.empty(); ++d) {
+    std::vector<Variable*> next;
+    for (Variable* v : frontier) {
+      for (int fi : v->factors) {
+        for (Variable* w : factors_[fi]->variables) {
+          if (distance.emplace(w, d).second) next.push_back(w);
+        }
+      }
+    }
+    frontier.swap(next);
+  }
+  std::unordered_set<Variable*> active;
+  int active_poses = 0;
+  for (const auto& [v, d] : distance) {
+    active.insert(v);
+    active_poses += v->type == Variable::Type::kPose;
+  }
+  result->covers_all = active_poses >= n;
+  if (result->covers_all) return SolveSummary();
   // Landmarks observed from the window's poses move with them.
-  std::vector<Variable*> active_poses(active.begin(), active.end());
-  for (Variable* p : active_poses) {
-    if (p->type != Variable::Type::kPose) continue;
+  std::vector<Variable*> poses_in_window;
+  for (Variable* v : active) {
+    if (v->type == Variable::Type::kPose) poses_in_window.push_back(v);
+  }
+  for (Variable* p : poses_in_window) {
     for (int fi : p->factors) {
       for (Variable* v : factors_[fi]->variables) {
         if (v->type != Variable::Type::kPose) active.insert(v);
       }
     }
   }
+  int* free_poses = &result->free_poses;
+  double* old_cost_before = &result->old_cost_before;
+  std::vector<Saved>* saved = &result->saved;
   ceres::Problem::Options po;
   po.cost_function_ownership = ceres::DO_NOT_TAKE_OWNERSHIP;
   po.loss_function_ownership = ceres::DO_NOT_TAKE_OWNERSHIP;
@@ -599,7 +631,53 @@ SolveSummary Smoother::SolveWindow(int window_poses, int max_iterations,
   o.logging_type = ceres::SILENT;
   ceres::Solver::Summary summary;
   ceres::Solve(o, &local, &summary);
+  result->boundary_decrease = BoundaryDecrease(factor_list, active);
   return ToSummary(summary);
+}
+
+// The cost decrease that freeing the window's boundary would promise: for each
+// variable held constant next to the window, one Gauss-Newton step on it alone
+// (with every factor it has) predicts 1/2 g^T H^-1 g. A window that absorbed
+// new information by bending against its fixed boundary leaves large forces
+// there; a window at the optimum leaves (almost) none.
+double Smoother::BoundaryDecrease(const std::vector<int>& window_factors,
+                                  const std::unordered_set<Variable*>& active) const {
+  std::unordered_set<Variable*> boundary;
+  for (int fi : window_factors) {
+    for (Variable* v : factors_[fi]->variables) {
+      if (!v->constant && active.count(v) == 0) boundary.insert(v);
+    }
+  }
+  double decrease = 0.0;
+  for (Variable* b : boundary) {
+    const int k = b->size();
+    Eigen::Matrix3d h = Eigen::Matrix3d::Zero();
+    Eigen::Vector3d g = Eigen::Vector3d::Zero();
+    for (int fi : b->factors) {
+      const Factor& f = *factors_[fi];
+      std::vector<const double*> blocks;
+      std::vector<double*> jacobians(f.variables.size(), nullptr);
+      Eigen::Matrix<double, 3, 3, Eigen::RowMajor> j_b =
+          Eigen::Matrix<double, 3, 3, Eigen::RowMajor>::Zero();
+      for (size_t i = 0; i < f.variables.size(); ++i) {
+        blocks.push_back(f.variables[i]->value);
+        if (f.variables[i] == b) jacobians[i] = j_b.data();
+      }
+      double r[3] = {0.0, 0.0, 0.0};
+      if (!f.cost->Evaluate(blocks.data(), r, jacobians.data())) continue;
+      // j_b is stored row-major as dim x k.
+      Eigen::Map<const Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic,
+                                     Eigen::RowMajor>>
+          jac(j_b.data(), f.dim, k);
+      const Eigen::Map<const Eigen::VectorXd> res(r, f.dim);
+      g.head(k) += jac.transpose() * res;
+      h.topLeftCorner(k, k) += jac.transpose() * jac;
+    }
+    const Eigen::MatrixXd hk =
+        h.topLeftCorner(k, k) + 1e-9 * Eigen::MatrixXd::Identity(k, k);
+    decrease += 0.5 * g.head(k).dot(hk.ldlt().solve(g.head(k)));
+  }
+  return decrease;
 }
 
 UpdateSummary Smoother::Update() {
@@ -630,30 +708,31 @@ UpdateSummary Smoother::Update() {
     // the new residuals' chi-square bound, or the window would cover every
     // pose, in which case solve the full problem. Each failed attempt is
     // rolled back so the next one starts from the pre-update state.
-    const int n = static_cast<int>(pose_order_.size());
-    int window = options_.window_poses;
+    int radius = 0;
     int iterations = options_.window_max_iterations;
-    std::vector<Saved> saved;
     out.kind = UpdateSummary::Kind::kFull;
-    while (window < n) {
-      double old_cost_before = 0.0;
-      out.window = SolveWindow(window, iterations, &out.window_poses,
-                               &old_cost_before, &saved);
-      out.cost_rise = out.window.final_cost - old_cost_before;
-      if (out.window.usable && out.cost_rise <= out.rise_bound) {
+    for (;;) {
+      WindowResult w;
+      out.window = SolveWindow(radius, iterations, &w);
+      if (w.covers_all) break;
+      out.window_poses = w.free_poses;
+      out.cost_rise = out.window.final_cost - w.old_cost_before;
+      out.boundary_decrease = w.boundary_decrease;
+      if (out.window.usable && out.cost_rise <= out.rise_bound &&
+          w.boundary_decrease <= options_.boundary_decrease_tolerance) {
         out.kind = UpdateSummary::Kind::kWindow;
         break;
       }
-      for (const Saved& sv : saved) {
+      for (const Saved& sv : w.saved) {
         std::copy(sv.value, sv.value + 3, sv.variable->value);
       }
       ++out.escalations;
-      window *= options_.window_growth;
+      radius = radius == 0 ? options_.window_poses : radius * options_.window_growth;
       iterations = options_.max_iterations;
     }
     if (out.kind == UpdateSummary::Kind::kFull) {
       out.full = SolveFull(/*incremental=*/true);
-      out.window_poses = n;
+      out.window_poses = static_cast<int>(pose_order_.size());
     }
   }
   first_new_factor_ = factors_.size();

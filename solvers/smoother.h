@@ -19,13 +19,20 @@
 // estimate useful:
 //   1. nothing but odometry extending the trajectory to new poses: the new
 //      poses are composed; the previous optimum stays the optimum (exact);
-//   2. otherwise a window solve: the last `window_poses` poses, the new poses
-//      and the landmarks they observe are optimised with every factor that
-//      touches them; everything else is held constant at its estimate;
-//   3. if the window cannot absorb the new information (its cost rises by
-//      more than the chi-square bound of the new residuals), the step is
-//      rolled back and retried with a window `window_growth` times larger,
-//      and so on up to a full solve of the whole problem.
+//   2. otherwise a window solve: the last `window_poses` poses, everything
+//      the new factors touch and the landmarks those poses observe are
+//      optimised with every factor that touches them; everything else is held
+//      constant at its estimate;
+//   3. the window is accepted if (a) its cost rose by no more than the
+//      chi-square bound of the new residuals and (b) freeing the variables
+//      held fixed at its boundary would lower the cost by at most
+//      `boundary_decrease_tolerance` (one Gauss-Newton step on each boundary
+//      variable predicts 1/2 g^T H^-1 g). Otherwise the step is rolled back
+//      and retried on a window grown by graph distance (window_poses hops,
+//      then x window_growth), so both ends of a loop bend, up to a full solve.
+// Test (b) is what keeps each step near the optimum: a window that absorbs a
+// loop closure by bending against its fixed boundary leaves large forces on
+// that boundary.
 // Solve() (and Finish(), at the end of a run) solve the whole problem.
 // Every solve re-uses the same cost functions: nothing is copied per step.
 #pragma once
@@ -36,6 +43,7 @@
 #include <memory>
 #include <string>
 #include <unordered_map>
+#include <unordered_set>
 #include <vector>
 
 #include "factors/graph.h"
@@ -66,12 +74,16 @@ struct SmootherOptions {
   /// estimate only needs to be good enough for association and planning; the
   /// final Solve() uses function_tolerance.
   double incremental_function_tolerance = 1e-6;
-  /// When a window cannot absorb a step, retry with this many times more
-  /// poses (rolled back first), up to the full problem.
+  /// When a window cannot absorb a step, retry (rolled back first) with the
+  /// window grown by graph distance: window_poses, then x window_growth each
+  /// time, up to the full problem.
   int window_growth = 8;
+  /// A window is accepted only if freeing its fixed boundary would lower the
+  /// cost by at most this much (1/2 g^T H^-1 g over the boundary variables).
+  double boundary_decrease_tolerance = 0.2;
   /// Full solve when the window cost rises by more than this chi-square
   /// quantile of the new residual dimensions (2 * delta cost > chi2(p, m)).
-  double full_solve_chi2_probability = 0.99;
+  double full_solve_chi2_probability = 0.9999;
   /// Compose new poses from the current estimate through their odometry
   /// edge (a better warm start than a stale initial guess).
   bool compose_new_poses = true;
@@ -97,6 +109,7 @@ struct UpdateSummary {
   int escalations = 0;   ///< windows rejected (grown) before acceptance.
   double cost_rise = 0;  ///< cost rise of the last window tried.
   double rise_bound = 0; ///< its chi-square bound.
+  double boundary_decrease = 0;  ///< predicted gain of freeing its boundary.
   SolveSummary window;   ///< valid for kWindow and kFull.
   SolveSummary full;     ///< valid for kFull.
   double milliseconds = 0.0;
@@ -190,9 +203,16 @@ class Smoother {
     Variable* variable;
     double value[3];
   };
-  SolveSummary SolveWindow(int window_poses, int max_iterations,
-                           int* free_poses, double* old_cost_before,
-                           std::vector<Saved>* saved);
+  struct WindowResult {
+    bool covers_all = false;  ///< the window would hold every pose: not solved.
+    int free_poses = 0;
+    double old_cost_before = 0.0;
+    double boundary_decrease = 0.0;
+    std::vector<Saved> saved;  ///< values before the solve, for roll-back.
+  };
+  SolveSummary SolveWindow(int radius, int max_iterations, WindowResult* result);
+  double BoundaryDecrease(const std::vector<int>& window_factors,
+                          const std::unordered_set<Variable*>& active) const;
   double FactorCost(const Factor& factor) const;
 
   SmootherOptions options_;

@@ -58,10 +58,10 @@ TEST(UnicycleStep, MatchesEq519) {
   }
 }
 
-// Central differences with h = 1e-6: truncation error ~h^2 |f'''| < 1e-11,
-// rounding ~eps |f| / h < 1e-9 for |f| <= 12; 1e-7 is far below any wrong
-// term (the smallest Jacobian entries, v dt^2, are >= 1e-6 only for a
-// handful of samples, so the check is also relative: 1e-6 of the entry).
+// Central differences with h = 1e-6: truncation error ~h^2 |f'''| < 1e-11
+// and rounding ~eps |f| / h < 3e-9 for |f| <= 12, so 1e-7 + 1e-6 |J| bounds
+// the numeric error; a wrong term (e.g. dt instead of dt^2, a sign) is off by
+// far more than that.
 TEST(UnicycleStep, AnalyticJacobiansMatchCentralDifferences) {
   std::mt19937 rng(testing::kSeed);
   constexpr double kH = 1e-6;

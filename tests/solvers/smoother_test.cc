@@ -3,6 +3,8 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <iostream>
+#include <map>
 #include <random>
 
 #include "factors/se2.h"
@@ -270,19 +272,83 @@ TEST(SmootherTest, IncrementalEndsAtTheBatchOptimum) {
   }
 }
 
-// Before the final solve, each step's estimate must already be usable: the
-// incremental trajectory stays close to the optimum.
-TEST(SmootherTest, IncrementalEstimateTracksTheOptimum) {
-  Simulated sim = Simulate(300, 2, 20, 3);
+// Before the final solve, each step's estimate must already be usable for
+// data association and planning. At every 25th step we compare the newest
+// pose with the optimum of the graph received so far, (a) relative to the
+// pose 10 steps earlier — what association against recently seen landmarks
+// and loop partners depends on — and (b) in the world frame, each as a
+// Mahalanobis distance under the full-smoothing marginal covariance.
+struct Tracking {
+  double worst_relative = 0.0;
+  double worst_absolute = 0.0;
+};
+
+Tracking MeasureTracking(const Simulated& sim, const SmootherOptions& smoother_options) {
   RunOptions options;
   options.final_full_solve = false;
-  Smoother inc;
+  options.smoother = smoother_options;
+  Smoother inc(smoother_options);
+  std::map<int, std::pair<Eigen::Vector3d, Eigen::Vector3d>> newest;
+  options.progress = [&](int k, int, const UpdateSummary&) {
+    if (k % 25 == 24) newest[k] = {inc.Pose(k - 10), inc.Pose(k)};
+  };
   RunSummary i;
-  ASSERT_TRUE(RunIncremental(sim.graph, options, &inc, &i).ok());
-  const double before = inc.Cost();
-  inc.Solve();
-  const double optimum = inc.Cost();
-  EXPECT_LT(before, 1.05 * optimum) << "incremental " << before << " vs optimum " << optimum;
+  EXPECT_TRUE(RunIncremental(sim.graph, options, &inc, &i).ok());
+  Tracking t;
+  for (const auto& [k, estimate] : newest) {
+    Graph prefix = sim.graph;
+    prefix.poses.resize(k + 1);
+    prefix.edges.clear();
+    for (const Edge& e : sim.graph.edges) {
+      if (e.pose <= k && (IsLandmarkEdge(e.kind) || e.other <= k)) {
+        prefix.edges.push_back(e);
+      }
+    }
+    Smoother batch;
+    RunSummary b;
+    EXPECT_TRUE(RunBatch(prefix, RunOptions(), &batch, &b).ok());
+    Eigen::MatrixXd cov;
+    EXPECT_TRUE(batch.MarginalCovariance({k - 10, k}, {}, &cov).ok());
+    // Relative pose T_{k-10,k} and its covariance by first-order propagation
+    // through Between (numeric Jacobian: independent of the factor code).
+    const Eigen::Vector3d a = batch.Pose(k - 10);
+    const Eigen::Vector3d c = batch.Pose(k);
+    Eigen::Matrix<double, 3, 6> J;
+    for (int j = 0; j < 6; ++j) {
+      Eigen::Matrix<double, 6, 1> h = Eigen::Matrix<double, 6, 1>::Zero();
+      h(j) = 1e-6;
+      Eigen::Vector3d d = Between<double>(a + h.head<3>(), c + h.tail<3>()) -
+                          Between<double>(a - h.head<3>(), c - h.tail<3>());
+      d(2) = WrapAngle(d(2));
+      J.col(j) = d / 2e-6;
+    }
+    const Eigen::Matrix3d rel_cov = J * cov * J.transpose();
+    Eigen::Vector3d dr = Between<double>(estimate.first, estimate.second) -
+                         Between<double>(a, c);
+    dr(2) = WrapAngle(dr(2));
+    t.worst_relative = std::max(t.worst_relative, std::sqrt(dr.dot(rel_cov.inverse() * dr)));
+    Eigen::Vector3d da = estimate.second - c;
+    da(2) = WrapAngle(da(2));
+    const Eigen::Matrix3d abs_cov = cov.bottomRightCorner<3, 3>();
+    t.worst_absolute = std::max(t.worst_absolute, std::sqrt(da.dot(abs_cov.inverse() * da)));
+  }
+  return t;
+}
+
+TEST(SmootherTest, IncrementalEstimateTracksTheOptimum) {
+  const Simulated sim = Simulate(300, 2, 20, 3);
+  const Tracking t = MeasureTracking(sim, SmootherOptions());
+  std::cout << "worst Mahalanobis distance of the newest pose to the optimum: "
+            << "relative " << t.worst_relative << ", absolute " << t.worst_absolute << "\n";
+  // Default options: within half a standard deviation of the optimum.
+  EXPECT_LT(t.worst_relative, 0.5);
+  EXPECT_LT(t.worst_absolute, 0.5);
+  // The knob does what it says: a tighter boundary tolerance tracks closer.
+  SmootherOptions tight;
+  tight.boundary_decrease_tolerance = 0.01;
+  const Tracking t_tight = MeasureTracking(sim, tight);
+  EXPECT_LT(t_tight.worst_relative, 0.1);
+  EXPECT_LT(t_tight.worst_relative, t.worst_relative);
 }
 
 }  // namespace

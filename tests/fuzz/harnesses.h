@@ -1,0 +1,88 @@
+// Fuzz harness bodies, shared by the libFuzzer binaries (tests/fuzz/*_fuzzer.cc)
+// and the regression test that replays the corpus and the regressions in every
+// normal build (tests/fuzz/regression_test.cc). See docs/reliability.md.
+//
+// Each Check* function feeds one input through a reader (and, for the end to
+// end harness, the initial guess and a batch solve) and returns "" when every
+// invariant held, otherwise a one-line description of the invariant that
+// broke. A crash, a sanitizer report or a CHECK failure is a failure too; the
+// caller only has to run the function.
+//
+// Invariants (ARCHITECTURE rule 7):
+//   * a rejected input is a Status error whose message starts "<source>:<line>:"
+//     with 1 <= line <= max(1, lines in the input), is one line, and leaves
+//     the output Graph untouched;
+//   * an accepted input gives a well-formed Graph: unique ids in one id space,
+//     every edge names existing vertices, no self-edge, finite measurements
+//     and initial values, symmetric positive-definite information, a source
+//     line inside the input, Graph::source set to the source name;
+//   * g2o only: writing the graph with WriteG2o and reading it back gives the
+//     same graph (exact round trip);
+//   * format detection: ReadDataset on a file equals the matching stream
+//     parser on the same bytes (same Status message or same Graph);
+//   * end to end: after CompleteInitialGuess every vertex has a finite value or
+//     the solver rejects it with a Status; a successful RunBatch returns a
+//     finite estimate of every vertex, a finite cost no higher than the
+//     initial one, and leaves FIX poses where they were.
+#pragma once
+
+#include <cstddef>
+#include <string>
+#include <string_view>
+
+namespace splam {
+namespace fuzz {
+
+/// Inputs longer than this are skipped by the end to end harness (the solver
+/// is the slow part; 4 KB is ~50 g2o lines).
+constexpr size_t kEndToEndMaxBytes = 4096;
+/// Levenberg-Marquardt iterations of the end to end harness's batch solve.
+constexpr int kEndToEndMaxIterations = 5;
+
+/// Source name used for stream inputs: error messages must start with it.
+inline constexpr const char* kSourceName = "fuzz-input";
+
+std::string CheckG2o(std::string_view input);
+std::string CheckVictoriaPark(std::string_view input);
+/// Writes `input` to `scratch_path` (overwritten) and reads it through
+/// DetectFormat / ReadDataset.
+std::string CheckFormat(std::string_view input, const std::string& scratch_path);
+/// Checks of the end to end harness that known, not yet fixed, bugs break
+/// (docs/reliability.md, "Known issues"). Off by default so that fuzzing
+/// keeps looking for new bugs; SPLAM_FUZZ_KNOWN_ISSUES=1 switches them on in
+/// the fuzzers, and the regression test runs the reproducers with them.
+struct EndToEndChecks {
+  /// A successful RunBatch has a finite cost. Today an initial guess whose
+  /// residuals overflow when squared (a pose at 1e300) "converges" with cost
+  /// inf -> inf and returns Ok.
+  bool finite_cost = false;
+  /// g2o FIX poses keep their value. Today LoadGraph counts a FIX as the
+  /// component's gauge but never holds the pose constant.
+  bool fixed_poses_stay_fixed = false;
+
+  static EndToEndChecks All();
+  static EndToEndChecks FromEnvironment();
+};
+std::string CheckEndToEnd(std::string_view input,
+                          const EndToEndChecks& checks = EndToEndChecks());
+
+/// Silences glog below ERROR (Ceres' warnings on hostile inputs would flood
+/// the fuzzer's output); CHECK failures still abort. Call once.
+void QuietLogging();
+
+/// A scratch file unique to this process (for CheckFormat), removed by the
+/// destructor.
+class ScratchFile {
+ public:
+  explicit ScratchFile(const std::string& tag);
+  ~ScratchFile();
+  ScratchFile(const ScratchFile&) = delete;
+  ScratchFile& operator=(const ScratchFile&) = delete;
+  const std::string& path() const { return path_; }
+
+ private:
+  std::string path_;
+};
+
+}  // namespace fuzz
+}  // namespace splam

@@ -1,0 +1,142 @@
+// Replays every fuzz seed (tests/fuzz/corpus/<harness>/) and every input that
+// once broke a harness (tests/fuzz/regressions/<harness>/) through all the
+// harnesses, in the normal build: a fixed bug stays fixed without clang or
+// libFuzzer. The files are listed when the test runs, so a new regression
+// file needs no rebuild.
+//
+// Seed names say what the readers must do with them: "ok_*" files must be
+// read, "bad_*" files must be rejected with a "file:line:" error.
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <cstdint>
+#include <filesystem>
+#include <fstream>
+#include <iterator>
+#include <sstream>
+#include <string>
+#include <vector>
+
+#include "datasets/format.h"
+#include "tests/fuzz/harnesses.h"
+
+namespace splam {
+namespace {
+
+namespace fs = std::filesystem;
+
+const fs::path kFuzzDir = fs::path(SPLAM_SOURCE_DIR) / "tests" / "fuzz";
+
+std::vector<fs::path> InputsUnder(const fs::path& dir) {
+  std::vector<fs::path> files;
+  if (!fs::is_directory(dir)) return files;
+  for (const auto& entry : fs::recursive_directory_iterator(dir)) {
+    if (!entry.is_regular_file()) continue;
+    const std::string name = entry.path().filename().string();
+    if (name == "CMakeLists.txt" || entry.path().extension() == ".md") continue;
+    files.push_back(entry.path());
+  }
+  std::sort(files.begin(), files.end());
+  return files;
+}
+
+std::vector<fs::path> AllInputs() {
+  std::vector<fs::path> files = InputsUnder(kFuzzDir / "corpus");
+  for (const char* dir : {"regressions", "known_issues"}) {
+    const std::vector<fs::path> more = InputsUnder(kFuzzDir / dir);
+    files.insert(files.end(), more.begin(), more.end());
+  }
+  return files;
+}
+
+std::string ReadBytes(const fs::path& path) {
+  std::ifstream in(path, std::ios::binary);
+  return std::string(std::istreambuf_iterator<char>(in),
+                     std::istreambuf_iterator<char>());
+}
+
+// "<path>:<digits>:" at the start of the message.
+bool NamesFileAndLine(const std::string& message, const std::string& path) {
+  const std::string prefix = path + ":";
+  if (message.compare(0, prefix.size(), prefix) != 0) return false;
+  size_t i = prefix.size();
+  const size_t digits = i;
+  while (i < message.size() && message[i] >= '0' && message[i] <= '9') ++i;
+  return i > digits && i < message.size() && message[i] == ':';
+}
+
+TEST(FuzzRegressionTest, CorpusOfEveryHarnessIsPresent) {
+  for (const char* harness : {"g2o", "victoria_park", "format", "end_to_end"}) {
+    EXPECT_GE(InputsUnder(kFuzzDir / "corpus" / harness).size(), 5u)
+        << "seed corpus of " << harness << " is missing or tiny";
+  }
+}
+
+TEST(FuzzRegressionTest, CorpusAndRegressionsStaySmall) {
+  uintmax_t bytes = 0;
+  for (const fs::path& file : AllInputs()) bytes += fs::file_size(file);
+  EXPECT_LT(bytes, 200u * 1024u) << "keep the committed fuzz inputs < 200 KB";
+}
+
+TEST(FuzzRegressionTest, EveryInputPassesEveryHarness) {
+  const fuzz::ScratchFile scratch("regression");
+  int replayed = 0;
+  for (const fs::path& file : AllInputs()) {
+    SCOPED_TRACE(file.string());
+    const std::string input = ReadBytes(file);
+    EXPECT_EQ(fuzz::CheckG2o(input), "") << "g2o harness";
+    EXPECT_EQ(fuzz::CheckVictoriaPark(input), "") << "victoria_park harness";
+    EXPECT_EQ(fuzz::CheckFormat(input, scratch.path()), "") << "format harness";
+    EXPECT_EQ(fuzz::CheckEndToEnd(input), "") << "end_to_end harness";
+    ++replayed;
+  }
+  EXPECT_GT(replayed, 0);
+}
+
+TEST(FuzzRegressionTest, ReadDatasetErrorsNameFileAndLine) {
+  for (const fs::path& file : AllInputs()) {
+    SCOPED_TRACE(file.string());
+    Graph graph;
+    const Status s = ReadDataset(file.string(), nullptr, &graph);
+    if (!s.ok()) {
+      EXPECT_TRUE(NamesFileAndLine(s.message(), file.string())) << s.message();
+    }
+  }
+}
+
+TEST(FuzzRegressionTest, NamedSeedsAreReadOrRejectedAsNamed) {
+  int named = 0;
+  for (const fs::path& file : InputsUnder(kFuzzDir / "corpus")) {
+    const std::string name = file.filename().string();
+    const bool ok = name.rfind("ok_", 0) == 0;
+    const bool bad = name.rfind("bad_", 0) == 0;
+    if (!ok && !bad) continue;
+    SCOPED_TRACE(file.string());
+    ++named;
+    Graph graph;
+    const Status s = ReadDataset(file.string(), nullptr, &graph);
+    if (ok) {
+      EXPECT_TRUE(s.ok()) << s.message();
+    } else {
+      EXPECT_FALSE(s.ok()) << "a bad_ seed was accepted";
+    }
+  }
+  EXPECT_GT(named, 20);
+}
+
+// Inputs that break a check of fuzz::EndToEndChecks because of a known bug
+// (docs/reliability.md, "Known issues"). Enable this test with the fix, then
+// move the input to regressions/end_to_end/ and switch the check on by
+// default in harnesses.h.
+TEST(FuzzRegressionTest, DISABLED_KnownIssuesAreFixed) {
+  const std::vector<fs::path> files = InputsUnder(kFuzzDir / "known_issues");
+  EXPECT_FALSE(files.empty());
+  for (const fs::path& file : files) {
+    SCOPED_TRACE(file.string());
+    EXPECT_EQ(fuzz::CheckEndToEnd(ReadBytes(file), fuzz::EndToEndChecks::All()),
+              "");
+  }
+}
+
+}  // namespace
+}  // namespace splam
