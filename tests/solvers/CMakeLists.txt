@@ -1,1 +1,2 @@
 splam_add_test(smoother_test SOURCES smoother_test.cc LIBS splam::solvers)
+splam_add_test(real_data_test SOURCES real_data_test.cc LIBS splam::solvers splam::datasets)

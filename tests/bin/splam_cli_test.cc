@@ -1,0 +1,161 @@
+// End-to-end tests of the `splam` binary: flags, outputs, errors, exit codes.
+#include <gtest/gtest.h>
+
+#include <array>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+#include <string>
+#include <sys/wait.h>
+
+#include "datasets/g2o_reader.h"
+
+namespace splam {
+namespace {
+
+struct Result {
+  int exit_code = -1;
+  std::string output;  // stdout and stderr together
+};
+
+Result RunSplam(const std::string& args) {
+  const std::string command = std::string(SPLAM_CLI) + " " + args + " 2>&1";
+  Result r;
+  FILE* pipe = popen(command.c_str(), "r");
+  if (pipe == nullptr) return r;
+  std::array<char, 4096> buffer;
+  size_t n;
+  while ((n = fread(buffer.data(), 1, buffer.size(), pipe)) > 0) {
+    r.output.append(buffer.data(), n);
+  }
+  const int status = pclose(pipe);
+  r.exit_code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+  return r;
+}
+
+std::string Slurp(const std::filesystem::path& p) {
+  std::ifstream in(p);
+  std::stringstream ss;
+  ss << in.rdbuf();
+  return ss.str();
+}
+
+class SplamCliTest : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    dir_ = std::filesystem::temp_directory_path() /
+           ("splam_cli_test_" + std::to_string(::getpid()) + "_" +
+            ::testing::UnitTest::GetInstance()->current_test_info()->name());
+    std::filesystem::remove_all(dir_);
+    std::filesystem::create_directories(dir_);
+  }
+  void TearDown() override { std::filesystem::remove_all(dir_); }
+
+  std::string Write(const std::string& name, const std::string& text) {
+    const std::filesystem::path p = dir_ / name;
+    std::ofstream(p) << text;
+    return p.string();
+  }
+
+  std::filesystem::path dir_;
+};
+
+// A square driven twice with a loop closure, odometry slightly wrong.
+const char kSquare[] =
+    "EDGE_SE2 0 1 1.02 0 1.5708 100 0 0 100 0 400\n"
+    "EDGE_SE2 1 2 0.98 0.01 1.58 100 0 0 100 0 400\n"
+    "EDGE_SE2 2 3 1.01 0 1.56 100 0 0 100 0 400\n"
+    "EDGE_SE2 3 4 1.0 -0.02 1.575 100 0 0 100 0 400\n"
+    "EDGE_SE2 0 4 0 0 0 100 0 0 100 0 400\n"
+    "EDGE_SE2 4 5 1.0 0 1.5708 100 0 0 100 0 400\n"
+    "EDGE_SE2 1 5 0 0 0 100 0 0 100 0 400\n";
+
+TEST_F(SplamCliTest, HelpExplainsTheCommands) {
+  Result r = RunSplam("--help");
+  EXPECT_EQ(r.exit_code, 0);
+  EXPECT_NE(r.output.find("solve"), std::string::npos) << r.output;
+  r = RunSplam("solve --help");
+  EXPECT_EQ(r.exit_code, 0);
+  EXPECT_NE(r.output.find("--input FILE"), std::string::npos) << r.output;
+  EXPECT_NE(r.output.find("summary.json"), std::string::npos) << r.output;
+  r = RunSplam("frobnicate");
+  EXPECT_EQ(r.exit_code, 2);
+  EXPECT_NE(r.output.find("unknown command"), std::string::npos) << r.output;
+}
+
+TEST_F(SplamCliTest, SolveWritesEstimateTrajectoryPictureAndSummary) {
+  const std::string input = Write("square.g2o", kSquare);
+  for (const std::string mode : {"batch", "incremental"}) {
+    const std::filesystem::path out = dir_ / mode;
+    Result r = RunSplam("solve --input " + input + " --mode " + mode + " --out " +
+                   out.string());
+    ASSERT_EQ(r.exit_code, 0) << r.output;
+    const std::string summary = Slurp(out / "summary.json");
+    for (const char* key : {"\"poses\": 6", "\"landmarks\": 0", "\"factors\": 7",
+                            "\"initial_cost\"", "\"final_cost\"", "\"iterations\"",
+                            "\"seconds\"", "\"max_step_ms\"", "\"converged\": true"}) {
+      EXPECT_NE(summary.find(key), std::string::npos) << key << " in\n" << summary;
+    }
+    // The estimate is a g2o file splam reads back, with the input's edges.
+    Graph g;
+    Status s = ReadG2o((out / "estimate.g2o").string(), &g);
+    ASSERT_TRUE(s.ok()) << s.message();
+    EXPECT_EQ(g.poses.size(), 6u);
+    EXPECT_EQ(g.edges.size(), 7u);
+    EXPECT_TRUE(g.poses[0].has_initial);
+    // TUM: one line per pose, 8 numbers each.
+    std::istringstream tum(Slurp(out / "trajectory.tum"));
+    std::string line;
+    int lines = 0;
+    while (std::getline(tum, line)) {
+      if (line.empty() || line[0] == '#') continue;
+      std::istringstream fields(line);
+      double v;
+      int count = 0;
+      while (fields >> v) ++count;
+      EXPECT_EQ(count, 8) << line;
+      ++lines;
+    }
+    EXPECT_EQ(lines, 6);
+    const std::string svg = Slurp(out / "map.svg");
+    EXPECT_NE(svg.find("<svg"), std::string::npos);
+    EXPECT_NE(svg.find("<polyline"), std::string::npos);
+  }
+}
+
+TEST_F(SplamCliTest, BadInputIsAClearErrorWithFileAndLine) {
+  const std::string input =
+      Write("bad.g2o", std::string(kSquare) + "EDGE_SE2 5 6 1 0 0 nan 0 0 1 0 1\n");
+  Result r = RunSplam("solve --input " + input + " --out " + (dir_ / "o").string());
+  EXPECT_EQ(r.exit_code, 1) << r.output;
+  EXPECT_NE(r.output.find("bad.g2o:8"), std::string::npos) << r.output;
+  EXPECT_FALSE(std::filesystem::exists(dir_ / "o" / "summary.json"));
+
+  r = RunSplam("solve --input " + (dir_ / "missing.g2o").string() + " --out " +
+          (dir_ / "o").string());
+  EXPECT_EQ(r.exit_code, 1) << r.output;
+  EXPECT_NE(r.output.find("missing.g2o"), std::string::npos) << r.output;
+
+  r = RunSplam("solve --out " + (dir_ / "o").string());
+  EXPECT_EQ(r.exit_code, 2);
+  EXPECT_NE(r.output.find("--input is required"), std::string::npos) << r.output;
+  r = RunSplam("solve --input " + input + " --out " + (dir_ / "o").string() +
+          " --mode sideways");
+  EXPECT_EQ(r.exit_code, 2);
+  r = RunSplam("solve --input " + input + " --out " + (dir_ / "o").string() +
+          " --window 0");
+  EXPECT_EQ(r.exit_code, 2);
+  EXPECT_NE(r.output.find("window_poses"), std::string::npos) << r.output;
+}
+
+TEST_F(SplamCliTest, IncrementalShowsProgressOnStderr) {
+  const std::string input = Write("square.g2o", kSquare);
+  Result r = RunSplam("solve --input " + input + " --out " + (dir_ / "o").string());
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  EXPECT_NE(r.output.find("100%"), std::string::npos) << r.output;
+  EXPECT_NE(r.output.find("pose 6/6"), std::string::npos) << r.output;
+}
+
+}  // namespace
+}  // namespace splam
