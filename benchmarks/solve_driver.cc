@@ -48,8 +48,8 @@ int main(int argc, char** argv) {
   }
   std::printf(
       "| dataset | mode | poses | factors | final cost | optimum | rel. gap | "
-      "total s | max step ms | p99 step ms | full solves |\n"
-      "|---|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|\n");
+      "total s | max step ms | p99 step ms | full solves | cost before final solve |\n"
+      "|---|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|\n");
   for (const Dataset& d : kDatasets) {
     std::string path = dir + "/" + d.relative_path;
     if (!std::filesystem::exists(path)) {
@@ -90,13 +90,14 @@ int main(int argc, char** argv) {
                      r + 1, run.seconds, run.final_cost);
       }
       const bool inc = std::strcmp(mode, "incremental") == 0;
-      std::printf("| %s | %s | %d | %d | %.4f | %.4f | %.2e | %.3f | %s | %s | %s |\n",
+      std::printf("| %s | %s | %d | %d | %.4f | %.4f | %.2e | %.3f | %s | %s | %s | %s |\n",
                   d.name, mode, last.poses, last.factors, last.final_cost,
                   d.optimum, (last.final_cost - d.optimum) / d.optimum,
                   Median(seconds),
                   inc ? std::to_string(Median(max_ms)).substr(0, 6).c_str() : "-",
                   inc ? std::to_string(Median(p99_ms)).substr(0, 6).c_str() : "-",
-                  inc ? std::to_string(last.full_steps).c_str() : "-");
+                  inc ? std::to_string(last.full_steps).c_str() : "-",
+                  inc ? std::to_string(last.cost_before_final_solve).c_str() : "-");
       std::fflush(stdout);
     }
   }

@@ -9,6 +9,8 @@
 #                                              format end_to_end (default all)
 #   SPLAM_FUZZ_SECONDS=600 scripts/fuzz.sh     same as the first argument
 #   SPLAM_FUZZ_CXX=clang++-14                  compiler (default clang++)
+#   SPLAM_BUILD_LOCK=/tmp/splam-build.lock     serialise the build step with
+#                                              flock (shared machines)
 #
 # The grown corpus stays in build-fuzz/corpus/<harness> (not committed) and is
 # reused by the next run; the committed seeds are tests/fuzz/corpus/<harness>.
@@ -25,10 +27,12 @@ fi
 
 targets=()
 for h in "${harnesses[@]}"; do targets+=("${h}_fuzzer"); done
-cmake -S . -B build-fuzz -DCMAKE_CXX_COMPILER="${SPLAM_FUZZ_CXX:-clang++}" \
+lock=()
+[ -n "${SPLAM_BUILD_LOCK:-}" ] && lock=(flock "$SPLAM_BUILD_LOCK")
+"${lock[@]}" cmake -S . -B build-fuzz -DCMAKE_CXX_COMPILER="${SPLAM_FUZZ_CXX:-clang++}" \
   -DSPLAM_FUZZ=ON -DSPLAM_SANITIZE=ON -DCMAKE_BUILD_TYPE=RelWithDebInfo \
   -DBUILD_TESTING=OFF -DBUILD_BENCHMARKS=OFF >/dev/null
-cmake --build build-fuzz -j"$(nproc)" --target "${targets[@]}"
+"${lock[@]}" cmake --build build-fuzz -j"$(nproc)" --target "${targets[@]}"
 
 export ASAN_OPTIONS="detect_leaks=1:abort_on_error=1"
 export UBSAN_OPTIONS="print_stacktrace=1:halt_on_error=1"

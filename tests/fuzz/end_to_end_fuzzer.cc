@@ -11,14 +11,13 @@
 
 extern "C" int LLVMFuzzerInitialize(int* /*argc*/, char*** /*argv*/) {
   splam::fuzz::QuietLogging();
+  splam::fuzz::SetKnownIssueChecksFromEnvironment();
   return 0;
 }
 
 extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   const std::string_view input(reinterpret_cast<const char*>(data), size);
-  static const splam::fuzz::EndToEndChecks checks =
-      splam::fuzz::EndToEndChecks::FromEnvironment();
-  const std::string failure = splam::fuzz::CheckEndToEnd(input, checks);
+  const std::string failure = splam::fuzz::CheckEndToEnd(input);
   if (!failure.empty()) {
     std::fprintf(stderr, "splam fuzz invariant violated: %s\n", failure.c_str());
     std::abort();

@@ -11,6 +11,7 @@
 
 extern "C" int LLVMFuzzerInitialize(int* /*argc*/, char*** /*argv*/) {
   splam::fuzz::QuietLogging();
+  splam::fuzz::SetKnownIssueChecksFromEnvironment();
   return 0;
 }
 

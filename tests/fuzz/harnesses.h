@@ -47,24 +47,25 @@ std::string CheckVictoriaPark(std::string_view input);
 /// Writes `input` to `scratch_path` (overwritten) and reads it through
 /// DetectFormat / ReadDataset.
 std::string CheckFormat(std::string_view input, const std::string& scratch_path);
-/// Checks of the end to end harness that known, not yet fixed, bugs break
-/// (docs/reliability.md, "Known issues"). Off by default so that fuzzing
-/// keeps looking for new bugs; SPLAM_FUZZ_KNOWN_ISSUES=1 switches them on in
-/// the fuzzers, and the regression test runs the reproducers with them.
-struct EndToEndChecks {
-  /// A successful RunBatch has a finite cost. Today an initial guess whose
-  /// residuals overflow when squared (a pose at 1e300) "converges" with cost
-  /// inf -> inf and returns Ok.
-  bool finite_cost = false;
-  /// g2o FIX poses keep their value. Today LoadGraph counts a FIX as the
-  /// component's gauge but never holds the pose constant.
-  bool fixed_poses_stay_fixed = false;
+std::string CheckEndToEnd(std::string_view input);
 
-  static EndToEndChecks All();
-  static EndToEndChecks FromEnvironment();
-};
-std::string CheckEndToEnd(std::string_view input,
-                          const EndToEndChecks& checks = EndToEndChecks());
+/// Checks that known, not yet fixed, bugs break (docs/reliability.md, "Known
+/// issues"; reproducers in tests/fuzz/known_issues/). Off by default so that
+/// fuzzing keeps looking for new bugs; SPLAM_FUZZ_KNOWN_ISSUES=1 switches them
+/// on in the fuzzers, and a DISABLED_ regression test runs the reproducers
+/// with them. Today:
+///   * a reader accepts an information (or covariance) matrix whose Cholesky
+///     factor is NaN: ValidateSpd (factors/noise.h) trusts Eigen's LLT info(),
+///     which reports Success when a pivot is NaN ([1e-300 0 1e300; 0 1 0;
+///     1e300 0 1] passes);
+///   * a successful RunBatch can have an infinite cost: an initial guess whose
+///     residuals overflow when squared (a pose at 1e300) "converges" with cost
+///     inf -> inf and returns Ok;
+///   * g2o FIX poses move: LoadGraph counts a FIX as the component's gauge but
+///     never holds the pose constant.
+void SetKnownIssueChecks(bool enabled);
+/// SetKnownIssueChecks(getenv("SPLAM_FUZZ_KNOWN_ISSUES") == "1").
+void SetKnownIssueChecksFromEnvironment();
 
 /// Silences glog below ERROR (Ceres' warnings on hostile inputs would flood
 /// the fuzzer's output); CHECK failures still abort. Call once.

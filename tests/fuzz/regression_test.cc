@@ -124,18 +124,24 @@ TEST(FuzzRegressionTest, NamedSeedsAreReadOrRejectedAsNamed) {
   EXPECT_GT(named, 20);
 }
 
-// Inputs that break a check of fuzz::EndToEndChecks because of a known bug
-// (docs/reliability.md, "Known issues"). Enable this test with the fix, then
-// move the input to regressions/end_to_end/ and switch the check on by
-// default in harnesses.h.
+// Inputs that break a check because of a known bug (harnesses.h,
+// SetKnownIssueChecks; docs/reliability.md, "Known issues"). Enable this test
+// with the fixes, then move the inputs to regressions/<harness>/ and make the
+// checks unconditional.
 TEST(FuzzRegressionTest, DISABLED_KnownIssuesAreFixed) {
   const std::vector<fs::path> files = InputsUnder(kFuzzDir / "known_issues");
   EXPECT_FALSE(files.empty());
+  fuzz::SetKnownIssueChecks(true);
+  const fuzz::ScratchFile scratch("known-issues");
   for (const fs::path& file : files) {
     SCOPED_TRACE(file.string());
-    EXPECT_EQ(fuzz::CheckEndToEnd(ReadBytes(file), fuzz::EndToEndChecks::All()),
-              "");
+    const std::string input = ReadBytes(file);
+    EXPECT_EQ(fuzz::CheckG2o(input), "") << "g2o harness";
+    EXPECT_EQ(fuzz::CheckVictoriaPark(input), "") << "victoria_park harness";
+    EXPECT_EQ(fuzz::CheckFormat(input, scratch.path()), "") << "format harness";
+    EXPECT_EQ(fuzz::CheckEndToEnd(input), "") << "end_to_end harness";
   }
+  fuzz::SetKnownIssueChecks(false);
 }
 
 }  // namespace
