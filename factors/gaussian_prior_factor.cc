@@ -23,7 +23,8 @@ std::unique_ptr<GaussianPriorFactor> GaussianPriorFactor::Create(
     total += b.size;
   }
   if (blocks.empty() || linearisation_point.size() != total ||
-      sqrt_information.rows() != total || sqrt_information.cols() != total) {
+      sqrt_information.rows() < 1 || sqrt_information.rows() > total ||
+      sqrt_information.cols() != total) {
     std::ostringstream os;
     os << "GaussianPriorFactor: blocks sum to " << total
        << " coordinates but the linearisation point has "
@@ -56,7 +57,7 @@ GaussianPriorFactor::GaussianPriorFactor(std::vector<PriorBlock> blocks,
     mutable_parameter_block_sizes()->push_back(b.size);
     offset += b.size;
   }
-  set_num_residuals(offset);
+  set_num_residuals(static_cast<int>(sqrt_information_.rows()));
 }
 
 bool GaussianPriorFactor::Evaluate(double const* const* parameters,
@@ -74,13 +75,14 @@ bool GaussianPriorFactor::Evaluate(double const* const* parameters,
       a = WrapAngle(a);
     }
   }
-  Eigen::Map<Eigen::VectorXd>(residuals, n) = sqrt_information_ * delta;
+  const int m = static_cast<int>(sqrt_information_.rows());
+  Eigen::Map<Eigen::VectorXd>(residuals, m) = sqrt_information_ * delta;
   if (jacobians != nullptr) {
     for (size_t k = 0; k < blocks_.size(); ++k) {
       if (jacobians[k] == nullptr) continue;
       Eigen::Map<
           Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>>(
-          jacobians[k], n, blocks_[k].size) =
+          jacobians[k], m, blocks_[k].size) =
           sqrt_information_.middleCols(offsets_[k], blocks_[k].size);
     }
   }

@@ -2,6 +2,8 @@
 // prior, thesis Appendix C; ARCHITECTURE rule 4).
 //
 //   r = U * ( x (-) x0 ),   U^T U = Omega (information over the stacked blocks)
+// U is m x n with m <= n: a prior that carries only relative information (its
+// Omega has a gauge null space) keeps just the m informative directions.
 // where (-) is each block's manifold Minus (Euclidean, with that block's angle
 // coordinate wrapped; see factors/manifold.h) and x0 is the fixed
 // linearisation point. Because every Minus Jacobian is the identity in ambient
@@ -25,8 +27,8 @@ struct PriorBlock {
 
 class GaussianPriorFactor final : public ceres::CostFunction {
  public:
-  /// Validates block sizes, that x0 and the square U match them, and that
-  /// both are finite. Returns nullptr and sets `status` on bad input.
+  /// Validates block sizes, that x0 matches them and U has as many columns
+  /// (and at most as many rows), and that both are finite. Returns nullptr and sets `status` on bad input.
   static std::unique_ptr<GaussianPriorFactor> Create(
       std::vector<PriorBlock> blocks, Eigen::VectorXd linearisation_point,
       Eigen::MatrixXd sqrt_information, Status* status);

@@ -1,6 +1,9 @@
 #include "solvers/graph_runner.h"
 
+#include <Eigen/Eigenvalues>
 #include <algorithm>
+#include <cmath>
+#include <cstdlib>
 #include <chrono>
 #include <numeric>
 #include <sstream>
@@ -110,7 +113,98 @@ Status AddLandmarkVertex(const Graph& graph, const LandmarkVertex& l,
                                l.has_initial ? &l.initial : nullptr);
 }
 
+// Applies the marginalisation policy after step k (0-based).
+Status Marginalise(const MarginalizationOptions& m, int k,
+                   const UpdateSummary& u, Smoother* smoother,
+                   RunSummary* summary) {
+  if (m.policy == MarginalizationPolicy::kNone) return Status::Ok();
+  const std::vector<PoseId> active = smoother->ActivePoses();
+  std::vector<PoseId> candidates;  // oldest first, anchor excluded
+  for (PoseId id : active) {
+    if (!smoother->IsConstant(id)) candidates.push_back(id);
+  }
+  int keep = 0;
+  switch (m.policy) {
+    case MarginalizationPolicy::kFixedLag:
+      keep = m.lag;
+      break;
+    case MarginalizationPolicy::kEveryK:
+      if ((k + 1) % m.every != 0) return Status::Ok();
+      keep = 1;
+      break;
+    case MarginalizationPolicy::kOpportunistic: {
+      keep = m.lag;
+      const bool too_many = static_cast<int>(candidates.size()) > 4 * m.lag;
+      bool trigger = too_many || u.escalations > 0;
+      if (!trigger && static_cast<int>(candidates.size()) > m.lag) {
+        Eigen::MatrixXd cov;
+        if (smoother->MarginalCovariance({active.back()}, {}, &cov).ok()) {
+          const double largest = Eigen::SelfAdjointEigenSolver<Eigen::Matrix2d>(
+                                     cov.topLeftCorner<2, 2>())
+                                     .eigenvalues()
+                                     .maxCoeff();
+          trigger = std::sqrt(std::max(0.0, largest)) < m.max_position_sigma_m;
+        }
+      }
+      if (!trigger) return Status::Ok();
+      break;
+    }
+    case MarginalizationPolicy::kNone:
+      return Status::Ok();
+  }
+  if (static_cast<int>(candidates.size()) <= keep) return Status::Ok();
+  candidates.resize(candidates.size() - keep);
+  Status s = smoother->Marginalize(candidates);
+  if (!s.ok()) return s;
+  summary->marginalised_poses += static_cast<int>(candidates.size());
+  ++summary->marginalisations;
+  return Status::Ok();
+}
+
 }  // namespace
+
+bool MarginalizationOptions::IsValid(std::string* error) const {
+  std::ostringstream os;
+  if (lag < 1) os << "lag must be >= 1; ";
+  if (every < 1) os << "every must be >= 1; ";
+  if (!(max_position_sigma_m > 0.0)) os << "max_position_sigma_m must be > 0; ";
+  if (error != nullptr) *error = os.str();
+  return os.str().empty();
+}
+
+Status ParseMarginalizationPolicy(const std::string& spec,
+                                  MarginalizationOptions* options) {
+  MarginalizationOptions out;
+  const size_t colon = spec.find(':');
+  const std::string name = spec.substr(0, colon);
+  const std::string arg = colon == std::string::npos ? "" : spec.substr(colon + 1);
+  char* end = nullptr;
+  const double value = arg.empty() ? 0.0 : std::strtod(arg.c_str(), &end);
+  const bool arg_ok = arg.empty() || (end != nullptr && *end == '\0' && value > 0);
+  const bool integer = value == std::floor(value) && value < 1e9;
+  if (!arg_ok) {
+    return Status::Error("marginalisation policy '" + spec +
+                         "': the value after ':' must be a positive number");
+  }
+  if (name == "full" && arg.empty()) {
+    out.policy = MarginalizationPolicy::kNone;
+  } else if (name == "lag" && !arg.empty() && integer) {
+    out.policy = MarginalizationPolicy::kFixedLag;
+    out.lag = static_cast<int>(value);
+  } else if (name == "every" && !arg.empty() && integer) {
+    out.policy = MarginalizationPolicy::kEveryK;
+    out.every = static_cast<int>(value);
+  } else if (name == "opportunistic") {
+    out.policy = MarginalizationPolicy::kOpportunistic;
+    if (!arg.empty()) out.max_position_sigma_m = value;
+  } else {
+    return Status::Error("unknown marginalisation policy '" + spec +
+                         "' (expected full, lag:K, every:K, opportunistic or "
+                         "opportunistic:SIGMA_M)");
+  }
+  *options = out;
+  return Status::Ok();
+}
 
 Status LoadGraph(const Graph& graph, Smoother* smoother, int* components) {
   std::unordered_map<PoseId, int> index;
@@ -231,11 +325,19 @@ Status RunIncremental(const Graph& graph, const RunOptions& options,
         s = AddLandmarkVertex(graph, l, smoother);
         if (!s.ok()) return Status::Error(EdgeWhere(graph, *e) + ": " + s.message());
       }
+      if (smoother->IsMarginalised(e->pose) ||
+          (e->kind == EdgeKind::kRelativePose && smoother->IsMarginalised(e->other))) {
+        ++summary->dropped_edges;  // reaches a marginalised pose
+        continue;
+      }
       s = smoother->AddEdge(*e);
       if (!s.ok()) return Status::Error(EdgeWhere(graph, *e) + ": " + s.message());
     }
+    const auto step_start = std::chrono::steady_clock::now();
     const UpdateSummary u = smoother->Update();
-    summary->step_ms.push_back(u.milliseconds);
+    s = Marginalise(options.marginalization, k, u, smoother, summary);
+    if (!s.ok()) return Status::Error(graph.source + ": step " + std::to_string(k) + ": " + s.message());
+    summary->step_ms.push_back(1e3 * Seconds(step_start));
     summary->iterations += std::max(0, u.window.iterations) + std::max(0, u.full.iterations);
     switch (u.kind) {
       case UpdateSummary::Kind::kComposed:

@@ -12,8 +12,36 @@
 
 namespace splam {
 
+/// When the incremental runner marginalises old poses (thesis 5.9.1,
+/// Appendix C).
+///   kNone          full smoothing: keep everything. Exact, per-step cost grows.
+///   kFixedLag      keep the newest `lag` poses (plus the gauge anchor).
+///                  Bounded cost; right for long runs without big loops.
+///   kEveryK        every `every` steps marginalise all but the newest pose:
+///                  the thesis' scheme; the most linearisation error.
+///   kOpportunistic marginalise all but the newest `lag` poses only when the
+///                  newest pose is well localised (largest position standard
+///                  deviation below `max_position_sigma_m`) or right after a
+///                  step that closed a loop; the thesis' own suggestion. Also
+///                  caps the active poses at 4 * lag.
+enum class MarginalizationPolicy { kNone, kFixedLag, kEveryK, kOpportunistic };
+
+struct MarginalizationOptions {
+  MarginalizationPolicy policy = MarginalizationPolicy::kNone;
+  int lag = 50;
+  int every = 20;
+  double max_position_sigma_m = 0.1;
+  bool IsValid(std::string* error) const;
+};
+
+/// Parses "full", "lag:K", "every:K", "opportunistic" or
+/// "opportunistic:SIGMA_M".
+Status ParseMarginalizationPolicy(const std::string& spec,
+                                  MarginalizationOptions* options);
+
 struct RunOptions {
   SmootherOptions smoother;
+  MarginalizationOptions marginalization;
   /// Incremental only: solve the whole problem once at the end, from the
   /// incremental estimate (the "final batch polish").
   bool final_full_solve = true;
@@ -37,6 +65,9 @@ struct RunSummary {
   int composed_steps = 0;
   int window_steps = 0;
   int full_steps = 0;
+  int marginalised_poses = 0;
+  int marginalisations = 0;  ///< Marginalize() calls.
+  int dropped_edges = 0;     ///< edges to already-marginalised poses.
   double max_step_ms = 0;
   double p50_step_ms = 0;
   double p99_step_ms = 0;

@@ -28,7 +28,9 @@ struct Smoother::Variable {
   bool constant = false;
   int order = -1;            ///< index in pose_order_ (poses only).
   bool composed = false;     ///< warm-started by composition (poses only).
-  std::vector<int> factors;  ///< indices into factors_.
+  bool marginalised = false; ///< removed; `value` is the estimate at removal.
+  std::vector<int> factors;  ///< indices into factors_ (live factors only).
+  std::vector<LandmarkId> observed;  ///< filled at marginalisation (history).
   int size() const { return type == Type::kPose ? 3 : 2; }
 };
 
@@ -39,6 +41,9 @@ struct Smoother::Factor {
   FactorFamily family = FactorFamily::kOdometry;
   int dim = 0;
   Eigen::Vector3d measurement = Eigen::Vector3d::Zero();  ///< first dim used.
+  ceres::ResidualBlockId block = nullptr;  ///< in problem_.
+  bool removed = false;  ///< marginalised away.
+  bool marginal_prior = false;  ///< a GaussianPriorFactor from Marginalize.
 };
 
 namespace {
@@ -110,6 +115,7 @@ Smoother::Smoother(SmootherOptions options) : options_(std::move(options)) {
   problem_options.cost_function_ownership = ceres::DO_NOT_TAKE_OWNERSHIP;
   problem_options.loss_function_ownership = ceres::DO_NOT_TAKE_OWNERSHIP;
   problem_options.manifold_ownership = ceres::DO_NOT_TAKE_OWNERSHIP;
+  problem_options.enable_fast_removal = true;  // marginalisation removes blocks
   problem_ = std::make_unique<ceres::Problem>(problem_options);
 }
 
@@ -177,6 +183,12 @@ Status Smoother::AddFactor(std::unique_ptr<ceres::CostFunction> cost,
                            std::vector<Variable*> variables, EdgeKind kind,
                            FactorFamily family, int dim,
                            const Eigen::Vector3d& measurement) {
+  for (const Variable* v : variables) {
+    if (v->marginalised) {
+      return Status::Error(IdText("pose", v->id) +
+                           " was marginalised: new factors cannot reach it");
+    }
+  }
   auto f = std::make_unique<Factor>();
   f->measurement = measurement;
   f->cost = std::move(cost);
@@ -186,7 +198,7 @@ Status Smoother::AddFactor(std::unique_ptr<ceres::CostFunction> cost,
   f->dim = dim;
   std::vector<double*> blocks;
   for (Variable* v : f->variables) blocks.push_back(v->value);
-  problem_->AddResidualBlock(f->cost.get(), nullptr, blocks);
+  f->block = problem_->AddResidualBlock(f->cost.get(), nullptr, blocks);
   const int index = static_cast<int>(factors_.size());
   for (Variable* v : f->variables) v->factors.push_back(index);
   factors_.push_back(std::move(f));
@@ -478,16 +490,18 @@ void Smoother::ComposeNewPoses() {
 double Smoother::FactorCost(const Factor& f) const {
   std::vector<const double*> blocks;
   for (const Variable* v : f.variables) blocks.push_back(v->value);
-  double r[3];
-  f.cost->Evaluate(blocks.data(), r, nullptr);
+  std::vector<double> r(f.dim);
+  f.cost->Evaluate(blocks.data(), r.data(), nullptr);
   double sq = 0.0;
-  for (int i = 0; i < f.dim; ++i) sq += r[i] * r[i];
+  for (double v : r) sq += v * v;
   return 0.5 * sq;
 }
 
 double Smoother::Cost() const {
   double cost = 0.0;
-  for (const auto& f : factors_) cost += FactorCost(*f);
+  for (const auto& f : factors_) {
+    if (!f->removed) cost += FactorCost(*f);
+  }
   return cost;
 }
 
@@ -529,7 +543,9 @@ SolveSummary Smoother::SolveWindow(int radius, int max_iterations,
   };
   const int first = std::max(
       0, std::min(n - options_.window_poses, static_cast<int>(first_new_pose_)));
-  for (int i = first; i < n; ++i) seed(pose_order_[i]);
+  for (int i = first; i < n; ++i) {
+    if (!pose_order_[i]->marginalised) seed(pose_order_[i]);
+  }
   for (size_t i = first_new_factor_; i < factors_.size(); ++i) {
     for (Variable* v : factors_[i]->variables) seed(v);
   }
@@ -551,7 +567,7 @@ SolveSummary Smoother::SolveWindow(int radius, int max_iterations,
     active.insert(v);
     active_poses += v->type == Variable::Type::kPose;
   }
-  result->covers_all = active_poses >= n;
+  result->covers_all = active_poses >= num_active_poses();
   if (result->covers_all) return SolveSummary();
   // Landmarks observed from the window's poses move with them.
   std::vector<Variable*> poses_in_window;
@@ -635,6 +651,30 @@ SolveSummary Smoother::SolveWindow(int radius, int max_iterations,
   return ToSummary(summary);
 }
 
+// Residual and Jacobians (dim x variable size, one per variable) of a factor
+// at the current values. Every manifold here has an identity Plus Jacobian, so
+// ambient and tangent Jacobians coincide.
+bool Smoother::Linearise(const Factor& f, Eigen::VectorXd* residual,
+                         std::vector<Eigen::MatrixXd>* jacobians) const {
+  using RowMajor =
+      Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
+  std::vector<const double*> blocks;
+  std::vector<RowMajor> storage;
+  std::vector<double*> pointers;
+  for (const Variable* v : f.variables) {
+    blocks.push_back(v->value);
+    storage.emplace_back(f.dim, v->size());
+  }
+  for (RowMajor& m : storage) pointers.push_back(m.data());
+  residual->resize(f.dim);
+  if (!f.cost->Evaluate(blocks.data(), residual->data(), pointers.data())) {
+    return false;
+  }
+  jacobians->clear();
+  for (const RowMajor& m : storage) jacobians->emplace_back(m);
+  return residual->allFinite();
+}
+
 // The cost decrease that freeing the window's boundary would promise: for each
 // variable held constant next to the window, one Gauss-Newton step on it alone
 // (with every factor it has) predicts 1/2 g^T H^-1 g. A window that absorbed
@@ -655,23 +695,14 @@ double Smoother::BoundaryDecrease(const std::vector<int>& window_factors,
     Eigen::Vector3d g = Eigen::Vector3d::Zero();
     for (int fi : b->factors) {
       const Factor& f = *factors_[fi];
-      std::vector<const double*> blocks;
-      std::vector<double*> jacobians(f.variables.size(), nullptr);
-      Eigen::Matrix<double, 3, 3, Eigen::RowMajor> j_b =
-          Eigen::Matrix<double, 3, 3, Eigen::RowMajor>::Zero();
+      Eigen::VectorXd r;
+      std::vector<Eigen::MatrixXd> jac;
+      if (!Linearise(f, &r, &jac)) continue;
       for (size_t i = 0; i < f.variables.size(); ++i) {
-        blocks.push_back(f.variables[i]->value);
-        if (f.variables[i] == b) jacobians[i] = j_b.data();
+        if (f.variables[i] != b) continue;
+        g.head(k) += jac[i].transpose() * r;
+        h.topLeftCorner(k, k) += jac[i].transpose() * jac[i];
       }
-      double r[3] = {0.0, 0.0, 0.0};
-      if (!f.cost->Evaluate(blocks.data(), r, jacobians.data())) continue;
-      // j_b is stored row-major as dim x k.
-      Eigen::Map<const Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic,
-                                     Eigen::RowMajor>>
-          jac(j_b.data(), f.dim, k);
-      const Eigen::Map<const Eigen::VectorXd> res(r, f.dim);
-      g.head(k) += jac.transpose() * res;
-      h.topLeftCorner(k, k) += jac.transpose() * jac;
     }
     const Eigen::MatrixXd hk =
         h.topLeftCorner(k, k) + 1e-9 * Eigen::MatrixXd::Identity(k, k);
@@ -742,6 +773,10 @@ UpdateSummary Smoother::Update() {
 }
 
 bool Smoother::HasPose(PoseId id) const { return poses_.count(id) != 0; }
+bool Smoother::IsConstant(PoseId id) const {
+  const Variable* v = FindPose(id);
+  return v != nullptr && v->constant;
+}
 bool Smoother::HasLandmark(LandmarkId id) const {
   return landmarks_.count(id) != 0;
 }
@@ -772,6 +807,10 @@ Status Smoother::MarginalCovariance(const std::vector<PoseId>& poses,
   for (PoseId id : poses) {
     const Variable* v = FindPose(id);
     if (v == nullptr) return Status::Error("MarginalCovariance: unknown " + IdText("pose", id));
+    if (v->marginalised) {
+      return Status::Error("MarginalCovariance: " + IdText("pose", id) +
+                           " was marginalised");
+    }
     vars.push_back(v);
   }
   for (LandmarkId id : landmarks) {
@@ -817,6 +856,206 @@ Status Smoother::MarginalCovariance(const std::vector<PoseId>& poses,
     }
   }
   return Status::Ok();
+}
+
+}  // namespace splam
+
+namespace splam {
+
+// Thesis Appendix C, the modern way: linearise every factor touching the
+// poses at the current estimate, take the Schur complement onto their Markov
+// blanket, and keep it as one GaussianPriorFactor with a fixed linearisation
+// point.
+Status Smoother::Marginalize(const std::vector<PoseId>& ids) {
+  if (ids.empty()) return Status::Ok();
+  if (first_new_factor_ != factors_.size() ||
+      first_new_pose_ != pose_order_.size()) {
+    return Status::Error(
+        "Marginalize: factors or poses were added since the last Update() or "
+        "Solve(); solve first so that the linearisation point is an estimate");
+  }
+  FixGaugeIfNeeded();
+  std::vector<Variable*> m_vars;
+  std::unordered_set<Variable*> m_set;
+  for (PoseId id : ids) {
+    Variable* v = FindPose(id);
+    if (v == nullptr) return Status::Error("Marginalize: unknown " + IdText("pose", id));
+    if (v->marginalised) {
+      return Status::Error("Marginalize: " + IdText("pose", id) +
+                           " is already marginalised");
+    }
+    if (v->constant) {
+      return Status::Error("Marginalize: " + IdText("pose", id) +
+                           " is the gauge anchor (held constant); removing it "
+                           "would leave the problem without a gauge");
+    }
+    if (m_set.insert(v).second) m_vars.push_back(v);
+  }
+  if (static_cast<int>(m_vars.size()) >= num_active_poses()) {
+    return Status::Error("Marginalize: cannot marginalise every remaining pose");
+  }
+  // Factors touching M, and the Markov blanket B (free variables only: a
+  // constant neighbour just contributes through its fixed value).
+  std::vector<int> f_m;
+  {
+    std::unordered_set<int> seen;
+    for (Variable* v : m_vars) {
+      for (int fi : v->factors) {
+        if (seen.insert(fi).second) f_m.push_back(fi);
+      }
+    }
+    std::sort(f_m.begin(), f_m.end());
+  }
+  std::vector<Variable*> b_vars;
+  std::unordered_map<Variable*, int> offset;
+  int n_m = 0;
+  for (Variable* v : m_vars) {
+    offset[v] = n_m;
+    n_m += v->size();
+  }
+  int n_b = 0;
+  for (int fi : f_m) {
+    for (Variable* v : factors_[fi]->variables) {
+      if (m_set.count(v) || v->constant || offset.count(v)) continue;
+      offset[v] = n_m + n_b;
+      n_b += v->size();
+      b_vars.push_back(v);
+    }
+  }
+  const int n = n_m + n_b;
+  Eigen::MatrixXd h = Eigen::MatrixXd::Zero(n, n);
+  Eigen::VectorXd g = Eigen::VectorXd::Zero(n);
+  for (int fi : f_m) {
+    const Factor& f = *factors_[fi];
+    Eigen::VectorXd r;
+    std::vector<Eigen::MatrixXd> jac;
+    if (!Linearise(f, &r, &jac)) {
+      return Status::Error("Marginalize: a factor of the poses does not evaluate "
+                           "to a finite residual at the current estimate");
+    }
+    for (size_t i = 0; i < f.variables.size(); ++i) {
+      auto oi = offset.find(f.variables[i]);
+      if (oi == offset.end()) continue;
+      const int si = f.variables[i]->size();
+      g.segment(oi->second, si) += jac[i].transpose() * r;
+      for (size_t j = 0; j < f.variables.size(); ++j) {
+        auto oj = offset.find(f.variables[j]);
+        if (oj == offset.end()) continue;
+        h.block(oi->second, oj->second, si, f.variables[j]->size()) +=
+            jac[i].transpose() * jac[j];
+      }
+    }
+  }
+  const Eigen::MatrixXd h_mm = h.topLeftCorner(n_m, n_m);
+  Eigen::LLT<Eigen::MatrixXd> llt(h_mm);
+  if (llt.info() != Eigen::Success) {
+    return Status::Error(
+        "Marginalize: the poses are not determined by their factors (their "
+        "information block is singular)");
+  }
+  std::vector<PoseHistory> history(m_vars.size());
+  for (size_t i = 0; i < m_vars.size(); ++i) {
+    Variable* v = m_vars[i];
+    for (int fi : v->factors) {
+      const Factor& f = *factors_[fi];
+      if (IsLandmarkEdge(f.kind) && !f.marginal_prior) {
+        history[i].observed_landmarks.push_back(f.variables[1]->id);
+      }
+    }
+  }
+  std::unique_ptr<GaussianPriorFactor> prior;
+  if (n_b > 0) {
+    const Eigen::MatrixXd h_bm = h.bottomLeftCorner(n_b, n_m);
+    const Eigen::MatrixXd h_bb = h.bottomRightCorner(n_b, n_b);
+    Eigen::MatrixXd h_schur = h_bb - h_bm * llt.solve(h_bm.transpose());
+    h_schur = 0.5 * (h_schur + h_schur.transpose()).eval();
+    const Eigen::VectorXd g_schur =
+        g.tail(n_b) - h_bm * llt.solve(g.head(n_m));
+    // Keep the informative directions only (a blanket without the anchor
+    // carries relative information: a gauge null space).
+    Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> eig(h_schur);
+    const Eigen::VectorXd& lambda = eig.eigenvalues();
+    const double lambda_max = lambda.maxCoeff();
+    std::vector<int> keep;
+    for (int i = 0; i < n_b; ++i) {
+      if (lambda(i) > 1e-10 * std::max(lambda_max, 1e-300)) keep.push_back(i);
+    }
+    if (!keep.empty()) {
+      Eigen::MatrixXd u(keep.size(), n_b);
+      Eigen::VectorXd delta = Eigen::VectorXd::Zero(n_b);
+      for (size_t k = 0; k < keep.size(); ++k) {
+        const Eigen::VectorXd vk = eig.eigenvectors().col(keep[k]);
+        u.row(k) = std::sqrt(lambda(keep[k])) * vk.transpose();
+        // Gauss-Newton minimiser of the linearised cost: the prior's mean.
+        delta -= vk * (vk.dot(g_schur) / lambda(keep[k]));
+      }
+      std::vector<PriorBlock> blocks;
+      Eigen::VectorXd x0(n_b);
+      int o = 0;
+      for (Variable* v : b_vars) {
+        PriorBlock pb;
+        pb.size = v->size();
+        pb.angle_index = v->type == Variable::Type::kPose ? 2
+                         : v->type == Variable::Type::kLine ? 0
+                                                             : -1;
+        blocks.push_back(pb);
+        for (int i = 0; i < v->size(); ++i) x0(o + i) = v->value[i] + delta(o + i);
+        if (pb.angle_index >= 0) x0(o + pb.angle_index) = WrapAngle(x0(o + pb.angle_index));
+        o += v->size();
+      }
+      Status st;
+      prior = GaussianPriorFactor::Create(blocks, x0, u, &st);
+      if (!st.ok()) return Status::Error("Marginalize: " + st.message());
+    }
+  }
+  // Commit: remove M's factors and parameter blocks, add the prior.
+  for (int fi : f_m) {
+    Factor& f = *factors_[fi];
+    problem_->RemoveResidualBlock(f.block);
+    f.removed = true;
+    ++num_removed_factors_;
+    for (Variable* v : f.variables) {
+      auto& list = v->factors;
+      list.erase(std::remove(list.begin(), list.end(), fi), list.end());
+    }
+  }
+  for (size_t i = 0; i < m_vars.size(); ++i) {
+    Variable* v = m_vars[i];
+    problem_->RemoveParameterBlock(v->value);
+    v->marginalised = true;
+    v->observed = std::move(history[i].observed_landmarks);
+    ++num_marginalised_;
+  }
+  if (prior != nullptr) {
+    const int dim = prior->num_residuals();
+    AddFactor(std::move(prior), b_vars, EdgeKind::kPosePrior,
+              FactorFamily::kPrior, dim, Eigen::Vector3d::Zero());
+    factors_.back()->marginal_prior = true;
+  }
+  // The prior carries no new information: nothing for the next Update().
+  first_new_factor_ = factors_.size();
+  return Status::Ok();
+}
+
+bool Smoother::IsMarginalised(PoseId id) const {
+  const Variable* v = FindPose(id);
+  return v != nullptr && v->marginalised;
+}
+
+bool Smoother::History(PoseId id, PoseHistory* history) const {
+  const Variable* v = FindPose(id);
+  if (v == nullptr || !v->marginalised) return false;
+  history->T_w_at_removal = Eigen::Vector3d(v->value[0], v->value[1], v->value[2]);
+  history->observed_landmarks = v->observed;
+  return true;
+}
+
+std::vector<PoseId> Smoother::ActivePoses() const {
+  std::vector<PoseId> out;
+  for (const Variable* v : pose_order_) {
+    if (!v->marginalised) out.push_back(v->id);
+  }
+  return out;
 }
 
 }  // namespace splam

@@ -46,6 +46,7 @@
 #include <unordered_set>
 #include <vector>
 
+#include "factors/gaussian_prior_factor.h"
 #include "factors/graph.h"
 #include "factors/manifold.h"
 #include "factors/status.h"
@@ -117,6 +118,12 @@ struct UpdateSummary {
 
 const char* UpdateKindName(UpdateSummary::Kind kind);
 
+/// What stays readable of a marginalised pose.
+struct PoseHistory {
+  Eigen::Vector3d T_w_at_removal = Eigen::Vector3d::Zero();
+  std::vector<LandmarkId> observed_landmarks;
+};
+
 class Smoother {
  public:
   explicit Smoother(SmootherOptions options = SmootherOptions());
@@ -152,6 +159,20 @@ class Smoother {
   /// Adds any Graph edge (dispatches on edge.kind).
   Status AddEdge(const Edge& edge);
 
+  /// Removes poses (thesis Appendix C): every factor touching them is
+  /// linearised at the current estimate, the Schur complement onto their
+  /// Markov blanket becomes one dense GaussianPriorFactor (square-root
+  /// information, linearisation point fixed). Call after Update()/Solve().
+  /// Errors: unknown or already marginalised ids, the gauge anchor, every
+  /// remaining pose, poses their factors do not determine. On error nothing
+  /// changes. Removed poses stay readable: Pose(id) is the estimate at
+  /// removal, History(id) also lists the landmarks they observed.
+  Status Marginalize(const std::vector<PoseId>& poses);
+  bool IsMarginalised(PoseId id) const;
+  bool History(PoseId id, PoseHistory* history) const;
+  /// Poses still in the problem, oldest first.
+  std::vector<PoseId> ActivePoses() const;
+
   /// Holds a pose constant (gauge of an extra connected component).
   Status SetPoseConstant(PoseId id);
 
@@ -162,6 +183,8 @@ class Smoother {
 
   bool HasPose(PoseId id) const;
   bool HasLandmark(LandmarkId id) const;
+  /// True for a pose held constant (the gauge anchor).
+  bool IsConstant(PoseId id) const;
   /// Estimate of a pose / landmark. CHECK-fails on an unknown id (use
   /// HasPose / HasLandmark first): an unknown id here is a programming error.
   Eigen::Vector3d Pose(PoseId id) const;
@@ -179,8 +202,12 @@ class Smoother {
                             Eigen::MatrixXd* covariance);
 
   int num_poses() const { return static_cast<int>(pose_order_.size()); }
+  int num_active_poses() const { return num_poses() - num_marginalised_; }
   int num_landmarks() const { return static_cast<int>(landmarks_.size()); }
-  int num_factors() const { return static_cast<int>(factors_.size()); }
+  /// Live factors (marginalised ones are gone, their priors count).
+  int num_factors() const {
+    return static_cast<int>(factors_.size()) - num_removed_factors_;
+  }
   int num_full_solves() const { return num_full_solves_; }
   const SmootherOptions& options() const { return options_; }
 
@@ -211,6 +238,8 @@ class Smoother {
     std::vector<Saved> saved;  ///< values before the solve, for roll-back.
   };
   SolveSummary SolveWindow(int radius, int max_iterations, WindowResult* result);
+  bool Linearise(const Factor& f, Eigen::VectorXd* residual,
+                 std::vector<Eigen::MatrixXd>* jacobians) const;
   double BoundaryDecrease(const std::vector<int>& window_factors,
                           const std::unordered_set<Variable*>& active) const;
   double FactorCost(const Factor& factor) const;
@@ -228,6 +257,8 @@ class Smoother {
   bool has_prior_ = false;
   bool gauge_fixed_ = false;
   int num_full_solves_ = 0;
+  int num_marginalised_ = 0;
+  int num_removed_factors_ = 0;
 };
 
 }  // namespace splam

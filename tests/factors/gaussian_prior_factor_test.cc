@@ -179,6 +179,8 @@ TEST(GaussianPriorFactor, CreateRejectsBadInput) {
        Eigen::MatrixXd::Identity(7, 7)},
       {"U not square", PosePointPoseBlocks(), x0,
        Eigen::MatrixXd::Identity(kSize, 7)},
+      {"U with more rows than coordinates", PosePointPoseBlocks(), x0,
+       Eigen::MatrixXd::Identity(kSize + 1, kSize)},
       {"block of size 0",
        {PriorBlock{3, 2}, PriorBlock{0, -1}, {5, -1}},
        x0,
@@ -217,6 +219,12 @@ TEST(GaussianPriorFactor, CreateRejectsBadInput) {
   EXPECT_NE(GaussianPriorFactor::Create(PosePointPoseBlocks(), x0, u, &status),
             nullptr);
   EXPECT_TRUE(status.ok()) << status.message();
+  // A prior with relative information only keeps fewer rows than coordinates.
+  const Eigen::MatrixXd wide = u.topRows(kSize - 3);
+  const auto relative =
+      GaussianPriorFactor::Create(PosePointPoseBlocks(), x0, wide, &status);
+  ASSERT_NE(relative, nullptr) << status.message();
+  EXPECT_EQ(relative->num_residuals(), kSize - 3);
 }
 
 }  // namespace

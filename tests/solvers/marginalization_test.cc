@@ -1,0 +1,177 @@
+#include <gtest/gtest.h>
+
+#include <cmath>
+
+#include "solvers/graph_runner.h"
+#include "solvers/smoother.h"
+#include "tests/solvers/simulated_graph.h"
+
+namespace splam {
+namespace {
+
+using testing_sim::Simulate;
+using testing_sim::Simulated;
+
+Eigen::MatrixXd Covariance(Smoother* s, const std::vector<PoseId>& poses,
+                           const std::vector<LandmarkId>& landmarks) {
+  Eigen::MatrixXd cov;
+  Status st = s->MarginalCovariance(poses, landmarks, &cov);
+  EXPECT_TRUE(st.ok()) << st.message();
+  return cov;
+}
+
+// At the linearisation point the Schur complement is exact: marginalising
+// poses of a solved problem and re-solving leaves the estimate and the
+// marginal covariance of every kept variable unchanged (to solver precision).
+TEST(MarginalizationTest, ExactAtTheLinearisationPoint) {
+  Simulated sim = Simulate(120, 2, 10, 21);
+  Smoother s;
+  RunSummary run;
+  ASSERT_TRUE(RunBatch(sim.graph, RunOptions(), &s, &run).ok());
+  const std::vector<PoseId> kept_poses = {60, 90, 119};
+  std::vector<LandmarkId> kept_landmarks;
+  for (const LandmarkVertex& l : sim.graph.landmarks) {
+    if (s.HasLandmark(l.id)) kept_landmarks.push_back(l.id);
+  }
+  ASSERT_GE(kept_landmarks.size(), 5u);
+  const Estimate before = s.GetEstimate();
+  const Eigen::MatrixXd cov_before = Covariance(&s, kept_poses, kept_landmarks);
+  const double cost_before = s.Cost();
+
+  std::vector<PoseId> remove;
+  for (PoseId id = 1; id < 50; ++id) remove.push_back(id);
+  ASSERT_TRUE(s.Marginalize(remove).ok());
+  EXPECT_EQ(s.num_active_poses(), 120 - 49);
+  const SolveSummary again = s.Solve();
+  EXPECT_TRUE(again.usable);
+  for (PoseId id = 50; id < 120; ++id) {
+    EXPECT_LT((s.Pose(id) - before.poses.at(id)).norm(), 1e-6) << id;
+  }
+  for (LandmarkId id : kept_landmarks) {
+    EXPECT_LT((s.Landmark(id) - before.landmarks.at(id)).norm(), 1e-6) << id;
+  }
+  const Eigen::MatrixXd cov_after = Covariance(&s, kept_poses, kept_landmarks);
+  EXPECT_LT((cov_after - cov_before).norm(), 1e-6 * cov_before.norm())
+      << "before\n" << cov_before.topLeftCorner(3, 3) << "\nafter\n"
+      << cov_after.topLeftCorner(3, 3);
+  // The prior keeps the marginalised part's cost structure: the minimum of
+  // the reduced problem differs from the full one only by the constant
+  // (already-achieved) cost of the removed factors, so it can only be lower.
+  EXPECT_LE(s.Cost(), cost_before + 1e-6);
+}
+
+// Nonlinear case: marginalise old poses while data keeps arriving, then
+// compare with full smoothing of everything. The linearisation points are
+// then fixed before the end, so agreement is within a fraction of sigma,
+// not exact.
+// Landmark SLAM without pose-to-pose loop closures: every measurement reaches
+// a landmark or a recent pose, so a fixed lag loses no information, only
+// linearisation accuracy.
+TEST(MarginalizationTest, FixedLagStaysCloseToFullSmoothing) {
+  Simulated sim = Simulate(200, 0, 15, 5);
+  Smoother full;
+  RunSummary run;
+  ASSERT_TRUE(RunIncremental(sim.graph, RunOptions(), &full, &run).ok());
+  const Eigen::MatrixXd cov_full = Covariance(&full, {199}, {});
+
+  RunOptions lag;
+  lag.marginalization.policy = MarginalizationPolicy::kFixedLag;
+  lag.marginalization.lag = 40;
+  Smoother marg;
+  RunSummary r2;
+  ASSERT_TRUE(RunIncremental(sim.graph, lag, &marg, &r2).ok());
+  EXPECT_LE(marg.num_active_poses(), 41 + 1);  // lag + the gauge anchor
+  EXPECT_GT(r2.marginalised_poses, 100);
+  EXPECT_EQ(r2.dropped_edges, 0);
+  Eigen::Vector3d d = marg.Pose(199) - full.Pose(199);
+  d(2) = WrapAngle(d(2));
+  const double mahalanobis = std::sqrt(d.dot(cov_full.inverse() * d));
+  EXPECT_LT(mahalanobis, 0.5) << d.transpose();
+  const Eigen::MatrixXd cov_marg = Covariance(&marg, {199}, {});
+  // Same uncertainty to within 20 % in every direction.
+  const Eigen::Matrix3d ratio = cov_full.inverse() * cov_marg;
+  Eigen::Vector3cd eig = ratio.eigenvalues();
+  for (int i = 0; i < 3; ++i) {
+    EXPECT_NEAR(eig(i).real(), 1.0, 0.2) << eig.transpose();
+  }
+}
+
+// A loop closure to a pose that was already marginalised cannot be used: the
+// runner drops it and counts it; the smoother refuses it with an error.
+TEST(MarginalizationTest, EdgesToMarginalisedPosesAreDroppedAndCounted) {
+  Simulated sim = Simulate(200, 2, 0, 5);
+  RunOptions lag;
+  lag.marginalization.policy = MarginalizationPolicy::kFixedLag;
+  lag.marginalization.lag = 20;
+  Smoother marg;
+  RunSummary r;
+  ASSERT_TRUE(RunIncremental(sim.graph, lag, &marg, &r).ok());
+  EXPECT_GT(r.dropped_edges, 0);
+  Status st = marg.AddRelativePose(3, 199, Eigen::Vector3d(1, 0, 0),
+                                   Eigen::Matrix3d::Identity());
+  EXPECT_FALSE(st.ok());
+  EXPECT_NE(st.message().find("marginalised"), std::string::npos) << st.message();
+}
+
+TEST(MarginalizationTest, BadRequestsAreClearErrorsAndChangeNothing) {
+  Simulated sim = Simulate(30, 1, 3, 9);
+  Smoother s;
+  RunSummary run;
+  ASSERT_TRUE(RunBatch(sim.graph, RunOptions(), &s, &run).ok());
+  const double cost = s.Cost();
+  const int factors = s.num_factors();
+  Status st = s.Marginalize({1, 2, 777});
+  EXPECT_FALSE(st.ok());
+  EXPECT_NE(st.message().find("unknown pose 777"), std::string::npos) << st.message();
+  st = s.Marginalize({0});
+  EXPECT_FALSE(st.ok());
+  EXPECT_NE(st.message().find("gauge anchor"), std::string::npos) << st.message();
+  std::vector<PoseId> all;
+  for (PoseId id = 1; id < 30; ++id) all.push_back(id);
+  all.push_back(0);
+  st = s.Marginalize(all);
+  EXPECT_FALSE(st.ok());
+  EXPECT_EQ(s.num_factors(), factors);
+  EXPECT_DOUBLE_EQ(s.Cost(), cost);
+  // Pending measurements: solve first.
+  ASSERT_TRUE(s.AddRelativePose(3, 20, Eigen::Vector3d(1, 0, 0),
+                                Eigen::Matrix3d::Identity())
+                  .ok());
+  st = s.Marginalize({1});
+  EXPECT_FALSE(st.ok());
+  EXPECT_NE(st.message().find("Update()"), std::string::npos) << st.message();
+  s.Update();
+  ASSERT_TRUE(s.Marginalize({1, 2}).ok());
+  st = s.Marginalize({2});
+  EXPECT_FALSE(st.ok());
+  EXPECT_NE(st.message().find("already marginalised"), std::string::npos);
+  Eigen::MatrixXd cov;
+  EXPECT_FALSE(s.MarginalCovariance({1}, {}, &cov).ok());
+}
+
+TEST(MarginalizationTest, RemovedPosesStayReadableAsHistory) {
+  Simulated sim = Simulate(40, 0, 6, 13);
+  Smoother s;
+  RunSummary run;
+  ASSERT_TRUE(RunBatch(sim.graph, RunOptions(), &s, &run).ok());
+  const Eigen::Vector3d at_removal = s.Pose(5);
+  int observations_of_5 = 0;
+  for (const Edge& e : sim.graph.edges) {
+    observations_of_5 += e.kind == EdgeKind::kPoint && e.pose == 5;
+  }
+  ASSERT_TRUE(s.Marginalize({3, 4, 5}).ok());
+  s.Solve();
+  EXPECT_TRUE(s.IsMarginalised(5));
+  EXPECT_TRUE(s.Pose(5).isApprox(at_removal));
+  PoseHistory h;
+  ASSERT_TRUE(s.History(5, &h));
+  EXPECT_TRUE(h.T_w_at_removal.isApprox(at_removal));
+  EXPECT_EQ(static_cast<int>(h.observed_landmarks.size()), observations_of_5);
+  EXPECT_FALSE(s.History(6, &h));
+  const std::vector<PoseId> active = s.ActivePoses();
+  EXPECT_EQ(active.size(), 37u);
+  EXPECT_EQ(std::count(active.begin(), active.end(), 5), 0);
+}
+
+}  // namespace
+}  // namespace splam
