@@ -16,6 +16,7 @@
 #include "factors/pose_prior_factor.h"
 #include "factors/range_bearing_factor.h"
 #include "factors/relative_pose_factor.h"
+#include "solvers/cholmod_covariance.h"
 
 namespace splam {
 
@@ -802,10 +803,11 @@ Estimate Smoother::GetEstimate() const {
 
 Status Smoother::MarginalCovariance(const std::vector<PoseId>& poses,
                                     const std::vector<LandmarkId>& landmarks,
-                                    Eigen::MatrixXd* covariance) {
-  std::vector<const Variable*> vars;
+                                    Eigen::MatrixXd* covariance,
+                                    CovarianceBackend backend) {
+  std::vector<Variable*> vars;
   for (PoseId id : poses) {
-    const Variable* v = FindPose(id);
+    Variable* v = FindPose(id);
     if (v == nullptr) return Status::Error("MarginalCovariance: unknown " + IdText("pose", id));
     if (v->marginalised) {
       return Status::Error("MarginalCovariance: " + IdText("pose", id) +
@@ -814,15 +816,100 @@ Status Smoother::MarginalCovariance(const std::vector<PoseId>& poses,
     vars.push_back(v);
   }
   for (LandmarkId id : landmarks) {
-    const Variable* v = FindLandmark(id);
+    Variable* v = FindLandmark(id);
     if (v == nullptr) {
       return Status::Error("MarginalCovariance: unknown " + IdText("landmark", id));
     }
     vars.push_back(v);
   }
   FixGaugeIfNeeded();
+  if (backend == CovarianceBackend::kCholmodColumns) {
+    // Free blocks in a fixed order; the requested ones map to columns.
+    std::vector<double*> free_blocks;
+    std::unordered_map<const double*, int> column_of;
+    int columns = 0;
+    auto add = [&](Variable* v) {
+      // Unobserved variables have no column in J (and no information).
+      if (v->constant || v->marginalised || v->factors.empty()) return;
+      column_of[v->value] = columns;
+      columns += v->size();
+      free_blocks.push_back(v->value);
+    };
+    for (Variable* v : pose_order_) add(v);
+    for (auto& [id, v] : landmarks_) add(v.get());
+    std::vector<int> wanted;
+    std::vector<int> wanted_rows;  // row in the output, -1 = constant
+    int total = 0;
+    for (const Variable* v : vars) {
+      if (!v->constant && v->factors.empty()) {
+        return Status::Error("MarginalCovariance: " +
+                             IdText(v->type == Variable::Type::kPose ? "pose" : "landmark", v->id) +
+                             " has no factors: its covariance is unbounded");
+      }
+      auto it = column_of.find(v->value);
+      for (int i = 0; i < v->size(); ++i) {
+        if (it != column_of.end()) wanted.push_back(it->second + i);
+        wanted_rows.push_back(it != column_of.end() ? total + i : -1);
+      }
+      total += v->size();
+    }
+    ceres::Problem::EvaluateOptions eo;
+    eo.parameter_blocks = free_blocks;
+    eo.apply_loss_function = true;
+    ceres::CRSMatrix jacobian;
+    if (!problem_->Evaluate(eo, nullptr, nullptr, nullptr, &jacobian)) {
+      return Status::Error("MarginalCovariance: the problem does not evaluate");
+    }
+    Eigen::MatrixXd reduced;
+    Status st = CholmodCovariance(jacobian, wanted, &reduced);
+    if (!st.ok()) return Status::Error("MarginalCovariance: " + st.message());
+    covariance->setZero(total, total);
+    std::vector<int> rows;
+    for (int r : wanted_rows) {
+      if (r >= 0) rows.push_back(r);
+    }
+    for (size_t a = 0; a < rows.size(); ++a) {
+      for (size_t b = 0; b < rows.size(); ++b) {
+        (*covariance)(rows[a], rows[b]) = reduced(a, b);
+      }
+    }
+    return Status::Ok();
+  }
+  if (backend == CovarianceBackend::kCeresDenseSvd) {
+    // DENSE_SVD silently pseudo-inverts exact null spaces (it ignores zero
+    // eigenvalues); a rank-deficient system must be an error, so check the
+    // spectrum of J^T J here (DENSE_SVD is for small problems anyway).
+    ceres::Problem::EvaluateOptions eo;
+    for (Variable* v : pose_order_) {
+      if (!v->constant && !v->marginalised && !v->factors.empty()) {
+        eo.parameter_blocks.push_back(v->value);
+      }
+    }
+    for (auto& [id, v] : landmarks_) {
+      if (!v->factors.empty()) eo.parameter_blocks.push_back(v->value);
+    }
+    ceres::CRSMatrix j;
+    if (!problem_->Evaluate(eo, nullptr, nullptr, nullptr, &j)) {
+      return Status::Error("MarginalCovariance: the problem does not evaluate");
+    }
+    Eigen::MatrixXd dense = Eigen::MatrixXd::Zero(j.num_rows, j.num_cols);
+    for (int r = 0; r < j.num_rows; ++r) {
+      for (int k = j.rows[r]; k < j.rows[r + 1]; ++k) dense(r, j.cols[k]) = j.values[k];
+    }
+    const Eigen::VectorXd lambda =
+        Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd>(dense.transpose() * dense)
+            .eigenvalues();
+    if (lambda.size() > 0 && !(lambda.minCoeff() > 1e-12 * lambda.maxCoeff())) {
+      return Status::Error(
+          "MarginalCovariance: the information matrix is rank deficient or "
+          "ill-conditioned (smallest/largest eigenvalue " +
+          std::to_string(lambda.minCoeff() / lambda.maxCoeff()) + ")");
+    }
+  }
   ceres::Covariance::Options co;
-  co.algorithm_type = ceres::SPARSE_QR;
+  co.algorithm_type = backend == CovarianceBackend::kCeresDenseSvd
+                          ? ceres::DENSE_SVD
+                          : ceres::SPARSE_QR;
   co.null_space_rank = 0;
   ceres::Covariance cov(co);
   std::vector<std::pair<const double*, const double*>> pairs;

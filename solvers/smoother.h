@@ -53,6 +53,14 @@
 
 namespace splam {
 
+/// Marginal covariance back-ends.
+///   kCholmodColumns  one CHOLMOD factorisation of J^T J, column solves for
+///                    the requested blocks only (default; fastest).
+///   kCeresSparseQr   ceres::Covariance with SPARSE_QR.
+///   kCeresDenseSvd   ceres::Covariance with DENSE_SVD (small problems only;
+///                    reports rank deficiency most reliably).
+enum class CovarianceBackend { kCholmodColumns, kCeresSparseQr, kCeresDenseSvd };
+
 /// Factor families, for per-family robust losses and reporting.
 enum class FactorFamily { kOdometry, kLoop, kLandmark, kPrior };
 
@@ -195,11 +203,12 @@ class Smoother {
   double Cost() const;
 
   /// Joint marginal covariance of the given poses and landmarks, in that
-  /// order (3 rows per pose, 2 per landmark), from ceres::Covariance on the
-  /// full problem. Errors: unknown ids, rank deficiency (gauge not fixed).
-  Status MarginalCovariance(const std::vector<PoseId>& poses,
-                            const std::vector<LandmarkId>& landmarks,
-                            Eigen::MatrixXd* covariance);
+  /// order (3 rows per pose, 2 per landmark), over the whole problem
+  /// (marginalisation priors included). Constant poses have zero covariance. Errors: unknown ids, rank deficiency (gauge not fixed).
+  Status MarginalCovariance(
+      const std::vector<PoseId>& poses, const std::vector<LandmarkId>& landmarks,
+      Eigen::MatrixXd* covariance,
+      CovarianceBackend backend = CovarianceBackend::kCholmodColumns);
 
   int num_poses() const { return static_cast<int>(pose_order_.size()); }
   int num_active_poses() const { return num_poses() - num_marginalised_; }

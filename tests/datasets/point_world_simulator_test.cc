@@ -444,6 +444,7 @@ TEST(PointWorldSimulatorTest, BatchSmootherIsConsistent) {
   double mean_last_pose_nees = 0;
   double mean_first_landmark_nees = 0;
   double mean_all_pose_nees = 0;
+  double mean_cost_z = 0;  // (2 cost - dof) / sqrt(2 dof), averaged.
   for (uint32_t seed = 100; seed < 100 + kRuns; ++seed) {
     SCOPED_TRACE("seed " + std::to_string(seed));
     PointWorldRun run = Simulate(options, seed);
@@ -462,6 +463,7 @@ TEST(PointWorldSimulatorTest, BatchSmootherIsConsistent) {
     const int n = 3 * (static_cast<int>(graph.poses.size()) - 1) +
                   2 * static_cast<int>(graph.landmarks.size());
     const double dof = m - n;
+    mean_cost_z += (2.0 * summary.final_cost - dof) / std::sqrt(2.0 * dof);
     EXPECT_NEAR(2.0 * summary.final_cost, dof, kSigmas * std::sqrt(2.0 * dof));
 
     // NEES of the last pose and of the first landmark (one sample of each
@@ -501,12 +503,14 @@ TEST(PointWorldSimulatorTest, BatchSmootherIsConsistent) {
   mean_last_pose_nees /= kRuns;
   mean_first_landmark_nees /= kRuns;
   mean_all_pose_nees /= kRuns;
+  mean_cost_z /= kRuns;
   std::cout << "[ stats    ] batch, " << kRuns
             << " runs of T=500: last-pose NEES " << mean_last_pose_nees
             << " (expect 3 +- " << MeanTolerance(3, kRuns)
             << "), first-landmark NEES " << mean_first_landmark_nees
             << " (expect 2 +- " << MeanTolerance(2, kRuns)
-            << "), all-pose NEES " << mean_all_pose_nees << "\n";
+            << "), all-pose NEES " << mean_all_pose_nees
+            << ", mean (2 cost - dof) / sqrt(2 dof) " << mean_cost_z << "\n";
   EXPECT_NEAR(mean_last_pose_nees, 3.0, MeanTolerance(3, kRuns));
   EXPECT_NEAR(mean_first_landmark_nees, 2.0, MeanTolerance(2, kRuns));
 }

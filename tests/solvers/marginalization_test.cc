@@ -1,5 +1,6 @@
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 
 #include "solvers/graph_runner.h"
@@ -31,11 +32,15 @@ TEST(MarginalizationTest, ExactAtTheLinearisationPoint) {
   const std::vector<PoseId> kept_poses = {60, 90, 119};
   std::vector<LandmarkId> kept_landmarks;
   for (const LandmarkVertex& l : sim.graph.landmarks) {
-    if (s.HasLandmark(l.id)) kept_landmarks.push_back(l.id);
+    const bool observed = std::any_of(
+        sim.graph.edges.begin(), sim.graph.edges.end(),
+        [&](const Edge& e) { return IsLandmarkEdge(e.kind) && e.other == l.id; });
+    if (observed) kept_landmarks.push_back(l.id);
   }
   ASSERT_GE(kept_landmarks.size(), 5u);
   const Estimate before = s.GetEstimate();
   const Eigen::MatrixXd cov_before = Covariance(&s, kept_poses, kept_landmarks);
+  ASSERT_EQ(cov_before.rows(), 9 + 2 * static_cast<int>(kept_landmarks.size()));
   const double cost_before = s.Cost();
 
   std::vector<PoseId> remove;
@@ -51,6 +56,7 @@ TEST(MarginalizationTest, ExactAtTheLinearisationPoint) {
     EXPECT_LT((s.Landmark(id) - before.landmarks.at(id)).norm(), 1e-6) << id;
   }
   const Eigen::MatrixXd cov_after = Covariance(&s, kept_poses, kept_landmarks);
+  ASSERT_EQ(cov_after.rows(), cov_before.rows());
   EXPECT_LT((cov_after - cov_before).norm(), 1e-6 * cov_before.norm())
       << "before\n" << cov_before.topLeftCorner(3, 3) << "\nafter\n"
       << cov_after.topLeftCorner(3, 3);
@@ -171,6 +177,60 @@ TEST(MarginalizationTest, RemovedPosesStayReadableAsHistory) {
   const std::vector<PoseId> active = s.ActivePoses();
   EXPECT_EQ(active.size(), 37u);
   EXPECT_EQ(std::count(active.begin(), active.end(), 5), 0);
+}
+
+}  // namespace
+}  // namespace splam
+
+namespace splam {
+namespace {
+
+// The three covariance back-ends (different algorithms: CHOLMOD column
+// solves, sparse QR, dense SVD) agree on a small problem with landmarks and
+// a marginalisation prior. (SmootherTest.MarginalCovarianceOfOneEdge checks
+// the default back-end against a closed form.)
+TEST(CovarianceBackendTest, BackendsAgree) {
+  testing_sim::Simulated sim = testing_sim::Simulate(40, 1, 4, 17);
+  Smoother s;
+  RunSummary run;
+  ASSERT_TRUE(RunBatch(sim.graph, RunOptions(), &s, &run).ok());
+  ASSERT_TRUE(s.Marginalize({1, 2, 3}).ok());
+  s.Solve();
+  std::vector<LandmarkId> observed;
+  for (const Edge& e : sim.graph.edges) {
+    if (IsLandmarkEdge(e.kind) &&
+        std::find(observed.begin(), observed.end(), e.other) == observed.end()) {
+      observed.push_back(e.other);
+    }
+  }
+  ASSERT_FALSE(observed.empty());
+  const std::vector<PoseId> poses = {10, 39};
+  Eigen::MatrixXd cholmod, qr, svd;
+  ASSERT_TRUE(s.MarginalCovariance(poses, observed, &cholmod,
+                                   CovarianceBackend::kCholmodColumns).ok());
+  ASSERT_TRUE(s.MarginalCovariance(poses, observed, &qr,
+                                   CovarianceBackend::kCeresSparseQr).ok());
+  ASSERT_TRUE(s.MarginalCovariance(poses, observed, &svd,
+                                   CovarianceBackend::kCeresDenseSvd).ok());
+  EXPECT_LT((cholmod - qr).norm(), 1e-8 * qr.norm());
+  EXPECT_LT((cholmod - svd).norm(), 1e-8 * svd.norm());
+  Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> eig(cholmod);
+  EXPECT_GT(eig.eigenvalues().minCoeff(), 0.0);
+}
+
+TEST(CovarianceBackendTest, RankDeficiencyIsAnErrorInEveryBackend) {
+  for (CovarianceBackend b :
+       {CovarianceBackend::kCholmodColumns, CovarianceBackend::kCeresSparseQr,
+        CovarianceBackend::kCeresDenseSvd}) {
+    Smoother s;
+    ASSERT_TRUE(s.AddPose(0, Eigen::Vector3d::Zero()).ok());
+    ASSERT_TRUE(s.AddLandmark(5, LandmarkKind::kPoint).ok());
+    ASSERT_TRUE(s.AddBearing(0, 5, 0.3, 100.0).ok());  // depth unobservable
+    s.Solve();
+    Eigen::MatrixXd cov;
+    Status st = s.MarginalCovariance({}, {5}, &cov, b);
+    EXPECT_FALSE(st.ok()) << static_cast<int>(b);
+  }
 }
 
 }  // namespace
