@@ -1,3 +1,7 @@
 add_executable(solve_driver solve_driver.cc)
 target_link_libraries(solve_driver PRIVATE splam::solvers splam::datasets splam_warnings)
 target_compile_definitions(solve_driver PRIVATE SPLAM_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+
+add_executable(covariance_driver covariance_driver.cc)
+target_link_libraries(covariance_driver PRIVATE splam::solvers splam::datasets splam_warnings)
+target_compile_definitions(covariance_driver PRIVATE SPLAM_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
