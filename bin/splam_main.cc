@@ -16,6 +16,8 @@ struct Command {
 constexpr Command kCommands[] = {
     {"solve", splam::SolveCommand,
      "estimate a trajectory and map from a g2o / TORO / Victoria Park file"},
+    {"consistency", splam::ConsistencyCommand,
+     "Monte Carlo NEES of smoothing with each marginalisation policy"},
 };
 
 void PrintUsage(std::ostream& os) {
@@ -23,7 +25,7 @@ void PrintUsage(std::ostream& os) {
         "usage: splam <command> [flags]     (splam <command> --help for its "
         "flags)\n\ncommands:\n";
   for (const Command& c : kCommands) {
-    os << "  " << c.name << std::string(10 - std::strlen(c.name), ' ')
+    os << "  " << c.name << std::string(13 - std::strlen(c.name), ' ')
        << c.summary << "\n";
   }
   os << "\nexample:\n  splam solve --input datasets/victoria_park/"

@@ -6,7 +6,8 @@
 # it to tests/fuzz/regressions/<harness>/ once the bug is fixed).
 #
 #   scripts/fuzz.sh [seconds] [harness...]     harnesses: g2o victoria_park
-#                                              format end_to_end (default all)
+#                                              format end_to_end incremental
+#                                              (default all)
 #   SPLAM_FUZZ_SECONDS=600 scripts/fuzz.sh     same as the first argument
 #   SPLAM_FUZZ_CXX=clang++-14                  compiler (default clang++)
 #   SPLAM_BUILD_LOCK=/tmp/splam-build.lock     serialise the build step with
@@ -19,7 +20,7 @@ cd "$(dirname "$0")/.."
 seconds="${1:-${SPLAM_FUZZ_SECONDS:-60}}"
 [ $# -gt 0 ] && shift
 harnesses=("$@")
-[ ${#harnesses[@]} -gt 0 ] || harnesses=(g2o victoria_park format end_to_end)
+[ ${#harnesses[@]} -gt 0 ] || harnesses=(g2o victoria_park format end_to_end incremental)
 if ! [[ "$seconds" =~ ^[0-9]+$ ]] || [ "$seconds" -lt 1 ]; then
   echo "fuzz: seconds must be a positive integer, got '$seconds'" >&2
   exit 2
@@ -45,8 +46,10 @@ for h in "${harnesses[@]}"; do
   mkdir -p "$corpus" "$artifacts"
   seeds=(tests/fuzz/corpus/"$h")
   [ -d tests/fuzz/regressions/"$h" ] && seeds+=(tests/fuzz/regressions/"$h")
-  max_len=8192
-  [ "$h" = end_to_end ] && max_len=4096  # the harness skips longer inputs
+  case "$h" in
+    end_to_end|incremental) max_len=4096 ;;  # they skip longer inputs
+    *) max_len=8192 ;;
+  esac
   before=$(find "$artifacts" -type f | wc -l)
   echo "fuzz: $h for $seconds s (log: $log)" >&2
   rc=0

@@ -58,10 +58,23 @@ Status CholmodCovariance(const ceres::CRSMatrix& jacobian,
   // (L22 L22^T)^-1 where L22 is L's trailing k x k block, so no solve
   // touches the rest of L.
   const int k = static_cast<int>(columns.size());
+  // H = A A^T formed explicitly and stored as its upper triangle: ordering
+  // and factoring the symmetric H avoids cholmod_camd's A*A' path (which
+  // wrote into freed workspace under valgrind for wide A).
+  cholmod_sparse* aat = cholmod_aat(&a, nullptr, 0, /*mode=*/1, &cm.common);
+  if (aat == nullptr) return Status::Error("CholmodCovariance: cholmod_aat failed");
+  cholmod_sparse* h = cholmod_copy(aat, /*stype=*/1, /*mode=*/1, &cm.common);
+  cholmod_free_sparse(&aat, &cm.common);
+  if (h == nullptr) return Status::Error("CholmodCovariance: cholmod_copy failed");
+  struct FreeH {
+    cholmod_sparse** h;
+    cholmod_common* c;
+    ~FreeH() { cholmod_free_sparse(h, c); }
+  } free_h{&h, &cm.common};
   std::vector<int> constraint(n, 0);
   for (int c : columns) constraint[c] = 1;
   std::vector<int> perm(n);
-  if (!cholmod_camd(&a, nullptr, 0, constraint.data(), perm.data(), &cm.common)) {
+  if (!cholmod_camd(h, nullptr, 0, constraint.data(), perm.data(), &cm.common)) {
     return Status::Error("CholmodCovariance: cholmod_camd failed");
   }
   cm.common.nmethods = 1;
@@ -72,9 +85,9 @@ Status CholmodCovariance(const ceres::CRSMatrix& jacobian,
   // trailing block is dense, the rest very sparse), and L is read directly.
   cm.common.supernodal = CHOLMOD_SIMPLICIAL;
   cm.common.final_ll = 1;
-  cholmod_factor* l = cholmod_analyze_p(&a, perm.data(), nullptr, 0, &cm.common);
+  cholmod_factor* l = cholmod_analyze_p(h, perm.data(), nullptr, 0, &cm.common);
   if (l == nullptr) return Status::Error("CholmodCovariance: cholmod_analyze failed");
-  const int ok = cholmod_factorize(&a, l, &cm.common);
+  const int ok = cholmod_factorize(h, l, &cm.common);
   if (!ok || cm.common.status == CHOLMOD_NOT_POSDEF || l->minor < l->n) {
     std::ostringstream os;
     os << "CholmodCovariance: the information matrix is rank deficient or "

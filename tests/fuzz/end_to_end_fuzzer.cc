@@ -1,4 +1,5 @@
-// libFuzzer harness: ParseG2o (or ParseVictoriaPark), CompleteInitialGuess, RunBatch (<= 4 KB inputs, 5 iterations).
+// libFuzzer harness: ParseG2o (or ParseVictoriaPark), CompleteInitialGuess,
+// RunBatch (<= 4 KB inputs, 5 iterations).
 // Invariants: tests/fuzz/harnesses.h. Run: scripts/fuzz.sh (docs/reliability.md).
 #include <cstddef>
 #include <cstdint>

@@ -1,4 +1,5 @@
-// libFuzzer harness: a file through DetectFormat and ReadDataset, compared with the stream parsers.
+// libFuzzer harness: a file through DetectFormat and ReadDataset, compared
+// with the stream parsers.
 // Invariants: tests/fuzz/harnesses.h. Run: scripts/fuzz.sh (docs/reliability.md).
 #include <cstddef>
 #include <cstdint>

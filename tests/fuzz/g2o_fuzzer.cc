@@ -1,4 +1,5 @@
-// libFuzzer harness: g2o/TORO text through ParseG2o (and a WriteG2o round trip).
+// libFuzzer harness: g2o/TORO text through ParseG2o (and a WriteG2o round
+// trip).
 // Invariants: tests/fuzz/harnesses.h. Run: scripts/fuzz.sh (docs/reliability.md).
 #include <cstddef>
 #include <cstdint>

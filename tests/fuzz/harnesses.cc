@@ -344,6 +344,40 @@ std::string CheckFormat(std::string_view input, const std::string& scratch_path)
   return "";
 }
 
+std::string CheckIncremental(std::string_view input) {
+  if (input.size() > kEndToEndMaxBytes) return "";
+  Graph graph;
+  std::string failure;
+  if (!ParseAndGuess(input, &graph, &failure)) return failure;
+  const bool finite = InitialGuessIsFinite(graph);
+
+  RunOptions options;
+  options.smoother.max_iterations = kEndToEndMaxIterations;
+  options.smoother.window_max_iterations = 3;
+  options.smoother.window_poses = 2 + static_cast<int>(input.size() % 5);
+  const MarginalizationPolicy policies[] = {
+      MarginalizationPolicy::kNone, MarginalizationPolicy::kFixedLag,
+      MarginalizationPolicy::kEveryK, MarginalizationPolicy::kOpportunistic};
+  options.marginalization.policy = policies[(input.size() / 5) % 4];
+  options.marginalization.lag = 1 + static_cast<int>((input.size() / 20) % 4);
+  options.marginalization.every = 1 + static_cast<int>((input.size() / 80) % 4);
+  options.final_full_solve = (input.size() / 320) % 2 == 0;
+  Smoother smoother(options.smoother);
+  RunSummary summary;
+  const Status s = RunIncremental(graph, options, &smoother, &summary);
+  if (!s.ok()) {
+    if (s.message().empty()) return "RunIncremental failed with an empty message";
+    return "";
+  }
+  if (!finite) return "RunIncremental accepted a non-finite initial guess";
+  failure = CheckEstimate(graph, smoother, "RunIncremental");
+  if (!failure.empty()) return failure;
+  if (std::isnan(summary.final_cost) || summary.final_cost < 0.0) {
+    return "RunIncremental succeeded with a NaN or negative cost";
+  }
+  return "";
+}
+
 void SetKnownIssueChecks(bool enabled) { known_issue_checks = enabled; }
 
 void SetKnownIssueChecksFromEnvironment() {
@@ -351,8 +385,13 @@ void SetKnownIssueChecksFromEnvironment() {
   SetKnownIssueChecks(value != nullptr && std::string(value) == "1");
 }
 
-std::string CheckEndToEnd(std::string_view input) {
-  if (input.size() > kEndToEndMaxBytes) return "";
+namespace {
+
+// Parses `input` as g2o, else as Victoria Park, and completes the initial
+// guess. Returns false with `failure` set to "" (input rejected as it should
+// be) or to a broken invariant.
+bool ParseAndGuess(std::string_view input, Graph* out, std::string* failure) {
+  *failure = "";
   const int lines = CountLines(input);
   Graph graph;
   Status s = Parse(Reader::kG2o, input, kSourceName, &graph);
@@ -360,7 +399,10 @@ std::string CheckEndToEnd(std::string_view input) {
     // Victoria Park inputs reach the solver too (point landmarks).
     Graph vp;
     const Status v = Parse(Reader::kVictoriaPark, input, kSourceName, &vp);
-    if (!v.ok()) return CheckErrorMessage(s, kSourceName, lines);
+    if (!v.ok()) {
+      *failure = CheckErrorMessage(s, kSourceName, lines);
+      return false;
+    }
     graph = std::move(vp);
   }
   const Graph parsed = graph;
@@ -368,28 +410,75 @@ std::string CheckEndToEnd(std::string_view input) {
   s = CompleteInitialGuess(&graph, &report);
   if (!s.ok()) {
     if (s.message().compare(0, std::string(kSourceName).size(), kSourceName) != 0) {
-      return "CompleteInitialGuess error does not name the source: " + s.message();
+      *failure = "CompleteInitialGuess error does not name the source: " + s.message();
+    } else if (!DiffGraphs(graph, parsed, true, true).empty()) {
+      *failure = "CompleteInitialGuess failed but changed the graph: " +
+                 DiffGraphs(graph, parsed, true, true);
     }
-    const std::string diff = DiffGraphs(graph, parsed, true, true);
-    if (!diff.empty()) return "CompleteInitialGuess failed but changed the graph: " + diff;
-    return "";
+    return false;
   }
-  bool finite = true;
   for (size_t i = 0; i < graph.poses.size(); ++i) {
     const PoseVertex& p = graph.poses[i];
-    if (!p.has_initial) return "CompleteInitialGuess left a pose without value";
-    if (parsed.poses[i].has_initial && !SameMatrix(p.initial, parsed.poses[i].initial)) {
-      return "CompleteInitialGuess changed a given initial value";
+    if (!p.has_initial) {
+      *failure = "CompleteInitialGuess left a pose without value";
+    } else if (parsed.poses[i].has_initial &&
+               !SameMatrix(p.initial, parsed.poses[i].initial)) {
+      *failure = "CompleteInitialGuess changed a given initial value";
     }
-    finite = finite && p.initial.allFinite();
   }
   for (const LandmarkVertex& l : graph.landmarks) {
-    if (!l.has_initial) return "CompleteInitialGuess left a landmark without value";
-    finite = finite && l.initial.allFinite();
+    if (!l.has_initial) *failure = "CompleteInitialGuess left a landmark without value";
   }
   if (!graph.poses.empty() && report.components < 1) {
-    return "CompleteInitialGuess reports no component";
+    *failure = "CompleteInitialGuess reports no component";
   }
+  if (!failure->empty()) return false;
+  *out = std::move(graph);
+  return true;
+}
+
+bool InitialGuessIsFinite(const Graph& graph) {
+  for (const PoseVertex& p : graph.poses) {
+    if (!p.initial.allFinite()) return false;
+  }
+  for (const LandmarkVertex& l : graph.landmarks) {
+    if (!l.initial.allFinite()) return false;
+  }
+  return true;
+}
+
+// Every vertex of `graph` has a finite estimate in `smoother`.
+std::string CheckEstimate(const Graph& graph, const Smoother& smoother,
+                          const char* solver) {
+  for (const PoseVertex& p : graph.poses) {
+    if (!smoother.HasPose(p.id)) {
+      return std::string(solver) + " lost pose " + std::to_string(p.id);
+    }
+    if (!smoother.Pose(p.id).allFinite()) {
+      return std::string(solver) + " succeeded with a non-finite pose " +
+             std::to_string(p.id);
+    }
+  }
+  for (const LandmarkVertex& l : graph.landmarks) {
+    if (!smoother.HasLandmark(l.id)) {
+      return std::string(solver) + " lost landmark " + std::to_string(l.id);
+    }
+    if (!smoother.Landmark(l.id).allFinite()) {
+      return std::string(solver) + " succeeded with a non-finite landmark " +
+             std::to_string(l.id);
+    }
+  }
+  return "";
+}
+
+}  // namespace
+
+std::string CheckEndToEnd(std::string_view input) {
+  if (input.size() > kEndToEndMaxBytes) return "";
+  Graph graph;
+  std::string failure;
+  if (!ParseAndGuess(input, &graph, &failure)) return failure;
+  const bool finite = InitialGuessIsFinite(graph);
 
   RunOptions options;
   options.smoother.max_iterations = kEndToEndMaxIterations;
@@ -401,23 +490,9 @@ std::string CheckEndToEnd(std::string_view input) {
     return "";
   }
   if (!finite) return "RunBatch accepted a non-finite initial guess";
+  failure = CheckEstimate(graph, smoother, "RunBatch");
+  if (!failure.empty()) return failure;
   const Estimate estimate = smoother.GetEstimate();
-  for (const PoseVertex& p : graph.poses) {
-    const auto it = estimate.poses.find(p.id);
-    if (it == estimate.poses.end()) return "no estimate of pose " + std::to_string(p.id);
-    if (!it->second.allFinite()) {
-      return "RunBatch succeeded with a non-finite pose " + std::to_string(p.id);
-    }
-  }
-  for (const LandmarkVertex& l : graph.landmarks) {
-    const auto it = estimate.landmarks.find(l.id);
-    if (it == estimate.landmarks.end()) {
-      return "no estimate of landmark " + std::to_string(l.id);
-    }
-    if (!it->second.allFinite()) {
-      return "RunBatch succeeded with a non-finite landmark " + std::to_string(l.id);
-    }
-  }
   std::ostringstream costs;
   costs.precision(17);
   costs << " (cost " << summary.initial_cost << " -> " << summary.final_cost

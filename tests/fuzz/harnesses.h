@@ -23,7 +23,9 @@
 //   * end to end: after CompleteInitialGuess every vertex has a finite value or
 //     the solver rejects it with a Status; a successful RunBatch returns a
 //     finite estimate of every vertex, a finite cost no higher than the
-//     initial one, and leaves FIX poses where they were.
+//     initial one, and leaves FIX poses where they were; a successful
+//     RunIncremental returns a finite estimate of every vertex and a cost
+//     that is not NaN.
 #pragma once
 
 #include <cstddef>
@@ -48,6 +50,11 @@ std::string CheckVictoriaPark(std::string_view input);
 /// DetectFormat / ReadDataset.
 std::string CheckFormat(std::string_view input, const std::string& scratch_path);
 std::string CheckEndToEnd(std::string_view input);
+/// As CheckEndToEnd, but RunIncremental (window solves, rollback and
+/// escalation, marginalisation) instead of RunBatch. The marginalisation
+/// policy, lag and window come from the input's size, so that mutations
+/// visit all of them.
+std::string CheckIncremental(std::string_view input);
 
 /// Checks that known, not yet fixed, bugs break (docs/reliability.md, "Known
 /// issues"; reproducers in tests/fuzz/known_issues/). Off by default so that

@@ -66,7 +66,8 @@ bool NamesFileAndLine(const std::string& message, const std::string& path) {
 }
 
 TEST(FuzzRegressionTest, CorpusOfEveryHarnessIsPresent) {
-  for (const char* harness : {"g2o", "victoria_park", "format", "end_to_end"}) {
+  for (const char* harness :
+       {"g2o", "victoria_park", "format", "end_to_end", "incremental"}) {
     EXPECT_GE(InputsUnder(kFuzzDir / "corpus" / harness).size(), 5u)
         << "seed corpus of " << harness << " is missing or tiny";
   }
@@ -88,6 +89,7 @@ TEST(FuzzRegressionTest, EveryInputPassesEveryHarness) {
     EXPECT_EQ(fuzz::CheckVictoriaPark(input), "") << "victoria_park harness";
     EXPECT_EQ(fuzz::CheckFormat(input, scratch.path()), "") << "format harness";
     EXPECT_EQ(fuzz::CheckEndToEnd(input), "") << "end_to_end harness";
+    EXPECT_EQ(fuzz::CheckIncremental(input), "") << "incremental harness";
     ++replayed;
   }
   EXPECT_GT(replayed, 0);
@@ -140,6 +142,7 @@ TEST(FuzzRegressionTest, DISABLED_KnownIssuesAreFixed) {
     EXPECT_EQ(fuzz::CheckVictoriaPark(input), "") << "victoria_park harness";
     EXPECT_EQ(fuzz::CheckFormat(input, scratch.path()), "") << "format harness";
     EXPECT_EQ(fuzz::CheckEndToEnd(input), "") << "end_to_end harness";
+    EXPECT_EQ(fuzz::CheckIncremental(input), "") << "incremental harness";
   }
   fuzz::SetKnownIssueChecks(false);
 }
