@@ -5,3 +5,6 @@ target_compile_definitions(solve_driver PRIVATE SPLAM_SOURCE_DIR="${PROJECT_SOUR
 add_executable(covariance_driver covariance_driver.cc)
 target_link_libraries(covariance_driver PRIVATE splam::solvers splam::datasets splam_warnings)
 target_compile_definitions(covariance_driver PRIVATE SPLAM_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+
+add_executable(latency_driver latency_driver.cc)
+target_link_libraries(latency_driver PRIVATE splam::solvers splam::datasets splam_warnings)

@@ -146,6 +146,7 @@ Status Smoother::AddPose(PoseId id, const Eigen::Vector3d& T_w_initial) {
   v->value[1] = T_w_initial(1);
   v->value[2] = WrapAngle(T_w_initial(2));
   v->order = static_cast<int>(pose_order_.size());
+  active_orders_.insert(v->order);
   problem_->AddParameterBlock(v->value, 3, &se2_manifold_);
   pose_order_.push_back(v.get());
   poses_.emplace(id, std::move(v));
@@ -835,7 +836,7 @@ Status Smoother::MarginalCovariance(const std::vector<PoseId>& poses,
       columns += v->size();
       free_blocks.push_back(v->value);
     };
-    for (Variable* v : pose_order_) add(v);
+    for (int o : active_orders_) add(pose_order_[o]);
     for (auto& [id, v] : landmarks_) add(v.get());
     std::vector<int> wanted;
     std::vector<int> wanted_rows;  // row in the output, -1 = constant
@@ -880,8 +881,9 @@ Status Smoother::MarginalCovariance(const std::vector<PoseId>& poses,
     // eigenvalues); a rank-deficient system must be an error, so check the
     // spectrum of J^T J here (DENSE_SVD is for small problems anyway).
     ceres::Problem::EvaluateOptions eo;
-    for (Variable* v : pose_order_) {
-      if (!v->constant && !v->marginalised && !v->factors.empty()) {
+    for (int o : active_orders_) {
+      Variable* v = pose_order_[o];
+      if (!v->constant && !v->factors.empty()) {
         eo.parameter_blocks.push_back(v->value);
       }
     }
@@ -1110,6 +1112,7 @@ Status Smoother::Marginalize(const std::vector<PoseId>& ids) {
     Variable* v = m_vars[i];
     problem_->RemoveParameterBlock(v->value);
     v->marginalised = true;
+    active_orders_.erase(v->order);
     v->observed = std::move(history[i].observed_landmarks);
     ++num_marginalised_;
   }
@@ -1139,9 +1142,7 @@ bool Smoother::History(PoseId id, PoseHistory* history) const {
 
 std::vector<PoseId> Smoother::ActivePoses() const {
   std::vector<PoseId> out;
-  for (const Variable* v : pose_order_) {
-    if (!v->marginalised) out.push_back(v->id);
-  }
+  for (int o : active_orders_) out.push_back(pose_order_[o]->id);
   return out;
 }
 

@@ -41,6 +41,7 @@
 
 #include <Eigen/Core>
 #include <memory>
+#include <set>
 #include <string>
 #include <unordered_map>
 #include <unordered_set>
@@ -259,7 +260,8 @@ class Smoother {
   std::unique_ptr<ceres::Problem> problem_;
   std::unordered_map<PoseId, std::unique_ptr<Variable>> poses_;
   std::unordered_map<LandmarkId, std::unique_ptr<Variable>> landmarks_;
-  std::vector<Variable*> pose_order_;
+  std::vector<Variable*> pose_order_;  ///< every pose ever added, in order.
+  std::set<int> active_orders_;        ///< orders of the poses not marginalised.
   std::vector<std::unique_ptr<Factor>> factors_;
   size_t first_new_factor_ = 0;  ///< factors_[first_new_factor_..] are new.
   size_t first_new_pose_ = 0;    ///< pose_order_[first_new_pose_..] are new.
