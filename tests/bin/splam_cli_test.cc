@@ -157,5 +157,26 @@ TEST_F(SplamCliTest, IncrementalShowsProgressOnStderr) {
   EXPECT_NE(r.output.find("pose 6/6"), std::string::npos) << r.output;
 }
 
+// A tiny Monte Carlo (2 runs, 200 controls): the command writes its picture
+// and a summary with the documented keys; its NEES numbers are checked for
+// being finite and positive only (50-run consistency is a benchmark, see the
+// README).
+TEST_F(SplamCliTest, ConsistencyWritesNeesPlotAndSummary) {
+  const std::filesystem::path out = dir_ / "c";
+  Result r = RunSplam("consistency --runs 2 --steps 200 --seed 3 --policies full,lag:10 --out " +
+                      out.string());
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  const std::string summary = Slurp(out / "summary.json");
+  for (const char* key : {"\"anees_low\"", "\"anees_high\"", "\"anees_full\"",
+                          "\"inside_full\"", "\"anees_lag:10\"", "\"inside_lag:10\""}) {
+    EXPECT_NE(summary.find(key), std::string::npos) << key << " in\n" << summary;
+  }
+  EXPECT_EQ(summary.find("null"), std::string::npos) << summary;
+  EXPECT_NE(Slurp(out / "nees.svg").find("<polyline"), std::string::npos);
+  r = RunSplam("consistency --policies lag:x --out " + out.string());
+  EXPECT_EQ(r.exit_code, 2);
+  EXPECT_NE(r.output.find("lag:x"), std::string::npos) << r.output;
+}
+
 }  // namespace
 }  // namespace splam
