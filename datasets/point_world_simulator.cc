@@ -271,14 +271,7 @@ Status SimulatePointWorld(const PointWorldOptions& options, uint32_t seed,
                            std::to_string(b - 1) + " -> " + std::to_string(b) +
                            ": " + spd.message());
     }
-    // Lambda is the covariance of (true - measured) in pose a's frame; the
-    // factor's error rotates its translation into the measured frame b.
-    Eigen::Matrix3d J = Eigen::Matrix3d::Identity();
-    J.topLeftCorner<2, 2>() = Rotation2(odometry.T_a_b(2)).transpose();
-    const Eigen::Matrix3d lambda_inverse =
-        odometry.covariance.llt().solve(Eigen::Matrix3d::Identity());
-    Eigen::Matrix3d information = J * lambda_inverse * J.transpose();
-    information = 0.5 * (information + information.transpose());
+    const Eigen::Matrix3d information = RelativePoseFactorInformation(odometry);
 
     Edge edge;
     edge.kind = EdgeKind::kRelativePose;

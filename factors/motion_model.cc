@@ -1,5 +1,7 @@
 #include "factors/motion_model.h"
 
+#include <Eigen/Cholesky>
+
 namespace splam {
 
 RelativePoseWithCovariance IntegrateOdometry(
@@ -23,6 +25,16 @@ RelativePoseWithCovariance IntegrateOdometry(
   out.T_a_b = Eigen::Vector3d(x(0), x(1), WrapAngle(x(2)));
   out.covariance = 0.5 * (p + p.transpose());
   return out;
+}
+
+Eigen::Matrix3d RelativePoseFactorInformation(
+    const RelativePoseWithCovariance& odometry) {
+  Eigen::Matrix3d j = Eigen::Matrix3d::Identity();
+  j.topLeftCorner<2, 2>() = Rotation2(odometry.T_a_b(2)).transpose();
+  const Eigen::Matrix3d lambda_inverse =
+      odometry.covariance.llt().solve(Eigen::Matrix3d::Identity());
+  const Eigen::Matrix3d information = j * lambda_inverse * j.transpose();
+  return 0.5 * (information + information.transpose());
 }
 
 }  // namespace splam

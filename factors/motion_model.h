@@ -66,6 +66,15 @@ struct RelativePoseWithCovariance {
   Eigen::Matrix3d covariance = Eigen::Matrix3d::Zero();
 };
 
+/// The information matrix to give a RelativePoseFactor for this odometry.
+/// Lambda is the covariance of (true - measured) T_a_b in pose a's frame,
+/// while the factor's error T_ab_measured^-1 T_a^-1 T_b expresses the
+/// translation in the measured frame b: with J = diag(R(theta_ab)^T, 1),
+/// information = J Lambda^-1 J^T. (Using Lambda^-1 directly gives an odometry
+/// NEES of 4.0 instead of 3 on anisotropic Lambda.) Lambda must be SPD.
+Eigen::Matrix3d RelativePoseFactorInformation(
+    const RelativePoseWithCovariance& odometry);
+
 /// Integrates controls from the identity (eq. 5.40): the relative pose between
 /// two observation steps and its covariance Lambda. The heading of T_a_b is
 /// wrapped to (-pi, pi].

@@ -1,4 +1,5 @@
 #include "viz/json.h"
+#include "viz/text_file.h"
 
 #include <cerrno>
 #include <cmath>
@@ -105,15 +106,7 @@ std::string JsonObject::ToString() const {
 }
 
 Status JsonObject::Write(const std::string& path) const {
-  std::ofstream file(path, std::ios::binary | std::ios::trunc);
-  if (!file) {
-    return Status::Error("cannot open '" + path +
-                         "' for writing: " + std::strerror(errno));
-  }
-  file << ToString();
-  file.close();
-  if (!file) return Status::Error("failed writing JSON to '" + path + "'");
-  return Status::Ok();
+  return WriteTextFile(path, ToString(), "JSON");
 }
 
 }  // namespace splam

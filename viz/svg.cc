@@ -1,4 +1,5 @@
 #include "viz/svg.h"
+#include "viz/text_file.h"
 
 #include <Eigen/Eigenvalues>
 #include <algorithm>
@@ -623,15 +624,7 @@ std::string SvgCanvas::ToString() const {
 }
 
 Status SvgCanvas::Write(const std::string& path) const {
-  std::ofstream file(path, std::ios::binary | std::ios::trunc);
-  if (!file) {
-    return Status::Error("cannot open '" + path +
-                         "' for writing: " + std::strerror(errno));
-  }
-  file << ToString();
-  file.close();
-  if (!file) return Status::Error("failed writing SVG to '" + path + "'");
-  return Status::Ok();
+  return WriteTextFile(path, ToString(), "SVG");
 }
 
 }  // namespace splam

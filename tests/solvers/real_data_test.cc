@@ -33,28 +33,26 @@ bool Load(const std::string& path, Graph* graph) {
 
 // Optima under the g2o error form, cost = 1/2 sum ||whitened r||^2 (GTSAM 4.3
 // and Ceres reach the same values; see the reference table).
-TEST(RealDataTest, ManhattanBatchReachesTheOptimum) {
-  const std::string path = SharedFile("manhattan_g2o/manhattan.g2o");
-  SKIP_IF_ABSENT(path);
+void ExpectBatchReaches(const std::string& relative, double optimum) {
+  const std::string path = SharedFile(relative);
+  if (!std::filesystem::exists(path)) {
+    GTEST_SKIP() << path << " is absent (the shared datasets are not here); skipping";
+  }
   Graph graph;
   ASSERT_TRUE(Load(path, &graph));
   Smoother smoother;
   RunSummary run;
   ASSERT_TRUE(RunBatch(graph, RunOptions(), &smoother, &run).ok());
   EXPECT_TRUE(run.converged) << run.message;
-  EXPECT_NEAR(run.final_cost, 1774.518, 1e-4 * 1774.518);
+  EXPECT_NEAR(run.final_cost, optimum, 1e-4 * optimum);
+}
+
+TEST(RealDataTest, ManhattanBatchReachesTheOptimum) {
+  ExpectBatchReaches("manhattan_g2o/manhattan.g2o", 1774.518);
 }
 
 TEST(RealDataTest, IntelBatchReachesTheOptimum) {
-  const std::string path = SharedFile("intel_g2o/intel.g2o");
-  SKIP_IF_ABSENT(path);
-  Graph graph;
-  ASSERT_TRUE(Load(path, &graph));
-  Smoother smoother;
-  RunSummary run;
-  ASSERT_TRUE(RunBatch(graph, RunOptions(), &smoother, &run).ok());
-  EXPECT_TRUE(run.converged) << run.message;
-  EXPECT_NEAR(run.final_cost, 22.5023, 1e-4 * 22.5023);
+  ExpectBatchReaches("intel_g2o/intel.g2o", 22.5023);
 }
 
 TEST(RealDataTest, IntelIncrementalEndsAtTheOptimum) {
