@@ -25,6 +25,13 @@ target_compile_options(splam_warnings INTERFACE -Wall -Wextra)
 if(SPLAM_SANITIZE)
   target_compile_options(splam_warnings INTERFACE
     -fsanitize=address,undefined -fno-sanitize-recover=all -fno-omit-frame-pointer)
+  # Eigen stops trusting malloc's alignment under ASan (__SANITIZE_ADDRESS__)
+  # and switches to its own aligned allocator, while the system libceres
+  # frees and allocates with plain malloc: matrices crossing the boundary
+  # (GradientChecker's results, ceres::Covariance) were then freed with the
+  # wrong allocator. glibc's and ASan's malloc are 16-byte aligned on x86_64,
+  # which is all Eigen needs without -march flags.
+  target_compile_definitions(splam_warnings INTERFACE EIGEN_MALLOC_ALREADY_ALIGNED=1)
   target_link_options(splam_warnings INTERFACE -fsanitize=address,undefined)
 endif()
 

@@ -3,7 +3,7 @@
 // grows? Prints p50 / p99 / max step times over the whole run and over its
 // last 1000 steps, for 1k, 10k and 100k steps.
 //
-//   build/benchmarks/latency_driver [--policy lag:50] [--max_steps 100000]
+//   build/benchmarks/latency_driver [--policy lag:50] [--window 15] [--max_steps 100000]
 #include <algorithm>
 #include <cstdio>
 #include <cstdlib>
@@ -32,14 +32,17 @@ int main(int argc, char** argv) {
     if (std::strcmp(argv[i], "--max_steps") == 0) max_steps = std::atoi(argv[i + 1]);
   }
   splam::RunOptions options;
+  for (int i = 1; i + 1 < argc; i += 2) {
+    if (std::strcmp(argv[i], "--window") == 0) options.smoother.window_poses = std::atoi(argv[i + 1]);
+  }
   splam::Status s = splam::ParseMarginalizationPolicy(policy, &options.marginalization);
   if (!s.ok()) {
     std::fprintf(stderr, "%s\n", s.message().c_str());
     return 2;
   }
   options.final_full_solve = false;
-  std::printf("policy %s; a step = one graph pose (5 controls, odometry + range-bearing)\n\n",
-              policy.c_str());
+  std::printf("policy %s, window %d; a step = one graph pose (5 controls, odometry + range-bearing)\n\n",
+              policy.c_str(), options.smoother.window_poses);
   std::printf("| steps | p50 ms | p99 ms | max ms | last 1000: p50 | p99 | max | active poses at end | window / full steps | seconds |\n"
               "|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|\n");
   for (int steps = 1000; steps <= max_steps; steps *= 10) {

@@ -49,6 +49,12 @@ struct Smoother::Factor {
 
 namespace {
 
+// Window solves up to this many tangent dimensions use dense normal
+// equations; Ceres stores the window Jacobian densely then, so J^T J costs
+// rows * n^2 and a 200-dimensional window took 39 ms a step (fixed-lag
+// latency benchmark) against ~1 ms with the sparse solver.
+constexpr int kDenseWindowTangent = 48;
+
 double Milliseconds(std::chrono::steady_clock::time_point since) {
   return std::chrono::duration<double, std::milli>(
              std::chrono::steady_clock::now() - since)
@@ -639,7 +645,7 @@ SolveSummary Smoother::SolveWindow(int radius, int max_iterations,
     local.AddResidualBlock(f.cost.get(), nullptr, blocks);
   }
   ceres::Solver::Options o;
-  o.linear_solver_type = tangent <= 300 ? ceres::DENSE_NORMAL_CHOLESKY
+  o.linear_solver_type = tangent <= kDenseWindowTangent ? ceres::DENSE_NORMAL_CHOLESKY
                                         : ceres::SPARSE_NORMAL_CHOLESKY;
   o.max_num_iterations = max_iterations;
   o.initial_trust_region_radius = options_.initial_trust_region_radius;
