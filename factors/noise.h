@@ -32,7 +32,10 @@ Status ValidateSpd(const Eigen::Matrix<double, N, N>& m, const char* what) {
     return Status::Error(std::string(what) + " is not symmetric");
   }
   Eigen::LLT<Eigen::Matrix<double, N, N>> llt(m);
-  if (llt.info() != Eigen::Success || scale <= 0.0) {
+  // Eigen's LLT can report success with NaN/Inf in the factor when entries
+  // span the double range (1e-300 next to 1e300): that is not SPD either.
+  if (llt.info() != Eigen::Success || scale <= 0.0 ||
+      !llt.matrixLLT().allFinite()) {
     std::ostringstream os;
     os << what << " is not positive definite (eigenvalues: "
        << Eigen::SelfAdjointEigenSolver<Eigen::Matrix<double, N, N>>(m)
@@ -52,7 +55,12 @@ Status SqrtInformationFromInformation(
   Status s = ValidateSpd<N>(information, "information");
   if (!s.ok()) return s;
   Eigen::LLT<Eigen::Matrix<double, N, N>> llt(information);
-  *sqrt_information = llt.matrixU();
+  const Eigen::Matrix<double, N, N> u = llt.matrixU();
+  if (!u.allFinite()) {
+    // Entries near the double range overflow inside the factorisation.
+    return Status::Error("information is too large to factor (its square root overflows)");
+  }
+  *sqrt_information = u;
   return Status::Ok();
 }
 

@@ -13,6 +13,7 @@
 set -euo pipefail
 cd "$(dirname "$0")/.."
 jobs="$(nproc)"
+start=$SECONDS
 cmake -S . -B build-asan -DSPLAM_SANITIZE=ON -DCMAKE_BUILD_TYPE=RelWithDebInfo \
   -DBUILD_BENCHMARKS=OFF "$@"
 export ASAN_OPTIONS="detect_leaks=1:abort_on_error=1"
@@ -20,6 +21,7 @@ export UBSAN_OPTIONS="print_stacktrace=1:halt_on_error=1"
 # The build runs the test binaries too (gtest_discover_tests lists them), so
 # the runtime options are set before it.
 cmake --build build-asan -j"$jobs"
+echo "sanitize: build done ($((SECONDS - start)) s)" >&2
 status=0
 ctest --test-dir build-asan --output-on-failure -j"$jobs" \
   -E '^install_consumer_test$' || status=$?
@@ -33,4 +35,4 @@ if [ "$status" -ne 0 ]; then
   echo "sanitize: FAILED" >&2
   exit "$status"
 fi
-echo "sanitize: every test passed under ASan+UBSan+LSan" >&2
+echo "sanitize: every test passed under ASan+UBSan+LSan ($((SECONDS - start)) s)" >&2

@@ -8,6 +8,7 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 start=$SECONDS
 bash scripts/build.sh
+echo "test: Release build done ($((SECONDS - start)) s)" >&2
 ctest --test-dir build --output-on-failure -j"$(nproc)"
 echo "test: Release tests passed ($((SECONDS - start)) s so far)" >&2
 if [ "${SPLAM_SKIP_SANITIZERS:-0}" = "1" ]; then

@@ -230,6 +230,10 @@ Status LoadGraph(const Graph& graph, Smoother* smoother, int* components) {
     Status s = smoother->SetPoseConstant(graph.poses[i].id);
     if (!s.ok()) return s;
   }
+  for (PoseId id : graph.fixed_poses) {  // g2o FIX lines
+    Status s = smoother->SetPoseConstant(id);
+    if (!s.ok()) return Status::Error(graph.source + ": FIX " + s.message());
+  }
   if (components != nullptr) *components = CountComponents(graph, index);
   return Status::Ok();
 }
@@ -253,6 +257,12 @@ Status RunBatch(const Graph& graph, const RunOptions& options,
   (void)options;
   if (!solve.usable) {
     return Status::Error(graph.source + ": solver failed: " + solve.message);
+  }
+  if (!std::isfinite(summary->final_cost)) {
+    summary->converged = false;
+    return Status::Error(graph.source + ": the cost is not finite (" +
+                         std::to_string(summary->final_cost) +
+                         "): the input's values overflow");
   }
   return Status::Ok();
 }
@@ -290,6 +300,10 @@ Status RunIncremental(const Graph& graph, const RunOptions& options,
   const std::vector<int> gauge = GaugePoses(graph, index);
   std::vector<bool> is_gauge(n, false);
   for (int i : gauge) is_gauge[i] = true;
+  for (PoseId id : graph.fixed_poses) {  // g2o FIX lines
+    auto it = index.find(id);
+    if (it != index.end()) is_gauge[it->second] = true;
+  }
   summary->components = CountComponents(graph, index);
 
   // Cost of the graph's own initial guess, for the report (poses without one
@@ -355,6 +369,14 @@ Status RunIncremental(const Graph& graph, const RunOptions& options,
     if (options.progress) options.progress(k, n, u);
   }
   summary->steps = n;
+  // Landmarks that no edge observes still belong to the output (batch loads
+  // them too); they keep their initial value, or are left out if they have none.
+  for (const LandmarkVertex& l : graph.landmarks) {
+    if (!smoother->HasLandmark(l.id) && l.has_initial) {
+      Status s = smoother->AddLandmark(l.id, l.kind, &l.initial);
+      if (!s.ok()) return Status::Error(graph.source + ": " + s.message());
+    }
+  }
   summary->cost_before_final_solve = smoother->Cost();
   SolveSummary final_solve;
   if (options.final_full_solve) {
@@ -378,6 +400,12 @@ Status RunIncremental(const Graph& graph, const RunOptions& options,
   if (options.final_full_solve && !final_solve.usable) {
     return Status::Error(graph.source + ": final solve failed: " +
                          final_solve.message);
+  }
+  if (!std::isfinite(summary->final_cost)) {
+    summary->converged = false;
+    return Status::Error(graph.source + ": the cost is not finite (" +
+                         std::to_string(summary->final_cost) +
+                         "): the input's values overflow");
   }
   return Status::Ok();
 }

@@ -569,6 +569,7 @@ SolveSummary Smoother::SolveWindow(int radius, int max_iterations,
     }
     frontier.swap(next);
   }
+  result->exhausted = frontier.empty();
   std::unordered_set<Variable*> active;
   int active_poses = 0;
   for (const auto& [v, d] : distance) {
@@ -766,6 +767,9 @@ UpdateSummary Smoother::Update() {
         std::copy(sv.value, sv.value + 3, sv.variable->value);
       }
       ++out.escalations;
+      // A window that already holds everything its seeds can reach (another
+      // component is elsewhere) cannot grow: solve the full problem.
+      if (w.exhausted || radius > num_poses()) break;
       radius = radius == 0 ? options_.window_poses : radius * options_.window_growth;
       iterations = options_.max_iterations;
     }

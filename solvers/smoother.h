@@ -242,6 +242,7 @@ class Smoother {
   };
   struct WindowResult {
     bool covers_all = false;  ///< the window would hold every pose: not solved.
+    bool exhausted = false;   ///< the growth reached everything reachable.
     int free_poses = 0;
     double old_cost_before = 0.0;
     double boundary_decrease = 0.0;

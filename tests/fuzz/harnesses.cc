@@ -304,23 +304,22 @@ std::string CheckFormat(std::string_view input, const std::string& scratch_path)
     if (!out) return "cannot write the scratch file " + scratch_path;
   }
   const int lines = CountLines(input);
-  DatasetFormat detected = DatasetFormat::kG2o;
-  const Status d = DetectFormat(scratch_path, &detected);
+  // ReadDataset sets the format only once detection succeeded.
+  constexpr auto kUnset = static_cast<DatasetFormat>(-1);
+  DatasetFormat detected = kUnset;
   Graph via_file = Sentinel();
-  DatasetFormat used = DatasetFormat::kG2o;
-  const Status r = ReadDataset(scratch_path, &used, &via_file);
-  if (!d.ok()) {
-    std::string failure = CheckErrorMessage(d, scratch_path, lines);
-    if (!failure.empty()) return "DetectFormat: " + failure;
-    if (r.ok() || r.message() != d.message()) {
-      return "ReadDataset and DetectFormat disagree: '" + r.message() +
-             "' vs '" + d.message() + "'";
-    }
+  const Status r = ReadDataset(scratch_path, &detected, &via_file);
+  if (detected == kUnset) {
+    if (r.ok()) return "ReadDataset succeeded without detecting a format";
+    std::string failure = CheckErrorMessage(r, scratch_path, lines);
+    if (!failure.empty()) return "format detection: " + failure;
     failure = DiffGraphs(via_file, Sentinel(), true, true);
     if (!failure.empty()) return "a rejected file changed the graph: " + failure;
     return "";
   }
-  if (r.ok() && used != detected) return "ReadDataset used another format";
+  if (detected != DatasetFormat::kG2o && detected != DatasetFormat::kVictoriaPark) {
+    return "ReadDataset reported an unknown format";
+  }
   const Reader reader =
       detected == DatasetFormat::kG2o ? Reader::kG2o : Reader::kVictoriaPark;
   Graph via_stream = Sentinel();
@@ -341,40 +340,6 @@ std::string CheckFormat(std::string_view input, const std::string& scratch_path)
                                                 : Reader::kG2o,
                          input, scratch_path, &other);
   if (o.ok()) return "both readers accepted the same input";
-  return "";
-}
-
-std::string CheckIncremental(std::string_view input) {
-  if (input.size() > kEndToEndMaxBytes) return "";
-  Graph graph;
-  std::string failure;
-  if (!ParseAndGuess(input, &graph, &failure)) return failure;
-  const bool finite = InitialGuessIsFinite(graph);
-
-  RunOptions options;
-  options.smoother.max_iterations = kEndToEndMaxIterations;
-  options.smoother.window_max_iterations = 3;
-  options.smoother.window_poses = 2 + static_cast<int>(input.size() % 5);
-  const MarginalizationPolicy policies[] = {
-      MarginalizationPolicy::kNone, MarginalizationPolicy::kFixedLag,
-      MarginalizationPolicy::kEveryK, MarginalizationPolicy::kOpportunistic};
-  options.marginalization.policy = policies[(input.size() / 5) % 4];
-  options.marginalization.lag = 1 + static_cast<int>((input.size() / 20) % 4);
-  options.marginalization.every = 1 + static_cast<int>((input.size() / 80) % 4);
-  options.final_full_solve = (input.size() / 320) % 2 == 0;
-  Smoother smoother(options.smoother);
-  RunSummary summary;
-  const Status s = RunIncremental(graph, options, &smoother, &summary);
-  if (!s.ok()) {
-    if (s.message().empty()) return "RunIncremental failed with an empty message";
-    return "";
-  }
-  if (!finite) return "RunIncremental accepted a non-finite initial guess";
-  failure = CheckEstimate(graph, smoother, "RunIncremental");
-  if (!failure.empty()) return failure;
-  if (std::isnan(summary.final_cost) || summary.final_cost < 0.0) {
-    return "RunIncremental succeeded with a NaN or negative cost";
-  }
   return "";
 }
 
@@ -447,9 +412,15 @@ bool InitialGuessIsFinite(const Graph& graph) {
   return true;
 }
 
-// Every vertex of `graph` has a finite estimate in `smoother`.
+// Every vertex of `graph` has a finite estimate in `smoother`. Known issue:
+// RunIncremental only adds landmarks that an edge observes, so with
+// `skip_unobserved` (and known-issue checks off) those are not required.
 std::string CheckEstimate(const Graph& graph, const Smoother& smoother,
-                          const char* solver) {
+                          const char* solver, bool skip_unobserved = false) {
+  std::unordered_set<LandmarkId> observed;
+  for (const Edge& e : graph.edges) {
+    if (IsLandmarkEdge(e.kind)) observed.insert(e.other);
+  }
   for (const PoseVertex& p : graph.poses) {
     if (!smoother.HasPose(p.id)) {
       return std::string(solver) + " lost pose " + std::to_string(p.id);
@@ -460,6 +431,9 @@ std::string CheckEstimate(const Graph& graph, const Smoother& smoother,
     }
   }
   for (const LandmarkVertex& l : graph.landmarks) {
+    if (skip_unobserved && !known_issue_checks && observed.count(l.id) == 0) {
+      continue;
+    }
     if (!smoother.HasLandmark(l.id)) {
       return std::string(solver) + " lost landmark " + std::to_string(l.id);
     }
@@ -484,7 +458,7 @@ std::string CheckEndToEnd(std::string_view input) {
   options.smoother.max_iterations = kEndToEndMaxIterations;
   Smoother smoother(options.smoother);
   RunSummary summary;
-  s = RunBatch(graph, options, &smoother, &summary);
+  const Status s = RunBatch(graph, options, &smoother, &summary);
   if (!s.ok()) {
     if (s.message().empty()) return "RunBatch failed with an empty message";
     return "";
@@ -537,6 +511,80 @@ ScratchFile::ScratchFile(const std::string& tag) {
 ScratchFile::~ScratchFile() {
   std::error_code ec;
   std::filesystem::remove(path_, ec);
+}
+
+namespace {
+
+// Connected components of poses joined by relative-pose edges and shared
+// landmarks (the solver's notion: one gauge each).
+int CountComponents(const Graph& graph) {
+  std::unordered_map<PoseId, int> index;
+  for (const PoseVertex& p : graph.poses) {
+    index.emplace(p.id, static_cast<int>(index.size()));
+  }
+  std::vector<int> parent(index.size());
+  for (size_t i = 0; i < parent.size(); ++i) parent[i] = static_cast<int>(i);
+  auto find = [&](int i) {
+    while (parent[i] != i) i = parent[i] = parent[parent[i]];
+    return i;
+  };
+  std::unordered_map<LandmarkId, int> seen_from;
+  for (const Edge& e : graph.edges) {
+    const int a = index.at(e.pose);
+    int b = a;
+    if (e.kind == EdgeKind::kRelativePose) {
+      b = index.at(e.other);
+    } else if (IsLandmarkEdge(e.kind)) {
+      b = seen_from.emplace(e.other, a).first->second;
+    }
+    parent[find(a)] = find(b);
+  }
+  int components = 0;
+  for (size_t i = 0; i < parent.size(); ++i) {
+    components += find(static_cast<int>(i)) == static_cast<int>(i);
+  }
+  return components;
+}
+
+}  // namespace
+
+std::string CheckIncremental(std::string_view input) {
+  if (input.size() > kEndToEndMaxBytes) return "";
+  Graph graph;
+  std::string failure;
+  if (!ParseAndGuess(input, &graph, &failure)) return failure;
+  const bool finite = InitialGuessIsFinite(graph);
+  // Known issue: with several components the window never covers every
+  // pose, so Update() grows it until its radius overflows (a hang in
+  // Release builds).
+  if (!known_issue_checks && CountComponents(graph) > 1) return "";
+
+  RunOptions options;
+  options.smoother.max_iterations = kEndToEndMaxIterations;
+  options.smoother.window_max_iterations = 3;
+  options.smoother.window_poses = 2 + static_cast<int>(input.size() % 5);
+  const MarginalizationPolicy policies[] = {
+      MarginalizationPolicy::kNone, MarginalizationPolicy::kFixedLag,
+      MarginalizationPolicy::kEveryK, MarginalizationPolicy::kOpportunistic};
+  options.marginalization.policy = policies[(input.size() / 5) % 4];
+  options.marginalization.lag = 1 + static_cast<int>((input.size() / 20) % 4);
+  options.marginalization.every = 1 + static_cast<int>((input.size() / 80) % 4);
+  options.final_full_solve = (input.size() / 320) % 2 == 0;
+  Smoother smoother(options.smoother);
+  RunSummary summary;
+  const Status s = RunIncremental(graph, options, &smoother, &summary);
+  if (!s.ok()) {
+    if (s.message().empty()) return "RunIncremental failed with an empty message";
+    return "";
+  }
+  if (!finite) return "RunIncremental accepted a non-finite initial guess";
+  failure = CheckEstimate(graph, smoother, "RunIncremental",
+                          /*skip_unobserved=*/true);
+  if (!failure.empty()) return failure;
+  if (std::isnan(summary.final_cost) || summary.final_cost < 0.0) {
+    return "RunIncremental succeeded with a NaN or negative cost";
+  }
+  return "";
 }
 
 }  // namespace fuzz

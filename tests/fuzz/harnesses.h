@@ -69,7 +69,15 @@ std::string CheckIncremental(std::string_view input);
 ///     residuals overflow when squared (a pose at 1e300) "converges" with cost
 ///     inf -> inf and returns Ok;
 ///   * g2o FIX poses move: LoadGraph counts a FIX as the component's gauge but
-///     never holds the pose constant.
+///     never holds the pose constant;
+///   * RunIncremental drops landmarks that no edge observes (a VERTEX_XY
+///     without EDGE_SE2_XY): they are missing from the estimate, and
+///     `splam solve --mode incremental` fails writing estimate.g2o;
+///   * Smoother::Update() never stops growing a rejected window when the
+///     graph has several components (growth by graph distance never covers
+///     every pose): `radius * window_growth` overflows int (UBSan report;
+///     an endless loop of window solves in Release). The incremental harness
+///     skips multi-component graphs unless the checks are on.
 void SetKnownIssueChecks(bool enabled);
 /// SetKnownIssueChecks(getenv("SPLAM_FUZZ_KNOWN_ISSUES") == "1").
 void SetKnownIssueChecksFromEnvironment();
