@@ -32,7 +32,7 @@ namespace splam {
 namespace fuzz {
 namespace {
 
-bool known_issue_checks = false;
+bool known_issue_checks = true;
 
 // Lines as std::getline counts them (what the readers number).
 int CountLines(std::string_view input) {
@@ -347,7 +347,7 @@ void SetKnownIssueChecks(bool enabled) { known_issue_checks = enabled; }
 
 void SetKnownIssueChecksFromEnvironment() {
   const char* value = std::getenv("SPLAM_FUZZ_KNOWN_ISSUES");
-  SetKnownIssueChecks(value != nullptr && std::string(value) == "1");
+  SetKnownIssueChecks(value == nullptr || std::string(value) != "0");
 }
 
 namespace {
@@ -412,9 +412,9 @@ bool InitialGuessIsFinite(const Graph& graph) {
   return true;
 }
 
-// Every vertex of `graph` has a finite estimate in `smoother`. Known issue:
-// RunIncremental only adds landmarks that an edge observes, so with
-// `skip_unobserved` (and known-issue checks off) those are not required.
+// Every vertex of `graph` has a finite estimate in `smoother`. With
+// `skip_unobserved` and the known-issue checks off, landmarks that no edge
+// observes are not required (RunIncremental once dropped them).
 std::string CheckEstimate(const Graph& graph, const Smoother& smoother,
                           const char* solver, bool skip_unobserved = false) {
   std::unordered_set<LandmarkId> observed;
@@ -554,9 +554,8 @@ std::string CheckIncremental(std::string_view input) {
   std::string failure;
   if (!ParseAndGuess(input, &graph, &failure)) return failure;
   const bool finite = InitialGuessIsFinite(graph);
-  // Known issue: with several components the window never covers every
-  // pose, so Update() grows it until its radius overflows (a hang in
-  // Release builds).
+  // With the known-issue checks off, skip what once hung: several components
+  // made Update() grow a rejected window until its radius overflowed.
   if (!known_issue_checks && CountComponents(graph) > 1) return "";
 
   RunOptions options;

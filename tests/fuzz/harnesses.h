@@ -56,30 +56,23 @@ std::string CheckEndToEnd(std::string_view input);
 /// visit all of them.
 std::string CheckIncremental(std::string_view input);
 
-/// Checks that known, not yet fixed, bugs break (docs/reliability.md, "Known
-/// issues"; reproducers in tests/fuzz/known_issues/). Off by default so that
-/// fuzzing keeps looking for new bugs; SPLAM_FUZZ_KNOWN_ISSUES=1 switches them
-/// on in the fuzzers, and a DISABLED_ regression test runs the reproducers
-/// with them. Today:
-///   * a reader accepts an information (or covariance) matrix whose Cholesky
-///     factor is NaN: ValidateSpd (factors/noise.h) trusts Eigen's LLT info(),
-///     which reports Success when a pivot is NaN ([1e-300 0 1e300; 0 1 0;
-///     1e300 0 1] passes);
-///   * a successful RunBatch can have an infinite cost: an initial guess whose
-///     residuals overflow when squared (a pose at 1e300) "converges" with cost
-///     inf -> inf and returns Ok;
-///   * g2o FIX poses move: LoadGraph counts a FIX as the component's gauge but
-///     never holds the pose constant;
-///   * RunIncremental drops landmarks that no edge observes (a VERTEX_XY
-///     without EDGE_SE2_XY): they are missing from the estimate, and
-///     `splam solve --mode incremental` fails writing estimate.g2o;
-///   * Smoother::Update() never stops growing a rejected window when the
-///     graph has several components (growth by graph distance never covers
-///     every pose): `radius * window_growth` overflows int (UBSan report;
-///     an endless loop of window solves in Release). The incremental harness
-///     skips multi-component graphs unless the checks are on.
+/// Checks that the bugs of tests/fuzz/known_issues/ broke (docs/reliability.md,
+/// "Bugs found"). All five are fixed (commit 2b04c37), so the checks are on by
+/// default; SetKnownIssueChecks(false), or SPLAM_FUZZ_KNOWN_ISSUES=0 in the
+/// fuzzers, switches them off, so that a future known but unfixed bug does not
+/// stop fuzzing. They are:
+///   * an information (or covariance) matrix whose Cholesky factor is NaN is
+///     rejected (Eigen's LLT reports Success on a NaN pivot, e.g. [1e-300 0
+///     1e300; 0 1 0; 1e300 0 1]);
+///   * a successful RunBatch has a finite cost (a pose at 1e300 made the cost
+///     inf -> inf "converge");
+///   * g2o FIX poses keep their value through a solve;
+///   * RunIncremental keeps landmarks that no edge observes;
+///   * the incremental harness also runs graphs with several components
+///     (Smoother::Update() once grew a rejected window until its int radius
+///     overflowed: an endless loop in Release builds).
 void SetKnownIssueChecks(bool enabled);
-/// SetKnownIssueChecks(getenv("SPLAM_FUZZ_KNOWN_ISSUES") == "1").
+/// SetKnownIssueChecks(getenv("SPLAM_FUZZ_KNOWN_ISSUES") != "0").
 void SetKnownIssueChecksFromEnvironment();
 
 /// Silences glog below ERROR (Ceres' warnings on hostile inputs would flood

@@ -44,9 +44,7 @@ std::vector<fs::path> InputsUnder(const fs::path& dir) {
 
 std::vector<fs::path> AllInputs() {
   std::vector<fs::path> files = InputsUnder(kFuzzDir / "corpus");
-  // known_issues/ is replayed by DISABLED_KnownIssuesAreFixed only: some of
-  // those inputs hang or abort until their bug is fixed.
-  for (const char* dir : {"regressions"}) {
+  for (const char* dir : {"regressions", "known_issues"}) {
     const std::vector<fs::path> more = InputsUnder(kFuzzDir / dir);
     files.insert(files.end(), more.begin(), more.end());
   }
@@ -141,13 +139,10 @@ TEST(FuzzRegressionTest, NamedSeedsAreReadOrRejectedAsNamed) {
   EXPECT_GT(named, 20);
 }
 
-// Inputs that break a check because of a known bug (harnesses.h,
-// SetKnownIssueChecks; docs/reliability.md, "Known issues"). Enable this test
-// with the fixes, then move the inputs to regressions/<harness>/ and make the
-// checks unconditional.
-TEST(FuzzRegressionTest, DISABLED_KnownIssuesAreFixed) {
+// The inputs of bugs the fuzzers found (all fixed), with every check on.
+TEST(FuzzRegressionTest, KnownIssuesStayFixed) {
   const std::vector<fs::path> files = InputsUnder(kFuzzDir / "known_issues");
-  EXPECT_FALSE(files.empty());
+  EXPECT_GE(files.size(), 5u);
   fuzz::SetKnownIssueChecks(true);
   const fuzz::ScratchFile scratch("known-issues");
   for (const fs::path& file : files) {
@@ -159,7 +154,6 @@ TEST(FuzzRegressionTest, DISABLED_KnownIssuesAreFixed) {
     EXPECT_EQ(fuzz::CheckEndToEnd(input), "") << "end_to_end harness";
     EXPECT_EQ(fuzz::CheckIncremental(input), "") << "incremental harness";
   }
-  fuzz::SetKnownIssueChecks(false);
 }
 
 }  // namespace
