@@ -8,3 +8,7 @@ target_compile_definitions(covariance_driver PRIVATE SPLAM_SOURCE_DIR="${PROJECT
 
 add_executable(latency_driver latency_driver.cc)
 target_link_libraries(latency_driver PRIVATE splam::solvers splam::datasets splam_warnings)
+
+add_executable(outlier_driver outlier_driver.cc)
+target_link_libraries(outlier_driver PRIVATE splam::solvers splam::datasets splam_warnings)
+target_compile_definitions(outlier_driver PRIVATE SPLAM_SOURCE_DIR="${PROJECT_SOURCE_DIR}")

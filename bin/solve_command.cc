@@ -10,6 +10,7 @@
 
 #include "bin/commands.h"
 #include "datasets/format.h"
+#include "factors/chi_square.h"
 #include "datasets/g2o_reader.h"
 #include "datasets/victoria_park_reader.h"
 #include "datasets/g2o_writer.h"
@@ -32,6 +33,8 @@ DEFINE_int32(max_iterations, 100, "Levenberg-Marquardt iterations per full solve
 DEFINE_bool(final_solve, true, "incremental: one full solve at the end");
 DEFINE_bool(progress, true, "incremental: progress bar on stderr");
 DEFINE_bool(verbose, false, "incremental: log every step that needed more than a window");
+DEFINE_string(loss, "", "robust loss per factor family, e.g. loop=cauchy:1,odom=huber:2");
+DEFINE_string(outlier_rejection, "none", "false loop closures: none | dcs[:PHI]");
 
 namespace splam {
 namespace {
@@ -73,6 +76,17 @@ flags:
   --final_solve B     incremental: full solve at the end      (default true)
   --progress B        incremental: progress bar on stderr     (default true)
   --verbose           incremental: log each step whose first window was rejected
+  --loss SPEC         robust loss per factor family: FAMILY=LOSS[,FAMILY=LOSS...]
+                      families odom, loop (relative poses between poses not
+                      adjacent in the file), landmark, prior; losses none,
+                      huber[:a], cauchy[:a], dcs[:phi] (scale default 1). The
+                      reported costs are the robust costs. Default: least squares.
+  --outlier-rejection M  none | dcs[:PHI]: dynamic covariance scaling (Agarwal
+                      et al. 2013) on loop closures, phi default chi2(0.99, 3) =
+                      11.34 (inside the 99 % gate: full weight): a closure
+                      whose chi2 exceeds phi is scaled by 2 phi/(phi + chi2).
+                      The summary counts closures left with weight < 0.1
+                      ("rejected"). Same as --loss loop=dcs:PHI.
 
 exit status: 0 success; 1 bad input or unwritable output; 2 bad flags;
              3 the solver did not converge (outputs are still written).
@@ -145,6 +159,31 @@ int SolveCommand(int argc, char** argv) {
   options.smoother.boundary_decrease_tolerance = FLAGS_boundary_tolerance;
   options.smoother.max_iterations = FLAGS_max_iterations;
   options.final_full_solve = FLAGS_final_solve;
+  if (!FLAGS_loss.empty()) {
+    const Status ls = ParseFamilyLosses(FLAGS_loss, &options.smoother);
+    if (!ls.ok()) return Fail("--loss: " + ls.message(), 2);
+  }
+  if (FLAGS_outlier_rejection != "none") {
+    LossSpec dcs;
+    const Status ls = ParseLossSpec(FLAGS_outlier_rejection, &dcs);
+    // Without a scale, phi = the 99 % chi-square quantile of a 3-DOF
+    // relative pose (11.34): a closure inside that gate keeps its full
+    // weight. The paper's phi = 1 fails on manhattan from odometry even
+    // without outliers (README, outlier table).
+    if (ls.ok() && FLAGS_outlier_rejection == "dcs") dcs.scale = ChiSquareQuantile(0.99, 3);
+    if (!ls.ok() || dcs.kind != LossKind::kDcs) {
+      return Fail("--outlier-rejection must be none or dcs[:PHI], not '" +
+                      FLAGS_outlier_rejection + "'",
+                  2);
+    }
+    LossSpec& loop = options.smoother.losses[static_cast<int>(FactorFamily::kLoop)];
+    if (loop.robust()) {
+      return Fail("--outlier-rejection and --loss loop=... both set the loop "
+                  "closures' loss; give one",
+                  2);
+    }
+    loop = dcs;
+  }
   std::string error;
   if (!options.smoother.IsValid(&error)) return Fail("bad flags: " + error, 2);
 
@@ -210,6 +249,15 @@ int SolveCommand(int argc, char** argv) {
   json.Set("max_step_ms", run.max_step_ms);
   json.Set("converged", run.converged);
   json.Set("message", run.message);
+  for (int f = 0; f < kNumFactorFamilies; ++f) {
+    json.Set(std::string("loss_") + FactorFamilyName(static_cast<FactorFamily>(f)),
+             LossSpecText(options.smoother.losses[f]));
+  }
+  const std::vector<FactorWeight> loops = smoother.RelativePoseWeights(FactorFamily::kLoop);
+  int rejected = 0;
+  for (const FactorWeight& w : loops) rejected += w.weight < 0.1 ? 1 : 0;
+  json.Set("loop_closures", static_cast<int>(loops.size()));
+  json.Set("loop_closures_rejected", rejected);
   if (FLAGS_mode == "incremental") {
     json.Set("steps", run.steps);
     json.Set("composed_steps", run.composed_steps);
@@ -229,6 +277,9 @@ int SolveCommand(int argc, char** argv) {
       FLAGS_input.c_str(), FormatName(format), FLAGS_mode.c_str(), run.poses,
       run.landmarks, run.factors, run.components, run.initial_cost,
       run.final_cost, run.iterations, run.seconds, run.converged ? "yes" : "no");
+  if (options.smoother.losses[static_cast<int>(FactorFamily::kLoop)].robust()) {
+    std::printf("  loop closures %zu, rejected (weight < 0.1) %d\n", loops.size(), rejected);
+  }
   if (FLAGS_mode == "incremental") {
     std::printf(
         "  steps %d: composed %d, window %d, full %d;  step ms p50 %.3f  p99 "

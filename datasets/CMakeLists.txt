@@ -4,6 +4,7 @@ splam_add_library(datasets
     g2o_reader.cc
     g2o_writer.cc
     initial_guess.cc
+    outliers.cc
     internal/text_parser.cc
     point_world_simulator.cc
     tum_writer.cc

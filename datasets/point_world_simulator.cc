@@ -8,6 +8,7 @@
 #include <utility>
 
 #include "factors/noise.h"
+#include "factors/random.h"
 #include "factors/range_bearing_factor.h"
 #include "factors/se2.h"
 
@@ -22,35 +23,6 @@ enum Stream : uint32_t {
   kControlNoiseStream = 3,
   kSensorNoiseStream = 4,
   kTruthNoiseStream = 5,
-};
-
-// std::mt19937's output is fixed by the standard, std::seed_seq's too; the
-// std:: distributions are not, so the conversions to doubles are done here.
-class Rng {
- public:
-  Rng(uint32_t seed, uint32_t stream) {
-    std::seed_seq seq{seed, stream};
-    engine_.seed(seq);
-  }
-
-  // Uniform in [0, 1) with 53 random bits.
-  double Uniform01() {
-    const uint64_t high = engine_() >> 5;  // 27 bits
-    const uint64_t low = engine_() >> 6;   // 26 bits
-    return static_cast<double>((high << 26) | low) * 0x1.0p-53;
-  }
-
-  double Uniform(double lo, double hi) { return lo + (hi - lo) * Uniform01(); }
-
-  // Standard normal (Box-Muller; one draw per call, no hidden state).
-  double Gaussian() {
-    const double u1 = 1.0 - Uniform01();  // (0, 1]: log is finite.
-    const double u2 = Uniform01();
-    return std::sqrt(-2.0 * std::log(u1)) * std::cos(kTwoPi * u2);
-  }
-
- private:
-  std::mt19937 engine_;
 };
 
 bool Finite(double v) { return std::isfinite(v); }

@@ -4,6 +4,7 @@
 
 #include <algorithm>
 #include <chrono>
+#include <cmath>
 #include <sstream>
 #include <unordered_set>
 #include <utility>
@@ -37,6 +38,8 @@ struct Smoother::Variable {
 
 struct Smoother::Factor {
   std::unique_ptr<ceres::CostFunction> cost;
+  LossSpec loss_spec;                         ///< kNone: least squares.
+  std::unique_ptr<ceres::LossFunction> loss;  ///< nullptr for kNone.
   std::vector<Variable*> variables;
   EdgeKind kind = EdgeKind::kRelativePose;
   FactorFamily family = FactorFamily::kOdometry;
@@ -111,8 +114,58 @@ bool SmootherOptions::IsValid(std::string* error) const {
   if (!(initial_trust_region_radius > 0.0))
     os << "initial_trust_region_radius must be > 0; ";
   if (num_threads < 1) os << "num_threads must be >= 1; ";
+  for (const LossSpec& loss : losses) {
+    if (!(loss.scale > 0.0) || !std::isfinite(loss.scale))
+      os << "loss scales must be finite and > 0; ";
+  }
   if (error != nullptr) *error = os.str();
   return os.str().empty();
+}
+
+const char* FactorFamilyName(FactorFamily family) {
+  switch (family) {
+    case FactorFamily::kOdometry:
+      return "odom";
+    case FactorFamily::kLoop:
+      return "loop";
+    case FactorFamily::kLandmark:
+      return "landmark";
+    case FactorFamily::kPrior:
+      return "prior";
+  }
+  return "?";
+}
+
+Status ParseFamilyLosses(const std::string& text, SmootherOptions* options) {
+  std::array<LossSpec, kNumFactorFamilies> losses = options->losses;
+  size_t start = 0;
+  while (start <= text.size()) {
+    const size_t comma = text.find(',', start);
+    const std::string item =
+        text.substr(start, comma == std::string::npos ? std::string::npos
+                                                      : comma - start);
+    const size_t eq = item.find('=');
+    if (eq == std::string::npos) {
+      return Status::Error("loss item '" + item +
+                           "': expected FAMILY=LOSS (families odom, loop, "
+                           "landmark, prior), e.g. loop=cauchy:1");
+    }
+    const std::string family = item.substr(0, eq);
+    int index = -1;
+    for (int i = 0; i < kNumFactorFamilies; ++i) {
+      if (family == FactorFamilyName(static_cast<FactorFamily>(i))) index = i;
+    }
+    if (index < 0) {
+      return Status::Error("loss item '" + item + "': unknown family '" +
+                           family + "' (expected odom, loop, landmark, prior)");
+    }
+    Status s = ParseLossSpec(item.substr(eq + 1), &losses[index]);
+    if (!s.ok()) return s;
+    if (comma == std::string::npos) break;
+    start = comma + 1;
+  }
+  options->losses = losses;
+  return Status::Ok();
 }
 
 Smoother::Smoother(SmootherOptions options) : options_(std::move(options)) {
@@ -190,7 +243,7 @@ Status Smoother::AddLandmark(LandmarkId id, LandmarkKind kind,
 Status Smoother::AddFactor(std::unique_ptr<ceres::CostFunction> cost,
                            std::vector<Variable*> variables, EdgeKind kind,
                            FactorFamily family, int dim,
-                           const Eigen::Vector3d& measurement) {
+                           const Eigen::Vector3d& measurement, bool robust) {
   for (const Variable* v : variables) {
     if (v->marginalised) {
       return Status::Error(IdText("pose", v->id) +
@@ -204,9 +257,13 @@ Status Smoother::AddFactor(std::unique_ptr<ceres::CostFunction> cost,
   f->kind = kind;
   f->family = family;
   f->dim = dim;
+  if (robust) {
+    f->loss_spec = options_.losses[static_cast<int>(family)];
+    f->loss = MakeLoss(f->loss_spec);
+  }
   std::vector<double*> blocks;
   for (Variable* v : f->variables) blocks.push_back(v->value);
-  f->block = problem_->AddResidualBlock(f->cost.get(), nullptr, blocks);
+  f->block = problem_->AddResidualBlock(f->cost.get(), f->loss.get(), blocks);
   const int index = static_cast<int>(factors_.size());
   for (Variable* v : f->variables) v->factors.push_back(index);
   factors_.push_back(std::move(f));
@@ -502,7 +559,35 @@ double Smoother::FactorCost(const Factor& f) const {
   f.cost->Evaluate(blocks.data(), r.data(), nullptr);
   double sq = 0.0;
   for (double v : r) sq += v * v;
-  return 0.5 * sq;
+  if (f.loss == nullptr) return 0.5 * sq;
+  double rho[3];
+  f.loss->Evaluate(sq, rho);
+  return 0.5 * rho[0];
+}
+
+std::vector<FactorWeight> Smoother::RelativePoseWeights(
+    FactorFamily family) const {
+  std::vector<FactorWeight> weights;
+  for (const auto& f : factors_) {
+    if (f->removed || f->kind != EdgeKind::kRelativePose || f->family != family)
+      continue;
+    std::vector<const double*> blocks;
+    for (const Variable* v : f->variables) blocks.push_back(v->value);
+    std::vector<double> r(f->dim);
+    f->cost->Evaluate(blocks.data(), r.data(), nullptr);
+    FactorWeight w;
+    w.a = f->variables[0]->id;
+    w.b = f->variables[1]->id;
+    w.family = family;
+    for (double v : r) w.chi2 += v * v;
+    if (f->loss != nullptr) {
+      double rho[3];
+      f->loss->Evaluate(w.chi2, rho);
+      w.weight = rho[1];
+    }
+    weights.push_back(w);
+  }
+  return weights;
 }
 
 double Smoother::Cost() const {
@@ -643,7 +728,7 @@ SolveSummary Smoother::SolveWindow(int radius, int max_iterations,
       add_block(v);
       blocks.push_back(v->value);
     }
-    local.AddResidualBlock(f.cost.get(), nullptr, blocks);
+    local.AddResidualBlock(f.cost.get(), f.loss.get(), blocks);
   }
   ceres::Solver::Options o;
   o.linear_solver_type = tangent <= kDenseWindowTangent ? ceres::DENSE_NORMAL_CHOLESKY
@@ -681,6 +766,16 @@ bool Smoother::Linearise(const Factor& f, Eigen::VectorXd* residual,
   }
   jacobians->clear();
   for (const RowMajor& m : storage) jacobians->emplace_back(m);
+  if (f.loss != nullptr) {
+    // Iteratively reweighted least squares: sqrt(rho') scales residual and
+    // Jacobians, so the gradient J^T rho' r is exact and the Hessian is
+    // rho' J^T J (the curvature term rho'' is dropped, which keeps it PSD).
+    double rho[3];
+    f.loss->Evaluate(residual->squaredNorm(), rho);
+    const double w = std::sqrt(std::max(rho[1], 0.0));
+    *residual *= w;
+    for (Eigen::MatrixXd& j : *jacobians) j *= w;
+  }
   return residual->allFinite();
 }
 
@@ -1129,7 +1224,8 @@ Status Smoother::Marginalize(const std::vector<PoseId>& ids) {
   if (prior != nullptr) {
     const int dim = prior->num_residuals();
     AddFactor(std::move(prior), b_vars, EdgeKind::kPosePrior,
-              FactorFamily::kPrior, dim, Eigen::Vector3d::Zero());
+              FactorFamily::kPrior, dim, Eigen::Vector3d::Zero(),
+              /*robust=*/false);
     factors_.back()->marginal_prior = true;
   }
   // The prior carries no new information: nothing for the next Update().

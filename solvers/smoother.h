@@ -40,6 +40,7 @@
 #include <ceres/ceres.h>
 
 #include <Eigen/Core>
+#include <array>
 #include <memory>
 #include <set>
 #include <string>
@@ -50,6 +51,7 @@
 #include "factors/gaussian_prior_factor.h"
 #include "factors/graph.h"
 #include "factors/manifold.h"
+#include "factors/robust_loss.h"
 #include "factors/status.h"
 
 namespace splam {
@@ -62,8 +64,13 @@ namespace splam {
 ///                    reports rank deficiency most reliably).
 enum class CovarianceBackend { kCholmodColumns, kCeresSparseQr, kCeresDenseSvd };
 
-/// Factor families, for per-family robust losses and reporting.
+/// Factor families, for per-family robust losses and reporting. A relative
+/// pose between poses adjacent in insertion order is odometry, any other is a
+/// loop closure; marginalisation priors belong to no family (never robust).
 enum class FactorFamily { kOdometry, kLoop, kLandmark, kPrior };
+constexpr int kNumFactorFamilies = 4;
+/// "odom", "loop", "landmark", "prior".
+const char* FactorFamilyName(FactorFamily family);
 
 struct SmootherOptions {
   // Full (batch) solves.
@@ -98,8 +105,17 @@ struct SmootherOptions {
   /// edge (a better warm start than a stale initial guess).
   bool compose_new_poses = true;
 
+  /// Robust loss per factor family (index: FactorFamily), applied in every
+  /// solve, in Cost() and in marginalisation. Default: least squares.
+  std::array<LossSpec, kNumFactorFamilies> losses{};
+
   bool IsValid(std::string* error) const;
 };
+
+/// Parses "loop=cauchy:1,odom=huber:2" (families odom, loop, landmark,
+/// prior; losses as ParseLossSpec) into `options->losses`; families not named
+/// keep their loss. Errors name the offending item.
+Status ParseFamilyLosses(const std::string& text, SmootherOptions* options);
 
 struct SolveSummary {
   bool usable = false;     ///< the solver returned a usable estimate.
@@ -126,6 +142,17 @@ struct UpdateSummary {
 };
 
 const char* UpdateKindName(UpdateSummary::Kind kind);
+
+/// A relative-pose factor's standing at the current estimate: its squared
+/// whitened residual and the weight its robust loss gives it (rho'(s), 1 for
+/// least squares). A loop closure with weight near 0 has been rejected.
+struct FactorWeight {
+  PoseId a = 0;
+  PoseId b = 0;
+  FactorFamily family = FactorFamily::kOdometry;
+  double chi2 = 0.0;
+  double weight = 1.0;
+};
 
 /// What stays readable of a marginalised pose.
 struct PoseHistory {
@@ -200,8 +227,13 @@ class Smoother {
   Eigen::Vector2d Landmark(LandmarkId id) const;
   Estimate GetEstimate() const;
 
-  /// 1/2 sum ||whitened r||^2 over every factor at the current estimate.
+  /// 1/2 sum rho(||whitened r||^2) over every factor at the current
+  /// estimate (rho: the factor family's loss; rho(s) = s by default), the
+  /// quantity every solve minimises.
   double Cost() const;
+  /// FactorWeight of every live relative-pose factor of `family`, in the
+  /// order they were added.
+  std::vector<FactorWeight> RelativePoseWeights(FactorFamily family) const;
 
   /// Joint marginal covariance of the given poses and landmarks, in that
   /// order (3 rows per pose, 2 per landmark), over the whole problem
@@ -230,7 +262,7 @@ class Smoother {
   Status AddFactor(std::unique_ptr<ceres::CostFunction> cost,
                    std::vector<Variable*> variables, EdgeKind kind,
                    FactorFamily family, int dim,
-                   const Eigen::Vector3d& measurement);
+                   const Eigen::Vector3d& measurement, bool robust = true);
   void InitialiseLandmarks();
   void FixGaugeIfNeeded();
   bool TryCompose();

@@ -149,6 +149,40 @@ TEST_F(SplamCliTest, BadInputIsAClearErrorWithFileAndLine) {
   EXPECT_NE(r.output.find("window_poses"), std::string::npos) << r.output;
 }
 
+TEST_F(SplamCliTest, RobustLossesAndOutlierRejectionAreFlags) {
+  // kSquare plus a false closure that says pose 2 is 5 m beside pose 0.
+  const std::string input =
+      Write("outlier.g2o", std::string(kSquare) + "EDGE_SE2 0 2 5 5 0 100 0 0 100 0 400\n");
+  const std::string out = (dir_ / "o").string();
+  Result r = RunSplam("solve --input " + input + " --out " + out +
+                      " --mode batch --outlier-rejection dcs");
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  EXPECT_NE(r.output.find("loop closures 3, rejected (weight < 0.1) 1"), std::string::npos)
+      << r.output;
+  const std::string summary = Slurp(dir_ / "o" / "summary.json");
+  EXPECT_NE(summary.find("\"loss_loop\": \"dcs:11.3449\""), std::string::npos) << summary;
+  EXPECT_NE(summary.find("\"loss_odom\": \"none\""), std::string::npos) << summary;
+  EXPECT_NE(summary.find("\"loop_closures_rejected\": 1"), std::string::npos) << summary;
+
+  r = RunSplam("solve --input " + input + " --out " + out +
+               " --mode batch --loss loop=cauchy:0.5,odom=huber:2");
+  EXPECT_EQ(r.exit_code, 0) << r.output;
+  EXPECT_NE(Slurp(dir_ / "o" / "summary.json").find("\"loss_loop\": \"cauchy:0.5\""),
+            std::string::npos);
+
+  r = RunSplam("solve --input " + input + " --out " + out + " --outlier-rejection gnc");
+  EXPECT_EQ(r.exit_code, 2);
+  EXPECT_NE(r.output.find("--outlier-rejection must be none or dcs"), std::string::npos)
+      << r.output;
+  r = RunSplam("solve --input " + input + " --out " + out + " --loss wheel=huber");
+  EXPECT_EQ(r.exit_code, 2);
+  EXPECT_NE(r.output.find("unknown family 'wheel'"), std::string::npos) << r.output;
+  r = RunSplam("solve --input " + input + " --out " + out +
+               " --loss loop=huber --outlier-rejection dcs");
+  EXPECT_EQ(r.exit_code, 2);
+  EXPECT_NE(r.output.find("give one"), std::string::npos) << r.output;
+}
+
 TEST_F(SplamCliTest, IncrementalShowsProgressOnStderr) {
   const std::string input = Write("square.g2o", kSquare);
   Result r = RunSplam("solve --input " + input + " --out " + (dir_ / "o").string());
