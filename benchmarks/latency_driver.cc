@@ -8,6 +8,8 @@
 #include <cstdio>
 #include <cstdlib>
 #include <cstring>
+#include <ctime>
+#include <fstream>
 #include <string>
 #include <vector>
 
@@ -16,10 +18,26 @@
 
 namespace {
 
+// Resident set size in MiB (VmRSS from /proc/self/status; 0 if unreadable).
+double ResidentMiB() {
+  std::ifstream in("/proc/self/status");
+  std::string line;
+  while (std::getline(in, line)) {
+    if (line.rfind("VmRSS:", 0) == 0) return std::atof(line.c_str() + 6) / 1024.0;
+  }
+  return 0.0;
+}
+
 double Percentile(std::vector<double> v, double q) {
   if (v.empty()) return 0.0;
   std::sort(v.begin(), v.end());
   return v[std::min(v.size() - 1, static_cast<size_t>(q * (v.size() - 1) + 0.5))];
+}
+
+double ThreadCpuMs() {
+  timespec t{};
+  clock_gettime(CLOCK_THREAD_CPUTIME_ID, &t);
+  return 1e3 * t.tv_sec + 1e-6 * t.tv_nsec;
 }
 
 }  // namespace
@@ -43,8 +61,8 @@ int main(int argc, char** argv) {
   options.final_full_solve = false;
   std::printf("policy %s, window %d; a step = one graph pose (5 controls, odometry + range-bearing)\n\n",
               policy.c_str(), options.smoother.window_poses);
-  std::printf("| steps | p50 ms | p99 ms | max ms | last 1000: p50 | p99 | max | active poses at end | window / full steps | seconds |\n"
-              "|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|\n");
+  std::printf("| steps | p50 ms | p99 ms | max ms | last 1000: p50 | p99 | max | CPU p50 ms | CPU p99 ms | active poses at end | window / full steps | seconds | RSS MiB: start / 10 %% / end |\n"
+              "|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|\n");
   for (int steps = 1000; steps <= max_steps; steps *= 10) {
     splam::PointWorldOptions world;
     world.steps = 5 * steps;
@@ -56,7 +74,24 @@ int main(int argc, char** argv) {
     }
     splam::Smoother smoother(options.smoother);
     splam::RunSummary run;
-    options.progress = [&](int k, int n, const splam::UpdateSummary&) {
+    // RSS after 10 % and at the end of the run: with the state bounded by
+    // marginalisation only the history of removed poses (what the planner
+    // may read) and the input graph keep growing.
+    double rss_10 = 0.0;
+    const double rss_start = ResidentMiB();
+    std::vector<splam::UpdateSummary> updates;
+    // CPU time of this thread from one step's callback to the next: the
+    // step's own work (adding its pose and edges, Update, marginalisation)
+    // without the time other processes took the core away. On a shared
+    // machine the wall-clock tail is mostly that.
+    std::vector<double> cpu_ms;
+    double last_cpu = ThreadCpuMs();
+    options.progress = [&](int k, int n, const splam::UpdateSummary& u) {
+      const double now = ThreadCpuMs();
+      cpu_ms.push_back(now - last_cpu);
+      last_cpu = now;
+      updates.push_back(u);
+      if (k + 1 == n / 10) rss_10 = ResidentMiB();
       if ((k + 1) % 10000 == 0 || k + 1 == n) std::fprintf(stderr, "\r%d/%d", k + 1, n);
     };
     s = splam::RunIncremental(sim.graph, options, &smoother, &run);
@@ -67,11 +102,37 @@ int main(int argc, char** argv) {
     }
     const std::vector<double>& ms = run.step_ms;
     const std::vector<double> tail(ms.end() - std::min<size_t>(1000, ms.size()), ms.end());
-    std::printf("| %zu | %.3f | %.3f | %.2f | %.3f | %.3f | %.2f | %d | %d / %d | %.1f |\n", ms.size(),
+    const double rss_end = ResidentMiB();
+    std::printf("| %zu | %.3f | %.3f | %.2f | %.3f | %.3f | %.2f | %.3f | %.3f | %d | %d / %d | %.1f | %.1f / %.1f / %.1f |\n", ms.size(),
                 Percentile(ms, 0.5), Percentile(ms, 0.99),
                 *std::max_element(ms.begin(), ms.end()), Percentile(tail, 0.5),
                 Percentile(tail, 0.99), *std::max_element(tail.begin(), tail.end()),
-                smoother.num_active_poses(), run.window_steps, run.full_steps, run.seconds);
+                Percentile(cpu_ms, 0.5), Percentile(cpu_ms, 0.99),
+                smoother.num_active_poses(), run.window_steps, run.full_steps, run.seconds,
+                rss_start, rss_10, rss_end);
+    // Where the slowest 1 % of steps spend their time: the Update() (window
+    // or full solve, with its escalations) or the marginalisation after it.
+    if (updates.size() == ms.size()) {
+      const double p99 = Percentile(ms, 0.99);
+      int slow = 0, escalated = 0, full = 0;
+      double update_ms = 0, marg_ms = 0, window_poses = 0;
+      for (size_t i = 0; i < ms.size(); ++i) {
+        if (ms[i] < p99) continue;
+        ++slow;
+        escalated += updates[i].escalations > 0 ? 1 : 0;
+        full += updates[i].kind == splam::UpdateSummary::Kind::kFull ? 1 : 0;
+        update_ms += updates[i].milliseconds;
+        marg_ms += ms[i] - updates[i].milliseconds;
+        window_poses += updates[i].window_poses;
+      }
+      if (slow > 0) {
+        std::fprintf(stderr,
+                     "steps >= p99 (%d): %d escalated, %d full; mean update %.2f ms, "
+                     "mean marginalisation %.2f ms, mean free poses %.1f\n",
+                     slow, escalated, full, update_ms / slow, marg_ms / slow,
+                     window_poses / slow);
+      }
+    }
     std::fflush(stdout);
   }
   return 0;

@@ -46,7 +46,6 @@ struct Smoother::Factor {
   int dim = 0;
   Eigen::Vector3d measurement = Eigen::Vector3d::Zero();  ///< first dim used.
   ceres::ResidualBlockId block = nullptr;  ///< in problem_.
-  bool removed = false;  ///< marginalised away.
   bool marginal_prior = false;  ///< a GaussianPriorFactor from Marginalize.
 };
 
@@ -569,7 +568,7 @@ std::vector<FactorWeight> Smoother::RelativePoseWeights(
     FactorFamily family) const {
   std::vector<FactorWeight> weights;
   for (const auto& f : factors_) {
-    if (f->removed || f->kind != EdgeKind::kRelativePose || f->family != family)
+    if (f == nullptr || f->kind != EdgeKind::kRelativePose || f->family != family)
       continue;
     std::vector<const double*> blocks;
     for (const Variable* v : f->variables) blocks.push_back(v->value);
@@ -593,7 +592,7 @@ std::vector<FactorWeight> Smoother::RelativePoseWeights(
 double Smoother::Cost() const {
   double cost = 0.0;
   for (const auto& f : factors_) {
-    if (!f->removed) cost += FactorCost(*f);
+    if (f != nullptr) cost += FactorCost(*f);
   }
   return cost;
 }
@@ -1206,12 +1205,16 @@ Status Smoother::Marginalize(const std::vector<PoseId>& ids) {
   for (int fi : f_m) {
     Factor& f = *factors_[fi];
     problem_->RemoveResidualBlock(f.block);
-    f.removed = true;
     ++num_removed_factors_;
     for (Variable* v : f.variables) {
       auto& list = v->factors;
       list.erase(std::remove(list.begin(), list.end(), fi), list.end());
     }
+    // Nothing reads a removed factor again: free it (a replaced
+    // marginalisation prior is a dense n x n matrix) so that memory stays
+    // flat once marginalisation bounds the state. Its slot stays (indices
+    // into factors_ are ids) as nullptr.
+    factors_[fi].reset();
   }
   for (size_t i = 0; i < m_vars.size(); ++i) {
     Variable* v = m_vars[i];

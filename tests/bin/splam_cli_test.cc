@@ -183,6 +183,20 @@ TEST_F(SplamCliTest, RobustLossesAndOutlierRejectionAreFlags) {
   EXPECT_NE(r.output.find("give one"), std::string::npos) << r.output;
 }
 
+// No silent failure: a solve that stops before convergence says so in the
+// exit status, on stderr and in summary.json (the outputs are still written).
+TEST_F(SplamCliTest, ASolveThatDoesNotConvergeExitsWith3) {
+  const std::string input =
+      Write("hard.g2o", std::string(kSquare) + "EDGE_SE2 0 2 5 5 0 100 0 0 100 0 400\n");
+  Result r = RunSplam("solve --input " + input + " --out " + (dir_ / "o").string() +
+                      " --mode batch --max_iterations 1");
+  EXPECT_EQ(r.exit_code, 3) << r.output;
+  EXPECT_NE(r.output.find("did not converge"), std::string::npos) << r.output;
+  const std::string summary = Slurp(dir_ / "o" / "summary.json");
+  EXPECT_NE(summary.find("\"converged\": false"), std::string::npos) << summary;
+  EXPECT_TRUE(std::filesystem::exists(dir_ / "o" / "estimate.g2o"));
+}
+
 TEST_F(SplamCliTest, IncrementalShowsProgressOnStderr) {
   const std::string input = Write("square.g2o", kSquare);
   Result r = RunSplam("solve --input " + input + " --out " + (dir_ / "o").string());
