@@ -1,0 +1,9 @@
+# planning: the plug-in (Planner interface + registry, EETS, objectives,
+# bearing-only target planning). Depends on factors only; Ceres is used
+# privately by the refinement (ceres::GradientProblem), never in the API.
+splam_add_library(planning
+  SOURCES objective.cc planner.cc target_planning.cc refine.cc
+  PUBLIC_DEPS splam::factors Eigen3::Eigen
+  PRIVATE_DEPS Ceres::ceres)
+find_package(Threads REQUIRED)
+target_link_libraries(splam_planning PUBLIC Threads::Threads)

@@ -1,0 +1,412 @@
+#include "planning/target_planning.h"
+
+#include <glog/logging.h>
+
+#include <algorithm>
+#include <chrono>
+#include <utility>
+
+namespace splam {
+
+bool BearingRobotSpec::IsValid(std::string* error) const {
+  auto positive = [](double x) { return std::isfinite(x) && x > 0.0; };
+  if (!std::isfinite(speed_mps) || speed_mps < 0.0) {
+    *error = "speed must be finite and >= 0";
+  } else if (!std::isfinite(max_turn_rate_radps) || max_turn_rate_radps < 0.0) {
+    *error = "max turn rate must be finite and >= 0";
+  } else if (!positive(dt_s)) {
+    *error = "dt must be > 0";
+  } else if (substeps < 1 || substeps > 1000) {
+    *error = "substeps must be in [1, 1000]";
+  } else if (!positive(fov_half_angle_rad)) {
+    *error = "field of view must be > 0";
+  } else if (!positive(max_range_m)) {
+    *error = "range must be > 0";
+  } else if (!positive(bearing_sigma_rad)) {
+    *error = "bearing sigma must be > 0";
+  } else if (num_options < 1 || num_options > 1024) {
+    *error = "number of control options must be in [1, 1024]";
+  } else {
+    return true;
+  }
+  return false;
+}
+
+BearingTargetModel::BearingTargetModel(
+    std::vector<BearingRobotSpec> robots, std::vector<Eigen::Vector3d> poses,
+    std::vector<Eigen::Vector2d> target_means,
+    const std::vector<Eigen::Matrix2d>& target_information,
+    std::vector<NoGoZone> zones, ObjectiveKind objective)
+    : robots_(std::move(robots)),
+      poses_(std::move(poses)),
+      targets_(std::move(target_means)),
+      zones_(std::move(zones)),
+      objective_(objective) {
+  CHECK_EQ(robots_.size(), poses_.size());
+  CHECK_EQ(targets_.size(), target_information.size());
+  CHECK_LE(static_cast<int>(targets_.size()), kMaxTargets);
+  prior_.resize(3, targets_.size());
+  for (size_t j = 0; j < targets_.size(); ++j) {
+    prior_.col(j) << target_information[j](0, 0), target_information[j](0, 1),
+        target_information[j](1, 1);
+  }
+}
+
+BearingTargetModel::AgentNode BearingTargetModel::RootAgent(int agent) const {
+  AgentNode node;
+  node.pose = poses_[agent];
+  node.info.setZero(3, num_targets());
+  return node;
+}
+
+BearingTargetModel::JointNode BearingTargetModel::RootJoint() const {
+  JointNode node;
+  node.info = prior_;
+  return node;
+}
+
+bool BearingTargetModel::PredictAgent(int agent, const AgentNode& parent,
+                                      int option, int hold,
+                                      AgentNode* child) const {
+  const BearingRobotSpec& spec = robots_[agent];
+  const double omega = spec.TurnRate(option);
+  child->pose = parent.pose;
+  child->info.setZero(3, num_targets());
+  child->gained = 0.0;
+  for (int s = 0; s < hold; ++s) {
+    if (!PredictBearingStep<double>(spec, omega, targets_, zones_, &child->pose,
+                                    child->info.data(), &child->gained)) {
+      return false;
+    }
+  }
+  return true;
+}
+
+void BearingTargetModel::Update(const JointNode& parent,
+                                const AgentNode* const* children,
+                                JointNode* child) const {
+  child->info = parent.info;
+  child->gained = parent.gained;
+  for (int a = 0; a < num_agents(); ++a) {
+    child->info += children[a]->info;
+    child->gained += children[a]->gained;
+  }
+}
+
+bool SimulateOptions(const BearingTargetModel& model,
+                     const std::vector<std::vector<int>>& options, int hold,
+                     BearingTargetModel::JointNode* final_node) {
+  std::vector<BearingTargetModel::AgentNode> agents(model.num_agents());
+  std::vector<const BearingTargetModel::AgentNode*> children(
+      model.num_agents());
+  for (int a = 0; a < model.num_agents(); ++a) agents[a] = model.RootAgent(a);
+  BearingTargetModel::JointNode joint = model.RootJoint(), next;
+  for (const std::vector<int>& step : options) {
+    CHECK_EQ(static_cast<int>(step.size()), model.num_agents());
+    for (int a = 0; a < model.num_agents(); ++a) {
+      BearingTargetModel::AgentNode child;
+      if (!model.PredictAgent(a, agents[a], step[a], hold, &child)) {
+        return false;
+      }
+      agents[a] = child;
+      children[a] = &agents[a];
+    }
+    model.Update(joint, children.data(), &next);
+    joint = next;
+  }
+  *final_node = joint;
+  return true;
+}
+
+bool SimulateTurnRates(const BearingTargetModel& model,
+                       const std::vector<std::vector<double>>& turn_rates,
+                       BearingTargetModel::JointNode* final_node) {
+  BearingTargetModel::JointNode joint = model.RootJoint();
+  std::vector<Eigen::Vector3d> poses = model.poses();
+  for (const std::vector<double>& step : turn_rates) {
+    CHECK_EQ(static_cast<int>(step.size()), model.num_agents());
+    for (int a = 0; a < model.num_agents(); ++a) {
+      const BearingRobotSpec& spec = model.robots()[a];
+      const double omega = std::clamp(step[a], -spec.max_turn_rate_radps,
+                                      spec.max_turn_rate_radps);
+      if (!PredictBearingStep<double>(spec, omega, model.targets(),
+                                      model.zones(), &poses[a],
+                                      joint.info.data(), &joint.gained)) {
+        return false;
+      }
+    }
+  }
+  *final_node = joint;
+  return true;
+}
+
+bool TargetPlanningSetup::IsValid(std::string* error) const {
+  if (robots.empty()) {
+    *error = "no robots";
+    return false;
+  }
+  for (size_t i = 0; i < robots.size(); ++i) {
+    if (!robots[i].IsValid(error)) {
+      *error = "robot " + std::to_string(i) + ": " + *error;
+      return false;
+    }
+  }
+  if (!eets.IsValid(error)) return false;
+  if (refine.max_iterations < 0 || !(refine.softmin_fraction > 0.0) ||
+      !(refine.nogo_penalty >= 0.0)) {
+    *error = "refine options out of range";
+    return false;
+  }
+  return true;
+}
+
+Status MakeBearingTargetModel(const TargetPlanningSetup& setup,
+                              const Belief& belief,
+                              const PlanningConstraints& constraints,
+                              const std::vector<int>& agents,
+                              std::unique_ptr<BearingTargetModel>* model) {
+  const Status valid = belief.Validate();
+  if (!valid.ok()) return valid;
+  if (belief.agent_states.size() != setup.robots.size()) {
+    return Status::Error("belief has " +
+                         std::to_string(belief.agent_states.size()) +
+                         " robot poses, the planner " +
+                         std::to_string(setup.robots.size()) + " robots");
+  }
+  if (static_cast<int>(belief.feature_means.size()) >
+      BearingTargetModel::kMaxTargets) {
+    return Status::Error("at most " +
+                         std::to_string(BearingTargetModel::kMaxTargets) +
+                         " targets");
+  }
+  for (const NoGoZone& zone : constraints.no_go) {
+    if (!zone.center_m.allFinite() || !std::isfinite(zone.radius_m) ||
+        zone.radius_m < 0.0) {
+      return Status::Error("no-go zone is not finite with radius >= 0");
+    }
+  }
+  std::vector<BearingRobotSpec> robots;
+  std::vector<Eigen::Vector3d> poses;
+  for (size_t a = 0; a < setup.robots.size(); ++a) {
+    if (!agents.empty() && std::find(agents.begin(), agents.end(),
+                                     static_cast<int>(a)) == agents.end()) {
+      continue;
+    }
+    if (belief.agent_states[a].size() != 3) {
+      return Status::Error("robot " + std::to_string(a) +
+                           ": pose must be (x, y, theta)");
+    }
+    robots.push_back(setup.robots[a]);
+    poses.push_back(belief.agent_states[a]);
+  }
+  std::vector<Eigen::Vector2d> means;
+  std::vector<Eigen::Matrix2d> information;
+  for (size_t j = 0; j < belief.feature_means.size(); ++j) {
+    if (belief.feature_means[j].size() != 2) {
+      return Status::Error("target " + std::to_string(j) +
+                           ": mean must be 2D (x, y)");
+    }
+    means.push_back(belief.feature_means[j]);
+    information.push_back(belief.feature_information[j]);
+  }
+  *model = std::make_unique<BearingTargetModel>(
+      std::move(robots), std::move(poses), std::move(means), information,
+      constraints.no_go, setup.objective);
+  return Status::Ok();
+}
+
+namespace {
+
+// Fills controls and the unit-step sequence from per-agent turn rates.
+void FillResult(const std::vector<std::vector<double>>& turn_rates,
+                const std::vector<BearingRobotSpec>& robots,
+                PlanResult* result) {
+  result->sequence.clear();
+  for (const std::vector<double>& step : turn_rates) {
+    std::vector<Eigen::VectorXd> controls;
+    for (size_t a = 0; a < step.size(); ++a) {
+      controls.push_back(Eigen::Vector2d(robots[a].speed_mps, step[a]));
+    }
+    result->sequence.push_back(controls);
+  }
+  result->controls = result->sequence.front();
+}
+
+std::vector<std::vector<double>> ToTurnRates(
+    const BearingTargetModel& model, const std::vector<std::vector<int>>& opts,
+    int hold) {
+  std::vector<std::vector<double>> rates;
+  for (const std::vector<int>& step : opts) {
+    std::vector<double> r;
+    for (int a = 0; a < model.num_agents(); ++a) {
+      r.push_back(model.robots()[a].TurnRate(step[a]));
+    }
+    for (int h = 0; h < hold; ++h) rates.push_back(r);
+  }
+  return rates;
+}
+
+class EetsTargetPlanner : public Planner {
+ public:
+  EetsTargetPlanner(TargetPlanningSetup setup, bool refine)
+      : setup_(std::move(setup)), refine_(refine) {
+    std::string error;
+    CHECK(setup_.IsValid(&error)) << error;
+  }
+  std::string name() const override { return refine_ ? "eets+refine" : "eets"; }
+  Status Plan(const Belief& belief, const PlanningConstraints& constraints,
+              PlanResult* result) override {
+    std::unique_ptr<BearingTargetModel> model;
+    const Status made =
+        MakeBearingTargetModel(setup_, belief, constraints, {}, &model);
+    if (!made.ok()) return made;
+    EetsOptions options = setup_.eets;
+    options.seed = setup_.eets.seed + calls_++;
+    const EetsResult eets = RunEets(*model, options);
+    std::vector<std::vector<double>> rates =
+        ToTurnRates(*model, eets.options, eets.summary.hold_steps);
+    result->summary = eets.summary;
+    result->summary.eets_value = eets.summary.best_value;
+    if (refine_ && eets.summary.stop_reason == StopReason::kSearched) {
+      const auto start = std::chrono::steady_clock::now();
+      const double refined = RefineTurnRates(*model, setup_.refine, &rates);
+      result->summary.refined = refined > eets.summary.best_value;
+      result->summary.best_value = refined;
+      result->summary.plan_ms += std::chrono::duration<double, std::milli>(
+                                     std::chrono::steady_clock::now() - start)
+                                     .count();
+    }
+    FillResult(rates, model->robots(), result);
+    return Status::Ok();
+  }
+
+ private:
+  TargetPlanningSetup setup_;
+  bool refine_;
+  int64_t calls_ = 0;
+};
+
+// Thesis 3.7.3: each robot plans alone, ignoring what the others will see.
+class DecentralisedTargetPlanner : public Planner {
+ public:
+  explicit DecentralisedTargetPlanner(TargetPlanningSetup setup)
+      : setup_(std::move(setup)) {
+    std::string error;
+    CHECK(setup_.IsValid(&error)) << error;
+  }
+  std::string name() const override { return "decentralised"; }
+  Status Plan(const Belief& belief, const PlanningConstraints& constraints,
+              PlanResult* result) override {
+    std::unique_ptr<BearingTargetModel> joint;
+    const Status made =
+        MakeBearingTargetModel(setup_, belief, constraints, {}, &joint);
+    if (!made.ok()) return made;
+    PlanSummary summary;
+    summary.stop_reason = StopReason::kSearched;
+    std::vector<std::vector<double>> rates;
+    const int agents = joint->num_agents();
+    for (int a = 0; a < agents; ++a) {
+      std::unique_ptr<BearingTargetModel> own;
+      const Status m =
+          MakeBearingTargetModel(setup_, belief, constraints, {a}, &own);
+      if (!m.ok()) return m;
+      EetsOptions options = setup_.eets;
+      options.seed = setup_.eets.seed + calls_ * agents + a;
+      const EetsResult r = RunEets(*own, options);
+      const std::vector<std::vector<double>> own_rates =
+          ToTurnRates(*own, r.options, r.summary.hold_steps);
+      if (rates.size() < own_rates.size()) {
+        rates.resize(own_rates.size(), std::vector<double>(agents, 0.0));
+      }
+      for (size_t s = 0; s < rates.size(); ++s) {
+        // A shorter plan (no doubling) keeps its last control.
+        rates[s][a] = own_rates[std::min(s, own_rates.size() - 1)][0];
+      }
+      summary.tree_nodes += r.summary.tree_nodes;
+      summary.agent_predictions += r.summary.agent_predictions;
+      summary.predictions += r.summary.predictions;
+      summary.leaves += r.summary.leaves;
+      summary.pruned += r.summary.pruned;
+      summary.plan_ms += r.summary.plan_ms;
+      summary.attempts = std::max(summary.attempts, r.summary.attempts);
+      if (static_cast<int>(r.summary.stop_reason) >
+          static_cast<int>(summary.stop_reason)) {
+        summary.stop_reason = r.summary.stop_reason;
+      }
+    }
+    ++calls_;
+    summary.root_value = joint->Value(joint->RootJoint());
+    BearingTargetModel::JointNode end;
+    summary.best_value = SimulateTurnRates(*joint, rates, &end)
+                             ? joint->Value(end)
+                             : -std::numeric_limits<double>::infinity();
+    summary.best_gain = end.gained;
+    result->summary = summary;
+    FillResult(rates, joint->robots(), result);
+    return Status::Ok();
+  }
+
+ private:
+  TargetPlanningSetup setup_;
+  int64_t calls_ = 0;
+};
+
+// A constant control for every robot (the thesis' fixed-path baseline).
+class FixedTargetPlanner : public Planner {
+ public:
+  explicit FixedTargetPlanner(TargetPlanningSetup setup)
+      : setup_(std::move(setup)) {}
+  std::string name() const override { return "fixed"; }
+  Status Plan(const Belief& belief, const PlanningConstraints& constraints,
+              PlanResult* result) override {
+    std::unique_ptr<BearingTargetModel> model;
+    const Status made =
+        MakeBearingTargetModel(setup_, belief, constraints, {}, &model);
+    if (!made.ok()) return made;
+    std::vector<double> step;
+    for (const BearingRobotSpec& r : setup_.robots) {
+      const int k = setup_.fixed_option < 0
+                        ? r.num_options - 1
+                        : std::min(setup_.fixed_option, r.num_options - 1);
+      step.push_back(r.TurnRate(k));
+    }
+    const std::vector<std::vector<double>> rates(setup_.eets.horizon, step);
+    PlanSummary summary;
+    summary.root_value = model->Value(model->RootJoint());
+    BearingTargetModel::JointNode end;
+    summary.best_value = SimulateTurnRates(*model, rates, &end)
+                             ? model->Value(end)
+                             : -std::numeric_limits<double>::infinity();
+    result->summary = summary;
+    FillResult(rates, model->robots(), result);
+    return Status::Ok();
+  }
+
+ private:
+  TargetPlanningSetup setup_;
+};
+
+}  // namespace
+
+const PlannerRegistry<TargetPlanningSetup>& TargetPlanners() {
+  static const PlannerRegistry<TargetPlanningSetup> registry = [] {
+    PlannerRegistry<TargetPlanningSetup> registry;
+    auto* r = &registry;
+    r->Register("eets", [](const TargetPlanningSetup& s) {
+      return std::make_unique<EetsTargetPlanner>(s, false);
+    });
+    r->Register("eets+refine", [](const TargetPlanningSetup& s) {
+      return std::make_unique<EetsTargetPlanner>(s, true);
+    });
+    r->Register("decentralised", [](const TargetPlanningSetup& s) {
+      return std::make_unique<DecentralisedTargetPlanner>(s);
+    });
+    r->Register("fixed", [](const TargetPlanningSetup& s) {
+      return std::make_unique<FixedTargetPlanner>(s);
+    });
+    return registry;
+  }();
+  return registry;
+}
+
+}  // namespace splam
