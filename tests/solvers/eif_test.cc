@@ -1,0 +1,204 @@
+// TargetEif (eq. 3.12-3.13): equals batch least squares on a static toy case,
+// NEES within chi-square bounds, bad input leaves the estimate alone.
+#include "solvers/eif.h"
+
+#include <ceres/ceres.h>
+#include <gtest/gtest.h>
+
+#include <random>
+
+#include "factors/bearing_factor.h"
+#include "factors/chi_square.h"
+#include "factors/gaussian_prior_factor.h"
+#include "factors/noise.h"
+
+namespace splam {
+namespace {
+
+std::vector<Eigen::Vector3d> SensorPoses(int count, double radius) {
+  std::vector<Eigen::Vector3d> poses;
+  for (int i = 0; i < count; ++i) {
+    const double a = 2.0 * kPi * i / count + 0.3;
+    // Facing the origin, slightly off so bearings are not all zero.
+    poses.emplace_back(radius * std::cos(a), radius * std::sin(a),
+                       WrapAngle(a + kPi + 0.1 * std::sin(3.0 * i)));
+  }
+  return poses;
+}
+
+// Batch MAP over one target: the prior and every bearing in one Ceres
+// problem (sensor poses constant). Returns the optimum and J^T J there.
+void BatchSolve(const Eigen::Vector2d& prior_mean,
+                const Eigen::Matrix2d& prior_information,
+                const std::vector<BearingObservation>& observations,
+                Eigen::Vector2d* mean, Eigen::Matrix2d* information) {
+  ceres::Problem problem;
+  *mean = prior_mean;
+  std::vector<Eigen::Vector3d> poses;
+  poses.reserve(observations.size());
+  for (const BearingObservation& o : observations) {
+    poses.push_back(o.sensor_pose);
+    problem.AddResidualBlock(
+        BearingFactor::Create(o.bearing_rad, 1.0 / o.sigma_rad).release(),
+        nullptr, poses.back().data(), mean->data());
+    problem.SetParameterBlockConstant(poses.back().data());
+  }
+  Eigen::Matrix2d U;
+  ASSERT_TRUE(SqrtInformationFromInformation<2>(prior_information, &U).ok());
+  Status status;
+  auto prior =
+      GaussianPriorFactor::Create({PriorBlock{2, -1}}, prior_mean, U, &status);
+  ASSERT_TRUE(status.ok()) << status.message();
+  problem.AddResidualBlock(prior.release(), nullptr, mean->data());
+  ceres::Solver::Options options;
+  options.function_tolerance = 1e-14;
+  options.gradient_tolerance = 1e-14;
+  options.parameter_tolerance = 1e-14;
+  ceres::Solver::Summary summary;
+  ceres::Solve(options, &problem, &summary);
+  ASSERT_TRUE(summary.IsSolutionUsable());
+  ceres::Problem::EvaluateOptions eval;
+  eval.parameter_blocks = {mean->data()};
+  ceres::CRSMatrix J;
+  problem.Evaluate(eval, nullptr, nullptr, nullptr, &J);
+  Eigen::MatrixXd dense = Eigen::MatrixXd::Zero(J.num_rows, J.num_cols);
+  for (int r = 0; r < J.num_rows; ++r) {
+    for (int k = J.rows[r]; k < J.rows[r + 1]; ++k) {
+      dense(r, J.cols[k]) = J.values[k];
+    }
+  }
+  *information = dense.transpose() * dense;
+}
+
+TEST(EifTest, EqualsBatchLeastSquaresOnNoiseFreeBearings) {
+  // Prior mean at the truth and exact bearings: every innovation is zero, so
+  // the EIF never moves and its information must equal the batch J^T J.
+  const Eigen::Vector2d truth(1.0, -2.0);
+  Eigen::Matrix2d prior;
+  prior << 0.2, 0.05, 0.05, 0.1;
+  TargetEif eif;
+  int id;
+  ASSERT_TRUE(eif.AddTarget(truth, prior, &id).ok());
+  std::vector<BearingObservation> all;
+  const auto poses = SensorPoses(7, 12.0);
+  for (size_t i = 0; i < poses.size(); ++i) {
+    BearingObservation o;
+    o.target = id;
+    o.sensor_pose = poses[i];
+    o.bearing_rad = ObserveBearing<double>(poses[i], truth);
+    o.sigma_rad = 0.03 * (1 + 0.2 * i);
+    all.push_back(o);
+    // Two robots' bearings fused at once every other step.
+    if (i % 2 == 1 || i + 1 == poses.size()) {
+      std::vector<BearingObservation> step(all.end() - (i % 2 == 1 ? 2 : 1),
+                                           all.end());
+      ASSERT_TRUE(eif.Update(step).ok());
+    }
+  }
+  Eigen::Vector2d batch_mean;
+  Eigen::Matrix2d batch_information;
+  BatchSolve(truth, prior, all, &batch_mean, &batch_information);
+  EXPECT_LT((eif.mean(id) - truth).norm(), 1e-12);
+  EXPECT_LT((batch_mean - truth).norm(), 1e-8);
+  EXPECT_LT((eif.information(id) - batch_information).norm(),
+            1e-9 * batch_information.norm());
+}
+
+TEST(EifTest, CloseToBatchOnNoisyBearings) {
+  std::mt19937_64 rng(11);
+  std::normal_distribution<double> n01(0.0, 1.0);
+  const Eigen::Vector2d truth(0.5, 0.5);
+  const Eigen::Matrix2d prior = Eigen::Matrix2d::Identity() / 4.0;  // 2 m
+  const Eigen::Vector2d prior_mean = truth + Eigen::Vector2d(1.0, -0.8);
+  TargetEif eif;
+  int id;
+  ASSERT_TRUE(eif.AddTarget(prior_mean, prior, &id).ok());
+  std::vector<BearingObservation> all;
+  for (const Eigen::Vector3d& pose : SensorPoses(12, 15.0)) {
+    BearingObservation o{id, pose, 0.0, 0.03};
+    o.bearing_rad =
+        WrapAngle(ObserveBearing<double>(pose, truth) + 0.03 * n01(rng));
+    all.push_back(o);
+    ASSERT_TRUE(eif.Update({o}).ok());
+  }
+  Eigen::Vector2d batch_mean;
+  Eigen::Matrix2d batch_information;
+  BatchSolve(prior_mean, prior, all, &batch_mean, &batch_information);
+  // One linearisation per bearing (filter) vs the batch optimum: the gap is
+  // second order, far below the posterior standard deviation.
+  const Eigen::Vector2d gap = eif.mean(id) - batch_mean;
+  EXPECT_LT(std::sqrt(gap.dot(batch_information * gap)), 0.2);
+  EXPECT_LT((eif.information(id) - batch_information).norm(),
+            0.05 * batch_information.norm());
+}
+
+TEST(EifTest, NeesWithinChiSquareBounds) {
+  std::mt19937_64 rng(5);
+  std::normal_distribution<double> n01(0.0, 1.0);
+  const int runs = 400;
+  const double sigma_prior = 2.0, sigma = 0.03;
+  double nees_sum = 0.0;
+  for (int run = 0; run < runs; ++run) {
+    const Eigen::Vector2d mean0(0.0, 0.0);
+    const Eigen::Vector2d truth =
+        mean0 + sigma_prior * Eigen::Vector2d(n01(rng), n01(rng));
+    TargetEif eif;
+    int id;
+    ASSERT_TRUE(
+        eif.AddTarget(mean0,
+                      Eigen::Matrix2d::Identity() / (sigma_prior * sigma_prior),
+                      &id)
+            .ok());
+    // Two robots on opposite arcs, 6 steps.
+    for (int step = 0; step < 6; ++step) {
+      std::vector<BearingObservation> obs;
+      for (int robot = 0; robot < 2; ++robot) {
+        const double a = (robot == 0 ? 0.2 : 2.4) + 0.15 * step;
+        const Eigen::Vector3d pose(15 * std::cos(a), 15 * std::sin(a), a + kPi);
+        obs.push_back(
+            {id, pose,
+             WrapAngle(ObserveBearing<double>(pose, truth) + sigma * n01(rng)),
+             sigma});
+      }
+      ASSERT_TRUE(eif.Update(obs).ok());
+    }
+    const Eigen::Vector2d e = eif.mean(id) - truth;
+    nees_sum += e.dot(eif.information(id) * e);
+  }
+  const double low = ChiSquareQuantile(0.025, 2.0 * runs) / runs;
+  const double high = ChiSquareQuantile(0.975, 2.0 * runs) / runs;
+  const double anees = nees_sum / runs;
+  EXPECT_GT(anees, low);
+  EXPECT_LT(anees, high) << "ANEES " << anees << " bounds [" << low << ", "
+                         << high << "]";
+}
+
+TEST(EifTest, BadInputIsAnErrorAndChangesNothing) {
+  TargetEif eif;
+  int id;
+  Eigen::Matrix2d bad;
+  bad << 1, 0, 0, -1;
+  EXPECT_FALSE(eif.AddTarget(Eigen::Vector2d(0, 0), bad, &id).ok());
+  EXPECT_FALSE(eif.AddTarget(Eigen::Vector2d(std::nan(""), 0),
+                             Eigen::Matrix2d::Identity(), &id)
+                   .ok());
+  ASSERT_TRUE(
+      eif.AddTarget(Eigen::Vector2d(0, 0), Eigen::Matrix2d::Identity(), &id)
+          .ok());
+  const BearingObservation good{id, Eigen::Vector3d(10, 0, kPi), 0.1, 0.03};
+  for (BearingObservation o :
+       {BearingObservation{7, good.sensor_pose, 0.1, 0.03},
+        BearingObservation{id, good.sensor_pose, std::nan(""), 0.03},
+        BearingObservation{id, good.sensor_pose, 0.1, 0.0},
+        BearingObservation{id, Eigen::Vector3d(0, 0, 0), 0.1, 0.03}}) {
+    const Status s = eif.Update({good, o});
+    EXPECT_FALSE(s.ok());
+    EXPECT_NE(s.message().find("observation 1"), std::string::npos)
+        << s.message();
+    EXPECT_EQ(eif.mean(id), Eigen::Vector2d(0, 0));
+    EXPECT_EQ(eif.information(id), Eigen::Matrix2d::Identity());
+  }
+}
+
+}  // namespace
+}  // namespace splam
