@@ -18,6 +18,8 @@ constexpr Command kCommands[] = {
      "estimate a trajectory and map from a g2o / TORO / Victoria Park file"},
     {"consistency", splam::ConsistencyCommand,
      "Monte Carlo NEES of smoothing with each marginalisation policy"},
+    {"targets", splam::TargetsCommand,
+     "plan robot paths that localise bearing-only targets (thesis ch. 3)"},
 };
 
 void PrintUsage(std::ostream& os) {

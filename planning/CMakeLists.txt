@@ -7,3 +7,9 @@ splam_add_library(planning
   PRIVATE_DEPS Ceres::ceres)
 find_package(Threads REQUIRED)
 target_link_libraries(splam_planning PUBLIC Threads::Threads)
+
+# The receding-horizon mission (planner + EIF + simulated world): a separate
+# target so that splam::planning itself stays on factors only.
+splam_add_library(planning_mission
+  SOURCES target_mission.cc
+  PUBLIC_DEPS splam::planning splam::solvers splam::datasets)

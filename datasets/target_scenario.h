@@ -1,0 +1,57 @@
+// Simulated multi-robot bearing-only target localisation worlds (thesis
+// 3.8.1): robots with a bearing sensor, stationary targets with a prior
+// "from satellite surveillance" that is far from certain.
+//
+// Frames: world, metres, radians counter-clockwise from +x. A bearing is
+// measured in the robot frame (factors/bearing_factor.h ObserveBearing).
+#pragma once
+
+#include <Eigen/Core>
+#include <cstdint>
+#include <random>
+#include <vector>
+
+#include "factors/angle.h"
+
+namespace splam {
+
+struct TargetScenario2d {
+  // Robots and their bearing sensor (3.8.1).
+  std::vector<Eigen::Vector3d> robot_start;  ///< (x, y, theta) [m, rad]
+  double speed_mps = 2.0;
+  double max_turn_rate_radps = kPi / 6.0;
+  double dt_s = 1.0;
+  int substeps = 10;
+  double fov_half_angle_rad = kPi / 2.0;
+  double max_range_m = 20.0;
+  double bearing_sigma_rad = 0.03;
+  double nogo_radius_m = 2.0;
+  // Targets: truth and the prior the filter starts from.
+  std::vector<Eigen::Vector2d> targets;
+  std::vector<Eigen::Vector2d> prior_means;
+  std::vector<Eigen::Matrix2d> prior_covariances;
+};
+
+struct TargetScenario2dOptions {
+  int robots = 2;
+  int targets = 2;
+  double area_m = 30.0;  ///< square [0, area]^2 (900 m^2 in the thesis)
+  /// Prior 1-sigma axes [m]; orientation random per target.
+  double prior_sigma_major_m = 4.0;
+  double prior_sigma_minor_m = 1.5;
+};
+
+/// A random world of the 3.8.1 kind: targets in the central half of the area
+/// (>= 6 m apart), robots near the border heading roughly inwards (>= 8 m
+/// from every target), prior means drawn from the prior around the truth.
+/// Deterministic in `seed`.
+TargetScenario2d MakeTargetScenario2d(const TargetScenario2dOptions& options,
+                                      uint64_t seed);
+
+/// A bearing from `pose` to `target` with N(0, sigma^2) noise, or false if
+/// the target is out of range or outside the field of view.
+bool SimulateBearing(const Eigen::Vector3d& pose, const Eigen::Vector2d& target,
+                     double fov_half_angle_rad, double max_range_m,
+                     double sigma_rad, std::mt19937_64* rng, double* bearing);
+
+}  // namespace splam

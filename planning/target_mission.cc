@@ -1,0 +1,161 @@
+#include "planning/target_mission.h"
+
+#include <Eigen/LU>
+#include <memory>
+#include <random>
+#include <utility>
+
+#include "factors/motion_model.h"
+#include "solvers/eif.h"
+
+namespace splam {
+
+TargetPlanningSetup SetupForScenario(const TargetScenario2d& scenario,
+                                     int num_options,
+                                     TargetPlanningSetup base) {
+  BearingRobotSpec spec;
+  spec.speed_mps = scenario.speed_mps;
+  spec.max_turn_rate_radps = scenario.max_turn_rate_radps;
+  spec.dt_s = scenario.dt_s;
+  spec.substeps = scenario.substeps;
+  spec.fov_half_angle_rad = scenario.fov_half_angle_rad;
+  spec.max_range_m = scenario.max_range_m;
+  spec.bearing_sigma_rad = scenario.bearing_sigma_rad;
+  spec.num_options = num_options;
+  base.robots.assign(scenario.robot_start.size(), spec);
+  return base;
+}
+
+Status RunTargetMission(const TargetScenario2d& scenario,
+                        const TargetMissionOptions& options,
+                        TargetMissionResult* result) {
+  const TargetPlanningSetup setup =
+      SetupForScenario(scenario, options.num_options, options.setup);
+  std::string error;
+  if (!setup.IsValid(&error)) return Status::Error(error);
+  if (options.steps < 0) return Status::Error("steps must be >= 0");
+  std::unique_ptr<Planner> planner;
+  Status status = TargetPlanners().Create(options.planner, setup, &planner);
+  if (!status.ok()) return status;
+
+  std::vector<std::unique_ptr<Planner>> shadows;
+  for (const auto& [name, num_options] : options.shadow_planners) {
+    const TargetPlanningSetup shadow_setup =
+        SetupForScenario(scenario, num_options, options.setup);
+    if (!shadow_setup.IsValid(&error)) return Status::Error(error);
+    shadows.emplace_back();
+    status = TargetPlanners().Create(name, shadow_setup, &shadows.back());
+    if (!status.ok()) return status;
+  }
+  TargetEif eif;
+  for (size_t j = 0; j < scenario.targets.size(); ++j) {
+    int id;
+    status = eif.AddTarget(scenario.prior_means[j],
+                           scenario.prior_covariances[j].inverse(), &id);
+    if (!status.ok()) {
+      return Status::Error("target " + std::to_string(j) + ": " +
+                           status.message());
+    }
+  }
+  TargetMissionResult r;
+  r.shadow_value_sum.assign(shadows.size(), 0.0);
+  r.shadow_ms_sum.assign(shadows.size(), 0.0);
+  r.shadow_predictions_sum.assign(shadows.size(), 0);
+  std::vector<Eigen::Vector3d> poses = scenario.robot_start;
+  r.trajectories.resize(poses.size());
+  for (size_t a = 0; a < poses.size(); ++a) r.trajectories[a] = {poses[a]};
+  auto info_now = [&eif] {
+    std::vector<Eigen::MatrixXd> blocks;
+    for (int j = 0; j < eif.num_targets(); ++j) {
+      blocks.push_back(eif.information(j));
+    }
+    return EvaluateObjective(ObjectiveKind::kMinEigenvalue, blocks);
+  };
+  r.info_per_step.push_back(info_now());
+  std::mt19937_64 rng(options.seed);
+  const double dt = scenario.dt_s / scenario.substeps;
+  for (int step = 0; step < options.steps; ++step) {
+    Belief belief;
+    PlanningConstraints constraints;
+    for (const Eigen::Vector3d& p : poses) belief.agent_states.push_back(p);
+    for (int j = 0; j < eif.num_targets(); ++j) {
+      belief.feature_means.push_back(eif.mean(j));
+      belief.feature_information.push_back(eif.information(j));
+      constraints.no_go.push_back({eif.mean(j), scenario.nogo_radius_m});
+    }
+    PlanResult plan;
+    status = planner->Plan(belief, constraints, &plan);
+    if (!status.ok()) {
+      return Status::Error("step " + std::to_string(step) + ": " +
+                           status.message());
+    }
+    ++r.plans;
+    r.predicted_value_sum += plan.summary.best_value;
+    for (size_t k = 0; k < shadows.size(); ++k) {
+      PlanResult shadow;
+      status = shadows[k]->Plan(belief, constraints, &shadow);
+      if (!status.ok()) return status;
+      r.shadow_value_sum[k] += shadow.summary.best_value;
+      r.shadow_ms_sum[k] += shadow.summary.plan_ms;
+      r.shadow_predictions_sum[k] += shadow.summary.predictions;
+    }
+    r.total_plan_ms += plan.summary.plan_ms;
+    r.total_predictions += plan.summary.predictions;
+    r.total_tree_nodes += plan.summary.tree_nodes;
+    ++r.stops[static_cast<int>(plan.summary.stop_reason)];
+    if (std::isfinite(plan.summary.eets_value) && plan.summary.refined) {
+      ++r.refined_plans;
+      r.refine_relative_gain_sum +=
+          (plan.summary.best_value - plan.summary.eets_value) /
+          std::max(std::abs(plan.summary.eets_value), 1e-12);
+    }
+    std::vector<BearingObservation> observations;
+    for (size_t a = 0; a < poses.size(); ++a) {
+      const double omega = plan.controls[a](1);
+      for (int s = 0; s < scenario.substeps; ++s) {
+        const Eigen::Vector3d previous = poses[a];
+        poses[a] =
+            UnicycleStep<double>(poses[a], scenario.speed_mps, omega, dt);
+        poses[a](2) = WrapAngle(poses[a](2));
+        r.trajectories[a].push_back(poses[a]);
+        for (const NoGoZone& z : constraints.no_go) {
+          const double d = (poses[a].head<2>() - z.center_m).norm();
+          const double d_prev = (previous.head<2>() - z.center_m).norm();
+          if (d < z.radius_m && d < d_prev) ++r.nogo_violations;
+        }
+        for (const Eigen::Vector2d& t : scenario.targets) {
+          if ((poses[a].head<2>() - t).norm() < scenario.nogo_radius_m) {
+            ++r.true_nogo_violations;
+          }
+        }
+      }
+      for (size_t j = 0; j < scenario.targets.size(); ++j) {
+        double z;
+        if (SimulateBearing(poses[a], scenario.targets[j],
+                            scenario.fov_half_angle_rad, scenario.max_range_m,
+                            scenario.bearing_sigma_rad, &rng, &z)) {
+          observations.push_back(
+              {static_cast<int>(j), poses[a], z, scenario.bearing_sigma_rad});
+        }
+      }
+    }
+    status = eif.Update(observations);
+    if (!status.ok()) {
+      return Status::Error("step " + std::to_string(step) +
+                           ": EIF update: " + status.message());
+    }
+    r.info_per_step.push_back(info_now());
+    if (options.progress) options.progress(step + 1, options.steps);
+  }
+  r.final_info = r.info_per_step.back();
+  for (int j = 0; j < eif.num_targets(); ++j) {
+    r.final_means.push_back(eif.mean(j));
+    r.final_information.push_back(eif.information(j));
+    const Eigen::Vector2d e = eif.mean(j) - scenario.targets[j];
+    r.final_nees += e.dot(eif.information(j) * e);
+  }
+  *result = std::move(r);
+  return Status::Ok();
+}
+
+}  // namespace splam
