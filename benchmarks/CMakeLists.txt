@@ -8,3 +8,6 @@ target_compile_definitions(covariance_driver PRIVATE SPLAM_SOURCE_DIR="${PROJECT
 
 add_executable(latency_driver latency_driver.cc)
 target_link_libraries(latency_driver PRIVATE splam::solvers splam::datasets splam_warnings)
+
+add_executable(planning_benchmark planning_benchmark.cc)
+target_link_libraries(planning_benchmark PRIVATE splam::planning_mission splam_warnings)
