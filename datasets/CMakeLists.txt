@@ -6,6 +6,7 @@ splam_add_library(datasets
     initial_guess.cc
     internal/text_parser.cc
     point_world_simulator.cc
+    roh_angulation_reader.cc
     target_scenario.cc
     tum_writer.cc
     victoria_park_reader.cc
