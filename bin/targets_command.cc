@@ -33,6 +33,8 @@ DEFINE_int32(robots, 2, "robots");
 DEFINE_int32(targets, 2, "targets");
 DEFINE_string(objective, "min_eig", "min_eig | trace | logdet");
 DEFINE_int32(threads, 2, "EETS threads");
+DEFINE_bool(clustered_start, false,
+            "robots after the first start 1.5 m beside it, same heading");
 DEFINE_string(compare, "",
               "comma-separated planners (as --planner) run on the first "
               "planner's beliefs at every step without driving the robots: "
@@ -235,6 +237,7 @@ int TargetsCommand(int argc, char** argv) {
   TargetScenario2dOptions world;
   world.robots = FLAGS_robots;
   world.targets = FLAGS_targets;
+  world.clustered_start = FLAGS_clustered_start;
   std::vector<TargetScenario2d> scenarios;
   for (int k = 0; k < FLAGS_trials; ++k) {
     scenarios.push_back(
@@ -398,6 +401,7 @@ int TargetsCommand(int argc, char** argv) {
     }
     table << "\n";
     std::vector<double> total(compare.size() + 1, 0.0);
+    double root_total = 0.0;
     std::vector<double> total_ms(compare.size() + 1, 0.0);
     std::vector<double> total_pred(compare.size() + 1, 0.0);
     double plans = 0;
@@ -409,6 +413,7 @@ int TargetsCommand(int argc, char** argv) {
                     r.predicted_value_sum / n, r.total_plan_ms / n);
       table << buf;
       total[0] += r.predicted_value_sum;
+      root_total += r.root_value_sum;
       total_ms[0] += r.total_plan_ms;
       total_pred[0] += static_cast<double>(r.total_predictions);
       for (size_t x = 0; x < compare.size(); ++x) {
@@ -421,15 +426,20 @@ int TargetsCommand(int argc, char** argv) {
       }
       table << "\n";
     }
-    table << "ratio of summed predicted information to " << c0.label << ":";
+    table << "ratio of summed predicted information (gain within the "
+             "horizon) to "
+          << c0.label << ":";
     for (size_t x = 0; x < compare.size(); ++x) {
       const double ratio = total[x + 1] / total[0];
-      std::snprintf(buf, sizeof buf, "  %s %.2f %% (%.1fx time)",
-                    compare[x].label.c_str(), 100.0 * ratio,
+      const double gain_ratio =
+          (total[x + 1] - root_total) / (total[0] - root_total);
+      std::snprintf(buf, sizeof buf, "  %s %.2f %% (%.1f %%, %.1fx time)",
+                    compare[x].label.c_str(), 100.0 * ratio, 100.0 * gain_ratio,
                     total_ms[x + 1] / std::max(1e-12, total_ms[0]));
       table << buf;
       const std::string key = Key(compare[x].label);
       json.Set("plan_value_ratio_" + key, ratio);
+      json.Set("plan_gain_ratio_" + key, gain_ratio);
       json.Set("plan_ms_" + key, total_ms[x + 1] / std::max(1.0, plans));
       json.Set("plan_predictions_" + key,
                total_pred[x + 1] / std::max(1.0, plans));

@@ -33,6 +33,14 @@ TargetScenario2d MakeTargetScenario2d(const TargetScenario2dOptions& options,
   }
   const Eigen::Vector2d centre(a / 2, a / 2);
   while (static_cast<int>(s.robot_start.size()) < options.robots) {
+    if (options.clustered_start && !s.robot_start.empty()) {
+      const Eigen::Vector3d& first = s.robot_start.front();
+      const double k = static_cast<double>(s.robot_start.size());
+      s.robot_start.emplace_back(first.x() - 1.5 * k * std::sin(first.z()),
+                                 first.y() + 1.5 * k * std::cos(first.z()),
+                                 first.z());
+      continue;
+    }
     // A point on a border strip 0..3 m wide.
     const double along = a * unit(rng), depth = 3.0 * unit(rng);
     Eigen::Vector2d p;

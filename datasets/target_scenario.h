@@ -39,6 +39,9 @@ struct TargetScenario2dOptions {
   /// Prior 1-sigma axes [m]; orientation random per target.
   double prior_sigma_major_m = 4.0;
   double prior_sigma_minor_m = 1.5;
+  /// Robots after the first start 1.5 m to its left with its heading (the
+  /// thesis' extreme case for uncoordinated planning, 3.9.1.3).
+  bool clustered_start = false;
 };
 
 /// A random world of the 3.8.1 kind: targets in the central half of the area

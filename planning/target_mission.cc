@@ -91,6 +91,7 @@ Status RunTargetMission(const TargetScenario2d& scenario,
     }
     ++r.plans;
     r.predicted_value_sum += plan.summary.best_value;
+    r.root_value_sum += plan.summary.root_value;
     for (size_t k = 0; k < shadows.size(); ++k) {
       PlanResult shadow;
       status = shadows[k]->Plan(belief, constraints, &shadow);

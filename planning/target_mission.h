@@ -56,6 +56,9 @@ struct TargetMissionResult {
   /// Sum over plans of the driving planner's predicted objective after its
   /// horizon, and the same for each shadow planner on the same beliefs.
   double predicted_value_sum = 0.0;
+  /// Sum over plans of the objective of the belief planned from (the gain
+  /// of a plan is its predicted value minus this).
+  double root_value_sum = 0.0;
   std::vector<double> shadow_value_sum;
   std::vector<double> shadow_ms_sum;
   std::vector<int64_t> shadow_predictions_sum;
