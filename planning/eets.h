@@ -188,11 +188,14 @@ class JointSearch {
   int64_t joint_options() const { return joint_options_; }
 
   void Run(int64_t first_begin, int64_t first_end,
-           std::vector<char>* first_level_has_leaf) {
+           std::vector<char>* first_level_has_leaf,
+           std::vector<std::vector<int64_t>>* first_leaf) {
     for (int64_t c = first_begin; c < first_end; ++c) {
+      first_leaf_.clear();
       const int64_t leaves_before = leaves;
       Child(0, c);
       (*first_level_has_leaf)[c] = leaves > leaves_before;
+      (*first_leaf)[c] = first_leaf_;
     }
   }
 
@@ -224,6 +227,7 @@ class JointSearch {
     path_[d] = c;
     if (d + 1 == depth_) {
       ++leaves;
+      if (first_leaf_.empty()) first_leaf_ = path_;
       const double value = model_.Value(buffers_[d + 1]);
       best_gain = std::max(best_gain, model_.Gain(buffers_[d + 1]));
       if (value > best_value) {  // strict: the earliest leaf wins ties
@@ -244,6 +248,7 @@ class JointSearch {
   std::vector<int64_t> agent_index_;
   std::vector<const AgentNode*> children_;
   std::vector<int64_t> path_;
+  std::vector<int64_t> first_leaf_;
 };
 
 struct AttemptResult {
@@ -252,6 +257,8 @@ struct AttemptResult {
   double best_gain = -std::numeric_limits<double>::infinity();
   std::vector<int64_t> best_path;
   std::vector<char> first_level_has_leaf;
+  /// Per first-level branch, its first feasible leaf (empty if none).
+  std::vector<std::vector<int64_t>> first_leaf;
 };
 
 template <class Model>
@@ -276,6 +283,7 @@ AttemptResult SharedAttempt(const Model& model, const EetsOptions& options,
 
   AttemptResult result;
   result.first_level_has_leaf.assign(first, 0);
+  result.first_leaf.assign(first, {});
   std::vector<JointSearch<Model>> searches;
   searches.reserve(threads);
   for (int t = 0; t < threads; ++t) searches.emplace_back(model, trees, depth);
@@ -284,7 +292,8 @@ AttemptResult SharedAttempt(const Model& model, const EetsOptions& options,
     const int64_t begin = first * t / threads;
     const int64_t end = first * (t + 1) / threads;
     auto work = [&searches, &result, t, begin, end] {
-      searches[t].Run(begin, end, &result.first_level_has_leaf);
+      searches[t].Run(begin, end, &result.first_level_has_leaf,
+                      &result.first_leaf);
     };
     if (t + 1 == threads) {
       work();
@@ -320,6 +329,7 @@ AttemptResult NaiveAttempt(const Model& model, const EetsOptions& options,
   for (int d = 0; d < depth; ++d) total *= first;
   AttemptResult result;
   result.first_level_has_leaf.assign(first, 0);
+  result.first_leaf.assign(first, {});
   std::vector<AgentNode> current(agents), next(agents);
   std::vector<const AgentNode*> children(agents);
   JointNode joint, joint_next;
@@ -357,6 +367,8 @@ AttemptResult NaiveAttempt(const Model& model, const EetsOptions& options,
     }
     if (!feasible) continue;
     ++result.leaves;
+    if (!result.first_level_has_leaf[path[0]])
+      result.first_leaf[path[0]] = path;
     result.first_level_has_leaf[path[0]] = 1;
     const double value = model.Value(joint);
     result.best_gain = std::max(result.best_gain, model.Gain(joint));
@@ -394,7 +406,7 @@ EetsResult RunEets(const Model& model, const EetsOptions& options) {
   EetsResult result;
   PlanSummary& summary = result.summary;
   summary.root_value = model.Value(model.RootJoint());
-  std::vector<char> first_feasible;  // of the first attempt (hold 1)
+  AttemptResult first_attempt;  // hold 1
   int hold = 1;
   bool found = false;
   for (int attempt = 0; attempt <= options.max_doublings; ++attempt) {
@@ -403,7 +415,7 @@ EetsResult RunEets(const Model& model, const EetsOptions& options) {
                                 ? SharedAttempt(model, options, hold, &summary)
                                 : NaiveAttempt(model, options, hold, &summary);
     summary.leaves += r.leaves;
-    if (attempt == 0) first_feasible = r.first_level_has_leaf;
+    if (attempt == 0) first_attempt = r;
     if (r.leaves == 0) break;  // longer holds would not be any more feasible
     if (r.best_gain > options.min_gain) {
       result.options = Decode(model, r.best_path);
@@ -420,20 +432,23 @@ EetsResult RunEets(const Model& model, const EetsOptions& options) {
   }
   if (!found) {
     std::vector<int64_t> feasible;
-    for (size_t c = 0; c < first_feasible.size(); ++c) {
-      if (first_feasible[c]) feasible.push_back(static_cast<int64_t>(c));
+    for (size_t c = 0; c < first_attempt.first_level_has_leaf.size(); ++c) {
+      if (first_attempt.first_level_has_leaf[c]) {
+        feasible.push_back(static_cast<int64_t>(c));
+      }
     }
-    int64_t chosen = 0;
     if (feasible.empty()) {
       summary.stop_reason = StopReason::kNoFeasibleControl;
+      result.options = Decode(model, std::vector<int64_t>(options.horizon, 0));
     } else {
+      // A random feasible first control, continued by its first feasible
+      // leaf so that the whole returned sequence is feasible.
       std::mt19937_64 rng(options.seed);
       std::uniform_int_distribution<size_t> pick(0, feasible.size() - 1);
-      chosen = feasible[pick(rng)];
+      const int64_t chosen = feasible[pick(rng)];
       summary.stop_reason = StopReason::kRandomFeasible;
+      result.options = Decode(model, first_attempt.first_leaf[chosen]);
     }
-    result.options =
-        Decode(model, std::vector<int64_t>(options.horizon, chosen));
     summary.best_value = summary.root_value;
     summary.hold_steps = 1;
   }

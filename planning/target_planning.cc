@@ -315,13 +315,14 @@ class DecentralisedTargetPlanner : public Planner {
       const EetsResult r = RunEets(*own, options);
       const std::vector<std::vector<double>> own_rates =
           ToTurnRates(*own, r.options, r.summary.hold_steps);
-      if (rates.size() < own_rates.size()) {
-        rates.resize(own_rates.size(), std::vector<double>(agents, 0.0));
+      // Plans of different lengths (one robot doubled its horizon) are
+      // compared over the common prefix, which is feasible for both.
+      if (a == 0) {
+        rates.assign(own_rates.size(), std::vector<double>(agents, 0.0));
+      } else if (own_rates.size() < rates.size()) {
+        rates.resize(own_rates.size());
       }
-      for (size_t s = 0; s < rates.size(); ++s) {
-        // A shorter plan (no doubling) keeps its last control.
-        rates[s][a] = own_rates[std::min(s, own_rates.size() - 1)][0];
-      }
+      for (size_t s = 0; s < rates.size(); ++s) rates[s][a] = own_rates[s][0];
       summary.tree_nodes += r.summary.tree_nodes;
       summary.agent_predictions += r.summary.agent_predictions;
       summary.predictions += r.summary.predictions;
@@ -337,9 +338,12 @@ class DecentralisedTargetPlanner : public Planner {
     ++calls_;
     summary.root_value = joint->Value(joint->RootJoint());
     BearingTargetModel::JointNode end;
-    summary.best_value = SimulateTurnRates(*joint, rates, &end)
-                             ? joint->Value(end)
-                             : -std::numeric_limits<double>::infinity();
+    // As RunEets: without a feasible plan (or gain) the value is the root's.
+    summary.best_value =
+        summary.stop_reason != StopReason::kNoFeasibleControl &&
+                SimulateTurnRates(*joint, rates, &end)
+            ? joint->Value(end)
+            : summary.root_value;
     summary.best_gain = end.gained;
     result->summary = summary;
     FillResult(rates, joint->robots(), result);

@@ -228,6 +228,12 @@ TEST(EetsTest, HorizonDoublesExactlyWhenNoBranchGains) {
     const EetsResult random = RunEets(model, options);
     EXPECT_EQ(random.summary.stop_reason, StopReason::kRandomFeasible);
     EXPECT_NE(random.options[0][0], 0) << "seed " << seed;
+    // The whole returned sequence is feasible, not just its first control.
+    LineModel::AgentNode node = model.RootAgent(0), next;
+    for (const auto& step : random.options) {
+      ASSERT_TRUE(model.PredictAgent(0, node, step[0], 1, &next));
+      node = next;
+    }
   }
 }
 
