@@ -12,3 +12,6 @@ target_link_libraries(latency_driver PRIVATE splam::solvers splam::datasets spla
 add_executable(outlier_driver outlier_driver.cc)
 target_link_libraries(outlier_driver PRIVATE splam::solvers splam::datasets splam_warnings)
 target_compile_definitions(outlier_driver PRIVATE SPLAM_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+
+add_executable(planning_benchmark planning_benchmark.cc)
+target_link_libraries(planning_benchmark PRIVATE splam::planning_mission splam_warnings)

@@ -7,6 +7,8 @@ splam_add_library(datasets
     outliers.cc
     internal/text_parser.cc
     point_world_simulator.cc
+    roh_angulation_reader.cc
+    target_scenario.cc
     tum_writer.cc
     victoria_park_reader.cc
   PUBLIC_DEPS splam::factors)
