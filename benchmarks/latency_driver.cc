@@ -79,18 +79,29 @@ int main(int argc, char** argv) {
     // may read) and the input graph keep growing.
     double rss_10 = 0.0;
     const double rss_start = ResidentMiB();
-    std::vector<splam::UpdateSummary> updates;
+    // Only what the slow-step breakdown needs (a whole UpdateSummary is
+    // ~300 B with its strings and would be most of the RSS growth).
+    struct StepRecord {
+      int escalations;
+      bool full;
+      double update_ms;
+      int window_poses;
+    };
+    std::vector<StepRecord> updates;
+    updates.reserve(steps + 1);
     // CPU time of this thread from one step's callback to the next: the
     // step's own work (adding its pose and edges, Update, marginalisation)
     // without the time other processes took the core away. On a shared
     // machine the wall-clock tail is mostly that.
     std::vector<double> cpu_ms;
+    cpu_ms.reserve(steps + 1);
     double last_cpu = ThreadCpuMs();
     options.progress = [&](int k, int n, const splam::UpdateSummary& u) {
       const double now = ThreadCpuMs();
       cpu_ms.push_back(now - last_cpu);
       last_cpu = now;
-      updates.push_back(u);
+      updates.push_back({u.escalations, u.kind == splam::UpdateSummary::Kind::kFull,
+                         u.milliseconds, u.window_poses});
       if (k + 1 == n / 10) rss_10 = ResidentMiB();
       if ((k + 1) % 10000 == 0 || k + 1 == n) std::fprintf(stderr, "\r%d/%d", k + 1, n);
     };
@@ -120,9 +131,9 @@ int main(int argc, char** argv) {
         if (ms[i] < p99) continue;
         ++slow;
         escalated += updates[i].escalations > 0 ? 1 : 0;
-        full += updates[i].kind == splam::UpdateSummary::Kind::kFull ? 1 : 0;
-        update_ms += updates[i].milliseconds;
-        marg_ms += ms[i] - updates[i].milliseconds;
+        full += updates[i].full ? 1 : 0;
+        update_ms += updates[i].update_ms;
+        marg_ms += ms[i] - updates[i].update_ms;
         window_poses += updates[i].window_poses;
       }
       if (slow > 0) {
