@@ -26,10 +26,15 @@ Vector2<T> ObserveRangeBearing(const Vector3<T>& T_w_a, const Vector2<T>& p_w) {
 }
 
 /// Inverse model: the world point seen at (range, bearing) from T_w_a.
-inline Eigen::Vector2d RangeBearingToWorld(const Eigen::Vector3d& T_w_a,
-                                           double range, double bearing) {
-  return TransformPoint(T_w_a, Eigen::Vector2d(range * std::cos(bearing),
-                                               range * std::sin(bearing)));
+/// Templated so that the EKF's initialisation Jacobians come from this one
+/// definition (autodiff).
+template <typename T>
+Vector2<T> RangeBearingToWorld(const Vector3<T>& T_w_a, const T& range,
+                               const T& bearing) {
+  using std::cos;
+  using std::sin;
+  return TransformPoint(T_w_a,
+                        Vector2<T>(range * cos(bearing), range * sin(bearing)));
 }
 
 class RangeBearingFactor {
