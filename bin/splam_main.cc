@@ -18,6 +18,8 @@ constexpr Command kCommands[] = {
      "estimate a trajectory and map from a g2o / TORO / Victoria Park file"},
     {"consistency", splam::ConsistencyCommand,
      "Monte Carlo NEES of smoothing with each marginalisation policy"},
+    {"compare", splam::CompareCommand,
+     "EKF-SLAM vs full and marginalised smoothing: NEES, RMSE, time"},
 };
 
 void PrintUsage(std::ostream& os) {
