@@ -17,6 +17,7 @@
 #include "bin/commands.h"
 #include "datasets/format.h"
 #include "datasets/line_world_simulator.h"
+#include "datasets/mrclam_reader.h"
 #include "datasets/point_world_simulator.h"
 #include "datasets/simulated_controls.h"
 #include "factors/angle.h"
@@ -41,6 +42,8 @@ DEFINE_string(association, "known",
               "chi-square gate)");
 DEFINE_string(estimators, "ekf,smoother,smoother_marg",
               "comma-separated subset of ekf, smoother, smoother_marg");
+DEFINE_double(max_seconds, 0.0,
+              "MRCLAM: process only the first seconds of each robot (0: all)");
 DEFINE_bool(nees, true,
             "compute per-step pose covariances (NEES); off for speed on real "
             "data without ground truth");
@@ -66,6 +69,12 @@ inputs:
                          two updates, then 0.5 m/s and pi/36 rad/s; known
                          association; line covariance from the 361-beam fit
                          (sigma_r = 0.02 m, eq. 5.12-5.18)
+  --input FOLDER         an MRCLAM dataset folder (UTIAS MRCLAM, e.g.
+                         ../shared/datasets/mrclam_dataset6): robots 1-5, each its
+                         own single-robot run from its Vicon start pose, known
+                         association by barcode, NEES and RMSE against Vicon;
+                         noise estimated once from the data against Vicon
+                         (datasets/mrclam_reader.h EstimateMrclamNoise)
   --input FILE           a Victoria Park / g2o file with odometry and landmark
                          edges only (no loop-closure edges: an EKF cannot use
                          them). No ground truth: the reference is the batch
@@ -142,7 +151,7 @@ void Accumulate(const Trial& trial, const std::vector<Eigen::Vector3d>& ref,
     a->all_ms.push_back(t.step_ms[k]);
     a->dim_sum[k] += t.state_dim[k];
     ++a->count[k];
-    if (k == 0) continue;  // the shared start pose
+    if (k == 0 || !ref[k].allFinite()) continue;  // shared start; no Vicon
     const Eigen::Vector3d e = t.pose[k] - ref[k];
     const double pos_sq = e.head<2>().squaredNorm();
     const double head_sq = std::pow(WrapAngle(e(2)), 2);
@@ -208,6 +217,53 @@ Status MakeLineTrials(int runs, int seed, int steps,
     t.reference_is_truth = true;
     t.walls = sim.walls;
     t.ekf.motion_noise = world.OdometryNoise();
+    trials->push_back(std::move(t));
+  }
+  return Status::Ok();
+}
+
+// MRCLAM: every robot is its own single-robot SLAM run against Vicon. The
+// noise parameters are estimated ONCE from the data against Vicon
+// (EstimateMrclamNoise) and given to every estimator alike.
+Status MakeMrclamTrials(const std::string& folder, double max_seconds,
+                        std::vector<Trial>* trials, JsonObject* json) {
+  MrclamDataset data;
+  Status s = ReadMrclam(folder, &data);
+  if (!s.ok()) return s;
+  MrclamNoiseEstimate noise;
+  s = EstimateMrclamNoise(data, 1.0, &noise);
+  if (!s.ok()) return s;
+  std::printf(
+      "MRCLAM noise estimated against Vicon (same for every estimator): "
+      "sigma_v %.4f m/s, sigma_omega %.4f rad/s (%d windows of 1 s); "
+      "sigma_range %.4f m, sigma_bearing %.4f rad (RMS of %d residuals; "
+      "1.4826 MAD: %.4f m, %.4f rad)\n",
+      noise.sigma_v_mps, noise.sigma_omega_radps, noise.odometry_windows,
+      noise.sigma_range_m, noise.sigma_bearing_rad, noise.measurements,
+      noise.mad_sigma_range_m, noise.mad_sigma_bearing_rad);
+  json->Set("mrclam_sigma_v_mps", noise.sigma_v_mps);
+  json->Set("mrclam_sigma_omega_radps", noise.sigma_omega_radps);
+  json->Set("mrclam_sigma_range_m", noise.sigma_range_m);
+  json->Set("mrclam_sigma_bearing_rad", noise.sigma_bearing_rad);
+  MrclamRunOptions options;
+  options.odometry_noise.sigma_v_mps = noise.sigma_v_mps;
+  options.odometry_noise.sigma_omega_radps = noise.sigma_omega_radps;
+  options.sigma_range_m = noise.sigma_range_m;
+  options.sigma_bearing_rad = noise.sigma_bearing_rad;
+  options.max_seconds = max_seconds;
+  for (size_t r = 0; r < data.robots.size(); ++r) {
+    MrclamRun run;
+    s = MrclamRobotRun(data, static_cast<int>(r), options, &run);
+    if (!s.ok()) return s;
+    Trial t;
+    t.name = "MRCLAM robot " + std::to_string(data.robots[r].robot);
+    t.graph = std::move(run.graph);
+    t.controls = std::move(run.controls);
+    t.reference = std::move(run.reference);
+    t.reference_is_truth = true;
+    for (const auto& [subject, p] : data.landmarks)
+      t.true_landmarks[subject] = p;
+    t.ekf.motion_noise = options.odometry_noise;
     trials->push_back(std::move(t));
   }
   return Status::Ok();
@@ -375,6 +431,7 @@ int CompareCommand(int argc, char** argv) {
           2);
     }
   }
+  JsonObject json;
   std::vector<Trial> trials;
   if (FLAGS_preset == "points") {
     s = MakePointTrials(FLAGS_runs, FLAGS_seed, FLAGS_compare_steps, &trials);
@@ -383,6 +440,8 @@ int CompareCommand(int argc, char** argv) {
   } else if (!FLAGS_preset.empty()) {
     return Fail(
         "unknown --preset '" + FLAGS_preset + "' (points | thesis-lines)", 2);
+  } else if (LooksLikeMrclam(FLAGS_input)) {
+    s = MakeMrclamTrials(FLAGS_input, FLAGS_max_seconds, &trials, &json);
   } else {
     s = MakeFileTrial(FLAGS_input, &trials);
   }
@@ -403,7 +462,7 @@ int CompareCommand(int argc, char** argv) {
     options.final_full_solve = !trial.reference_is_truth;
     const int n = static_cast<int>(trial.graph.poses.size());
     options.progress = [&](const std::string& name, int k, int steps) {
-      if (k % 200 == 0 || k + 1 == steps) {
+      if (k + 1 == steps) {
         std::fprintf(stderr, "\r[%zu/%zu] %s: %-14s step %d/%d   ", i + 1,
                      trials.size(), trial.name.c_str(), name.c_str(), k + 1, n);
       }
@@ -453,7 +512,6 @@ int CompareCommand(int argc, char** argv) {
   const int runs = static_cast<int>(trials.size());
   double low = 0, high = 0;
   NeesBounds(3, runs, &low, &high);
-  JsonObject json;
   json.Set("input", FLAGS_preset.empty() ? FLAGS_input : FLAGS_preset);
   json.Set("runs", runs);
   json.Set("seed", FLAGS_seed);

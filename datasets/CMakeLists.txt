@@ -6,6 +6,7 @@ splam_add_library(datasets
     initial_guess.cc
     internal/text_parser.cc
     line_world_simulator.cc
+    mrclam_reader.cc
     point_world_simulator.cc
     tum_writer.cc
     victoria_park_reader.cc
