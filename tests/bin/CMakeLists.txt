@@ -1,3 +1,6 @@
 splam_add_test(splam_cli_test SOURCES splam_cli_test.cc LIBS splam::datasets)
 target_compile_definitions(splam_cli_test PRIVATE SPLAM_CLI="$<TARGET_FILE:splam>")
 add_dependencies(splam_cli_test splam)
+splam_add_test(compare_cli_test SOURCES compare_cli_test.cc)
+target_compile_definitions(compare_cli_test PRIVATE SPLAM_CLI="$<TARGET_FILE:splam>")
+add_dependencies(compare_cli_test splam)

@@ -3,3 +3,4 @@ splam_add_test(real_data_test SOURCES real_data_test.cc LIBS splam::solvers spla
 splam_add_test(marginalization_test SOURCES marginalization_test.cc LIBS splam::solvers)
 splam_add_test(known_issues_test SOURCES known_issues_test.cc LIBS splam::solvers splam::datasets)
 splam_add_test(ekf_test SOURCES ekf_test.cc LIBS splam::solvers splam::datasets)
+splam_add_test(estimator_comparison_test SOURCES estimator_comparison_test.cc LIBS splam::solvers splam::datasets)

@@ -1,0 +1,156 @@
+// End-to-end tests of `splam compare`: the outputs and summary keys on a
+// small seeded preset, the thesis-lines preset, a Victoria Park prefix
+// against the batch optimum, and flag errors.
+#include <gtest/gtest.h>
+#include <sys/wait.h>
+
+#include <algorithm>
+#include <array>
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+#include <string>
+
+namespace splam {
+namespace {
+
+struct Result {
+  int exit_code = -1;
+  std::string output;
+};
+
+Result RunSplam(const std::string& args) {
+  const std::string command = std::string(SPLAM_CLI) + " " + args + " 2>&1";
+  Result r;
+  FILE* pipe = popen(command.c_str(), "r");
+  if (pipe == nullptr) return r;
+  std::array<char, 4096> buffer;
+  size_t n;
+  while ((n = fread(buffer.data(), 1, buffer.size(), pipe)) > 0) {
+    r.output.append(buffer.data(), n);
+  }
+  const int status = pclose(pipe);
+  r.exit_code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+  return r;
+}
+
+std::string Slurp(const std::filesystem::path& p) {
+  std::ifstream in(p);
+  std::stringstream ss;
+  ss << in.rdbuf();
+  return ss.str();
+}
+
+// The number after "key": in a flat JSON object (NaN if absent).
+double JsonNumber(const std::string& json, const std::string& key) {
+  const size_t at = json.find("\"" + key + "\":");
+  if (at == std::string::npos) return std::nan("");
+  return std::stod(json.substr(at + key.size() + 3));
+}
+
+class CompareCliTest : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    dir_ = std::filesystem::temp_directory_path() /
+           ("splam_compare_test_" + std::to_string(::getpid()) + "_" +
+            ::testing::UnitTest::GetInstance()->current_test_info()->name());
+    std::filesystem::remove_all(dir_);
+  }
+  void TearDown() override { std::filesystem::remove_all(dir_); }
+  std::filesystem::path dir_;
+};
+
+TEST_F(CompareCliTest, PointsPresetWritesEveryOutput) {
+  const Result r = RunSplam(
+      "compare --preset points --runs 3 --seed 2 "
+      "--compare_steps 300 --out " +
+      dir_.string());
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  for (const char* f : {"ekf.csv", "smoother.csv", "smoother_marg.csv",
+                        "nees.svg", "time.svg", "map.svg", "summary.json"}) {
+    EXPECT_TRUE(std::filesystem::exists(dir_ / f)) << f;
+  }
+  const std::string json = Slurp(dir_ / "summary.json");
+  const double low = JsonNumber(json, "anees_low");
+  const double high = JsonNumber(json, "anees_high");
+  EXPECT_LT(low, high);
+  for (const char* e : {"ekf", "smoother", "smoother_marg"}) {
+    const std::string name(e);
+    const double anees = JsonNumber(json, name + "_anees");
+    EXPECT_TRUE(std::isfinite(anees)) << name;
+    // Short runs with known association: every estimator is consistent.
+    EXPECT_GT(anees, low) << name;
+    EXPECT_LT(anees, high) << name;
+    const double rmse = JsonNumber(json, name + "_rmse_m");
+    EXPECT_GT(rmse, 0.0) << name;
+    EXPECT_LT(rmse, 0.5) << name;
+    EXPECT_GT(JsonNumber(json, name + "_ms_per_step"), 0.0) << name;
+  }
+  // 61 steps (a pose every 5 controls, plus the start) + header.
+  const std::string csv = Slurp(dir_ / "ekf.csv");
+  EXPECT_EQ(std::count(csv.begin(), csv.end(), '\n'), 62);
+}
+
+TEST_F(CompareCliTest, ThesisLinesPresetRuns) {
+  const Result r =
+      RunSplam("compare --preset thesis-lines --runs 2 --out " + dir_.string());
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  const std::string json = Slurp(dir_ / "summary.json");
+  EXPECT_TRUE(std::isfinite(JsonNumber(json, "ekf_anees")));
+  EXPECT_TRUE(std::isfinite(JsonNumber(json, "smoother_anees")));
+  EXPECT_EQ(JsonNumber(json, "steps"), 21);
+}
+
+TEST_F(CompareCliTest, FileInputUsesTheBatchOptimum) {
+  // The first 300 poses of Victoria Park (odometry + landmarks).
+  std::ifstream in(std::string(SPLAM_SOURCE_DIR) +
+                   "/datasets/victoria_park/victoria_park.txt");
+  ASSERT_TRUE(in.good());
+  std::filesystem::create_directories(dir_);
+  std::ofstream out(dir_ / "vp300.txt");
+  std::string line;
+  while (std::getline(in, line)) {
+    std::istringstream ss(line);
+    std::string tag;
+    long a = 0, b = 0;
+    ss >> tag >> a >> b;
+    if (tag == "ODOMETRY" && b >= 300) break;
+    out << line << "\n";
+  }
+  out.close();
+  const Result r = RunSplam("compare --input " + (dir_ / "vp300.txt").string() +
+                            " --out " + (dir_ / "out").string());
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  const std::string json = Slurp(dir_ / "out" / "summary.json");
+  EXPECT_NE(json.find("\"reference\": \"batch optimum\""), std::string::npos)
+      << json;
+  EXPECT_TRUE(std::isnan(JsonNumber(json, "ekf_anees")));  // no truth
+  EXPECT_GE(JsonNumber(json, "ekf_rmse_m"), 0.0);
+  EXPECT_GE(JsonNumber(json, "smoother_rmse_m"), 0.0);
+}
+
+TEST_F(CompareCliTest, BadFlagsAreClearErrors) {
+  Result r =
+      RunSplam("compare --preset points --out " + dir_.string() + " --input x");
+  EXPECT_EQ(r.exit_code, 2);
+  EXPECT_NE(r.output.find("exactly one of --preset and --input"),
+            std::string::npos);
+  r = RunSplam("compare --preset nope --out " + dir_.string());
+  EXPECT_EQ(r.exit_code, 2);
+  EXPECT_NE(r.output.find("unknown --preset 'nope'"), std::string::npos);
+  r = RunSplam("compare --preset points --estimators ekf,foo --out " +
+               dir_.string());
+  EXPECT_EQ(r.exit_code, 2);
+  EXPECT_NE(r.output.find("--estimators"), std::string::npos);
+  r = RunSplam("compare --input /nonexistent/file.txt --out " + dir_.string());
+  EXPECT_EQ(r.exit_code, 1);
+  EXPECT_NE(r.output.find("/nonexistent/file.txt"), std::string::npos);
+  r = RunSplam("compare --help");
+  EXPECT_EQ(r.exit_code, 0);
+  EXPECT_NE(r.output.find("thesis-lines"), std::string::npos);
+}
+
+}  // namespace
+}  // namespace splam
