@@ -15,6 +15,7 @@
 #include <vector>
 
 #include "bin/commands.h"
+#include "datasets/dlr_reader.h"
 #include "datasets/format.h"
 #include "datasets/line_world_simulator.h"
 #include "datasets/mrclam_reader.h"
@@ -42,6 +43,9 @@ DEFINE_string(association, "known",
               "chi-square gate)");
 DEFINE_string(estimators, "ekf,smoother,smoother_marg",
               "comma-separated subset of ekf, smoother, smoother_marg");
+DEFINE_double(odometry_noise_scale, 1.0,
+              "presets: multiply the control noise sigma_v, sigma_omega (the "
+              "simulator draws and the estimators are told the same)");
 DEFINE_double(max_seconds, 0.0,
               "MRCLAM: process only the first seconds of each robot (0: all)");
 DEFINE_bool(nees, true,
@@ -75,7 +79,7 @@ inputs:
                          association by barcode, NEES and RMSE against Vicon;
                          noise estimated once from the data against Vicon
                          (datasets/mrclam_reader.h EstimateMrclamNoise)
-  --input FILE           a Victoria Park / g2o file with odometry and landmark
+  --input FILE           a Victoria Park / g2o / DLR Spatial Cognition (.circles) file with odometry and landmark
                          edges only (no loop-closure edges: an EKF cannot use
                          them). No ground truth: the reference is the batch
                          optimum (the full smoother's final solve).
@@ -184,6 +188,8 @@ Status MakePointTrials(int runs, int seed, int steps,
                        std::vector<Trial>* trials) {
   PointWorldOptions world;
   if (steps > 0) world.steps = steps;
+  world.sigma_v_mps *= FLAGS_odometry_noise_scale;
+  world.sigma_omega_radps *= FLAGS_odometry_noise_scale;
   for (int r = 0; r < runs; ++r) {
     PointWorldRun sim;
     Status s = SimulatePointWorld(world, static_cast<uint32_t>(seed + r), &sim);
@@ -205,6 +211,8 @@ Status MakeLineTrials(int runs, int seed, int steps,
                       std::vector<Trial>* trials) {
   LineWorldOptions world;
   if (steps > 0) world.steps = steps;
+  world.sigma_v_mps *= FLAGS_odometry_noise_scale;
+  world.sigma_omega_radps *= FLAGS_odometry_noise_scale;
   for (int r = 0; r < runs; ++r) {
     LineWorldRun sim;
     Status s = SimulateLineWorld(world, static_cast<uint32_t>(seed + r), &sim);
@@ -271,7 +279,20 @@ Status MakeMrclamTrials(const std::string& folder, double max_seconds,
 
 Status MakeFileTrial(const std::string& path, std::vector<Trial>* trials) {
   Trial t;
-  Status s = ReadDataset(path, nullptr, &t.graph);
+  Status s;
+  if (LooksLikeDlrSpatialCognition(path)) {
+    DlrReadReport report;
+    s = ReadDlrSpatialCognition(path, &t.graph, &report);
+    if (s.ok()) {
+      std::printf(
+          "DLR: %d steps, %d observations; dropped %d unassociated (ID -1); "
+          "%d with several IDs (first used)\n",
+          report.steps, report.observations, report.unassociated_dropped,
+          report.multiple_ids);
+    }
+  } else {
+    s = ReadDataset(path, nullptr, &t.graph);
+  }
   if (!s.ok()) return s;
   if (t.graph.poses.empty()) return Status::Error(path + ": no poses");
   // The EKF and the smoothers start at the first pose; without a value in
@@ -402,6 +423,9 @@ int CompareCommand(int argc, char** argv) {
     return Fail("give exactly one of --preset and --input (see --help)", 2);
   }
   if (FLAGS_runs < 1) return Fail("--runs must be >= 1", 2);
+  if (!(FLAGS_odometry_noise_scale > 0 && FLAGS_odometry_noise_scale < 1e3)) {
+    return Fail("--odometry_noise_scale must lie in (0, 1000)", 2);
+  }
   if (FLAGS_compare_steps < 0) return Fail("--compare_steps must be >= 0", 2);
   if (FLAGS_association != "known" && FLAGS_association != "nn") {
     return Fail(
@@ -517,6 +541,7 @@ int CompareCommand(int argc, char** argv) {
   json.Set("seed", FLAGS_seed);
   json.Set("steps", static_cast<int>(aggs.empty() ? 0 : aggs[0].count.size()));
   json.Set("association", FLAGS_association);
+  json.Set("odometry_noise_scale", FLAGS_odometry_noise_scale);
   json.Set("marginalisation", FLAGS_marg);
   json.Set("reference", any_truth ? "ground truth" : "batch optimum");
   json.Set("anees_low", low);

@@ -5,6 +5,7 @@ splam_add_library(datasets
     g2o_writer.cc
     initial_guess.cc
     internal/text_parser.cc
+    dlr_reader.cc
     line_world_simulator.cc
     mrclam_reader.cc
     point_world_simulator.cc

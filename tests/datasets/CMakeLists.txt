@@ -11,3 +11,5 @@ splam_add_test(mrclam_reader_test SOURCES mrclam_reader_test.cc
                LIBS splam::datasets GTest::gmock)
 splam_add_test(line_world_simulator_test SOURCES line_world_simulator_test.cc
                LIBS splam::datasets)
+splam_add_test(dlr_reader_test SOURCES dlr_reader_test.cc
+               LIBS splam::datasets splam::solvers GTest::gmock)
