@@ -475,6 +475,7 @@ int CompareCommand(int argc, char** argv) {
   if (ec) return Fail("cannot create " + out_dir + ": " + ec.message(), 1);
 
   std::vector<Aggregate> aggs;
+  std::vector<std::string> per_run_rows;
   std::vector<Eigen::Vector3d> ref0;
   bool any_truth = false;
   int max_ekf_dim = 0;
@@ -519,6 +520,25 @@ int CompareCommand(int argc, char** argv) {
         aggs.back().name = t.name;
       }
       ref0 = ref;
+    }
+    // Per-run metrics (printed as a table for up to 10 runs).
+    {
+      std::string row = "| " + trial.name + " |";
+      for (const EstimatorTrace& t : traces) {
+        Aggregate one;
+        Accumulate(trial, ref, t, &one);
+        char cell[96];
+        const double rmse =
+            one.samples > 0 ? std::sqrt(one.pos_sq_total / one.samples) : 0.0;
+        if (one.nees_samples > 0) {
+          std::snprintf(cell, sizeof(cell), " %.3f / %.3f |",
+                        one.nees_total / one.nees_samples, rmse);
+        } else {
+          std::snprintf(cell, sizeof(cell), " - / %.3f |", rmse);
+        }
+        row += cell;
+      }
+      per_run_rows.push_back(row);
     }
     for (size_t e = 0; e < traces.size(); ++e) {
       if (traces[e].name == "ekf") {
@@ -586,6 +606,15 @@ int CompareCommand(int argc, char** argv) {
                                                   : "no",
                 rmse, rmse_h, ms_mean, p99, a.seconds);
     WriteCsv(out_dir + "/" + a.name + ".csv", a, ref0);
+  }
+  if (per_run_rows.size() > 1 && per_run_rows.size() <= 10) {
+    std::printf("\nper run: ANEES / position RMSE [m]\n| run |");
+    for (const Aggregate& a : aggs) std::printf(" %s |", a.name.c_str());
+    std::printf("\n|---|");
+    for (size_t e = 0; e < aggs.size(); ++e) std::printf("---:|");
+    std::printf("\n");
+    for (const std::string& row : per_run_rows)
+      std::printf("%s\n", row.c_str());
   }
   // Per-step cost over the run: tenths of the steps, run-averaged.
   if (!aggs.empty()) {
