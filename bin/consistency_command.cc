@@ -2,6 +2,7 @@
 // each marginalisation policy, on simulated point-landmark worlds.
 #include <gflags/gflags.h>
 
+#include <cmath>
 #include <cstdio>
 #include <filesystem>
 #include <iostream>
@@ -12,6 +13,7 @@
 #include "bin/commands.h"
 #include "datasets/point_world_simulator.h"
 #include "factors/chi_square.h"
+#include "solvers/estimator_comparison.h"
 #include "solvers/graph_runner.h"
 #include "viz/json.h"
 #include "viz/plot.h"
@@ -114,9 +116,13 @@ int ConsistencyCommand(int argc, char** argv) {
           if (k > 0) ++p.failures;
           return;
         }
-        Eigen::Vector3d e = smoother.Pose(id) - sim.true_poses[k];
-        e(2) = WrapAngle(e(2));
-        p.nees_sum[k] += e.dot(cov.inverse() * e);
+        const double nees =
+            PoseNees(smoother.Pose(id), cov, sim.true_poses[k]);
+        if (!std::isfinite(nees)) {
+          ++p.failures;
+          return;
+        }
+        p.nees_sum[k] += nees;
         ++p.count[k];
       };
       RunSummary run;
@@ -127,9 +133,8 @@ int ConsistencyCommand(int argc, char** argv) {
   }
   std::fprintf(stderr, "\n");
 
-  const double n = FLAGS_runs;
-  const double low = ChiSquareQuantile(0.025, 3.0 * n) / n;
-  const double high = ChiSquareQuantile(0.975, 3.0 * n) / n;
+  double low = 0, high = 0;
+  NeesBounds(3, FLAGS_runs, &low, &high);
   JsonObject json;
   json.Set("runs", FLAGS_runs);
   json.Set("steps", FLAGS_steps);
