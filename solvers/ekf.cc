@@ -448,19 +448,27 @@ Status Ekf::Update(const std::vector<EkfObservation>& observations,
     //   A = (I - K H) P = P - K (P H^T)^T              (N^2 m)
     //   B = A H^T = P H^T - K (H P H^T)                (N m^2)
     //   P' = A - B K^T + K R K^T                        (N^2 m)
-    Eigen::MatrixXd A = covariance_;
-    A.noalias() -= K * PHt.transpose();
+    // as three rank-m updates of P in place (no N x N temporaries: on a
+    // 1000-feature map those allocations cost more than the arithmetic).
     Eigen::MatrixXd B = PHt;
     B.noalias() -= K * HPHt;
-    Eigen::MatrixXd P_new = A;
-    P_new.noalias() -= B * K.transpose();
-    P_new.noalias() += K * (R * K.transpose());
+    const Eigen::MatrixXd RKt = R * K.transpose();
     const Eigen::VectorXd delta = K * mu;
-    if (!delta.allFinite() || !P_new.allFinite()) {
-      return Status::Error("EKF update produced a non-finite state");
+    if (!K.allFinite() || !B.allFinite() || !delta.allFinite()) {
+      return Status::Error("EKF update produced a non-finite gain");
     }
+    covariance_.noalias() -= K * PHt.transpose();
+    covariance_.noalias() -= B * K.transpose();
+    covariance_.noalias() += K * RKt;
     mean_ += delta;
-    covariance_ = 0.5 * (P_new + P_new.transpose());
+    // Symmetrise: (P + P^T) / 2, in place.
+    for (int c = 0; c < N; ++c) {
+      for (int r = c + 1; r < N; ++r) {
+        const double v = 0.5 * (covariance_(r, c) + covariance_(c, r));
+        covariance_(r, c) = v;
+        covariance_(c, r) = v;
+      }
+    }
     Normalise();
     for (int r : rows) {
       out.landmark_of_observation[r] = features_[feature_of[r]].id;
