@@ -688,6 +688,12 @@ int CompareCommand(int argc, char** argv) {
     PlotOptions po;
     po.title = "Robot-pose NEES, " + std::to_string(runs) + " run(s): " +
                (FLAGS_preset.empty() ? FLAGS_input : FLAGS_preset);
+    if (!FLAGS_preset.empty() && FLAGS_odometry_noise_scale != 1.0) {
+      char scale[64];
+      std::snprintf(scale, sizeof(scale), ", odometry noise x%g",
+                    FLAGS_odometry_noise_scale);
+      po.title += scale;
+    }
     po.subtitle =
         "average over runs per step; dashed: two-sided 95 % chi-square bounds";
     po.x_label = "step (graph pose)";

@@ -143,8 +143,8 @@ TEST(Ekf, StabilisingNoiseOnlyWhileMoving) {
   ASSERT_TRUE(ekf.Predict({0.0, 0.2, 0.1}).ok());
   // Pure rotation: F = I (v = 0), so P grows by exactly q dt I.
   EXPECT_NEAR(
-      (ekf.PoseCovariance() - 2e-4 * Eigen::Matrix3d::Identity()).norm(),
-      0.0, 1e-15);
+      (ekf.PoseCovariance() - 2e-4 * Eigen::Matrix3d::Identity()).norm(), 0.0,
+      1e-15);
 }
 
 TEST(Ekf, PredictionMatchesUnicycleModelAndControlNoise) {
