@@ -6,6 +6,9 @@ splam_add_library(datasets
     initial_guess.cc
     outliers.cc
     internal/text_parser.cc
+    dlr_reader.cc
+    line_world_simulator.cc
+    mrclam_reader.cc
     point_world_simulator.cc
     roh_angulation_reader.cc
     target_scenario.cc

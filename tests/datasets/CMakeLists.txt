@@ -9,3 +9,9 @@ splam_add_test(tum_writer_test SOURCES tum_writer_test.cc LIBS splam::datasets)
 splam_add_test(point_world_simulator_test SOURCES point_world_simulator_test.cc LIBS splam::datasets splam::solvers)
 splam_add_test(outliers_test SOURCES outliers_test.cc LIBS splam::datasets)
 splam_add_test(roh_angulation_reader_test SOURCES roh_angulation_reader_test.cc LIBS splam::datasets)
+splam_add_test(mrclam_reader_test SOURCES mrclam_reader_test.cc
+               LIBS splam::datasets GTest::gmock)
+splam_add_test(line_world_simulator_test SOURCES line_world_simulator_test.cc
+               LIBS splam::datasets)
+splam_add_test(dlr_reader_test SOURCES dlr_reader_test.cc
+               LIBS splam::datasets splam::solvers GTest::gmock)
