@@ -20,6 +20,8 @@ constexpr Command kCommands[] = {
      "Monte Carlo NEES of smoothing with each marginalisation policy"},
     {"targets", splam::TargetsCommand,
      "plan robot paths that localise bearing-only targets (thesis ch. 3)"},
+    {"compare", splam::CompareCommand,
+     "EKF-SLAM vs full and marginalised smoothing: NEES, RMSE, time"},
 };
 
 void PrintUsage(std::ostream& os) {

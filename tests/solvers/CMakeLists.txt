@@ -5,3 +5,5 @@ splam_add_test(known_issues_test SOURCES known_issues_test.cc LIBS splam::solver
 splam_add_test(robust_loss_smoother_test SOURCES robust_loss_test.cc LIBS splam::solvers splam::datasets)
 splam_add_test(eif_test SOURCES eif_test.cc LIBS splam::solvers)
 splam_add_test(eif_real_bearings_test SOURCES eif_real_bearings_test.cc LIBS splam::solvers splam::datasets)
+splam_add_test(ekf_test SOURCES ekf_test.cc LIBS splam::solvers splam::datasets)
+splam_add_test(estimator_comparison_test SOURCES estimator_comparison_test.cc LIBS splam::solvers splam::datasets)
