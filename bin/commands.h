@@ -8,5 +8,6 @@ int SolveCommand(int argc, char** argv);
 int ConsistencyCommand(int argc, char** argv);
 int TargetsCommand(int argc, char** argv);
 int CompareCommand(int argc, char** argv);
+int ActiveCommand(int argc, char** argv);
 
 }  // namespace splam

@@ -22,6 +22,8 @@ constexpr Command kCommands[] = {
      "plan robot paths that localise bearing-only targets (thesis ch. 3)"},
     {"compare", splam::CompareCommand,
      "EKF-SLAM vs full and marginalised smoothing: NEES, RMSE, time"},
+    {"active", splam::ActiveCommand,
+     "active SLAM with point features: MPC + attractor (thesis ch. 4)"},
 };
 
 void PrintUsage(std::ostream& os) {

@@ -13,3 +13,11 @@ target_link_libraries(splam_planning PUBLIC Threads::Threads)
 splam_add_library(planning_mission
   SOURCES target_mission.cc
   PUBLIC_DEPS splam::planning splam::solvers splam::datasets)
+
+# Point-feature active SLAM (thesis ch. 4): the EETS instantiation over the
+# EKF-predicted covariance, the attractor and the mode machine, and the closed
+# loop with the EKF and the point world (hence solvers and datasets).
+splam_add_library(planning_active
+  SOURCES point_active_slam.cc attractor.cc mode_machine.cc active_slam_loop.cc
+  PUBLIC_DEPS splam::planning splam::solvers splam::datasets
+  PRIVATE_DEPS Ceres::ceres)

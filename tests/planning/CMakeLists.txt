@@ -1,3 +1,5 @@
 splam_add_test(eets_test SOURCES eets_test.cc LIBS splam::planning)
 splam_add_test(target_planning_test SOURCES target_planning_test.cc LIBS splam::planning)
 splam_add_test(target_mission_test SOURCES target_mission_test.cc LIBS splam::planning_mission)
+splam_add_test(point_active_slam_test SOURCES point_active_slam_test.cc LIBS splam::planning_active)
+splam_add_test(mode_machine_test SOURCES mode_machine_test.cc LIBS splam::planning_active)

@@ -1,0 +1,437 @@
+// splam active: point-feature active SLAM trials (thesis chapter 4): the
+// closed loop of planning/active_slam_loop.h on the thesis' presets.
+#include <gflags/gflags.h>
+
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <iostream>
+#include <memory>
+#include <sstream>
+#include <string>
+#include <vector>
+
+#include "bin/commands.h"
+#include "planning/active_slam_loop.h"
+#include "viz/json.h"
+#include "viz/plot.h"
+#include "viz/svg.h"
+#include "viz/text_file.h"
+
+DECLARE_string(out);      // defined with `splam solve`
+DECLARE_int32(seed);      // defined with `splam consistency`
+DECLARE_int32(steps);     // defined with `splam consistency`
+DECLARE_string(planner);  // defined with `splam targets`
+DECLARE_int32(horizon);   // defined with `splam targets`
+DECLARE_int32(options);   // defined with `splam targets`
+DECLARE_int32(trials);    // defined with `splam targets`
+DECLARE_int32(threads);   // defined with `splam targets`
+DECLARE_string(preset);   // defined with `splam compare`
+DECLARE_bool(progress);   // defined with `splam solve`
+DEFINE_string(world, "points", "active: the simulated world (points)");
+DEFINE_string(estimator, "ekf", "active: ekf (smoother: not implemented)");
+DEFINE_int32(noise_level, 0,
+             "active ch4-noise: process noise column of Table 4-1 (0..3: "
+             "0.03 m/s, 3 deg/s ... 0.06 m/s, 6 deg/s)");
+
+namespace splam {
+namespace {
+
+constexpr char kHelp[] =
+    R"(splam active - point-feature active SLAM (thesis chapter 4)
+
+usage:
+  splam active --world points --preset ch4-noise|ch4-attractor --out DIR
+               [--planner random|fixed|mpc|mpc+attractor] [--horizon 3]
+               [--options N] [--estimator ekf] [--trials 6] [--seed 1]
+               [--steps T] [--noise_level 0..3] [--threads 1]
+
+Each trial k (world and noise seed seed + k): simulate -> EKF -> plan -> act.
+The planner minimises trace(P)/rows after D steps over the EKF-predicted
+covariance (zero innovations, features predicted from the mean), EETS over
+N_omega turn rates at 0.2 m/s, dt 0.4 s; 0.3 m no-go zones around the
+estimated features and the 20 m x 20 m box; stop and turn when nothing is
+feasible. mpc+attractor adds the three-mode state machine and the attractor
+(4.5); its thresholds are the thesis' (0.02 / 0.2 / 0.1 / 0.2).
+presets:
+  ch4-noise      Table 4-1: 20 features, N_omega 3, T 1000, no sensor limits,
+                 --noise_level picks the process noise
+  ch4-attractor  Table 4-2: 22 features (3 in view at start), range 5 m,
+                 FOV +-pi/4, N_omega 5, T 3000
+
+writes:
+  DIR/summary.json    flat means over trials: coverage_pct,
+                      steps_to_full_coverage (-1 if no trial got there; mean
+                      over the trials that did), trace_per_row, ms_per_plan,
+                      infeasible_stops, features_found, ...
+  DIR/trial_K.csv     per step: truth, estimate, trace/rows, coverage, mode,
+                      attractor, plan ms, stop reason
+  DIR/trial_K_modes.txt  every mode change with its reason
+  DIR/trial_K.svg     path (coloured by mode), feature 3-sigma ellipses,
+                      attractors, exploration grid
+  DIR/coverage.svg    coverage over time, all trials
+  DIR/table.md        per-trial table beside the thesis' numbers
+)";
+
+int Fail(const std::string& message, int code) {
+  std::cerr << "splam active: " << message << "\n";
+  return code;
+}
+
+std::string Fmt(double v, int precision = 4) {
+  char buf[64];
+  std::snprintf(buf, sizeof(buf), "%.*f", precision, v);
+  return buf;
+}
+
+const char* ModeColour(const std::string& mode) {
+  if (mode == "explore") return "#2ca02c";
+  if (mode == "improve_localisation") return "#d62728";
+  if (mode == "improve_map") return "#9467bd";
+  return "#1f77b4";
+}
+
+Status WriteTrialSvg(const std::string& path, const ActiveWorld& world,
+                     const ActiveSlamSetup& setup, const ActiveRunResult& r,
+                     const std::string& title) {
+  const double h = setup.world_half_size_m;
+  SvgCanvas svg(-h, -h, h, h, 1000);
+  const double ui = svg.ui_scale();
+  const std::vector<Eigen::Vector2d> box = {
+      {-h, -h}, {h, -h}, {h, h}, {-h, h}, {-h, -h}};
+  svg.Polyline(box, "#2ca02c", 1.5 * ui);
+  for (const Eigen::Vector2d& p : r.exploration_points) {
+    svg.Circle(p, 2.0 * ui, "#9ecae1", 0.8);
+  }
+  std::vector<Eigen::Vector2d> truth;
+  for (const ActiveStepRecord& rec : r.records) {
+    truth.push_back(rec.true_pose.head<2>());
+  }
+  svg.Polyline(truth, "#9a9a9a", 1.0 * ui, 0.8, true);
+  // The estimated path, one polyline per run of the same mode.
+  std::vector<Eigen::Vector2d> run;
+  std::string mode;
+  for (const ActiveStepRecord& rec : r.records) {
+    if (rec.mode != mode && !run.empty()) {
+      svg.Polyline(run, ModeColour(mode), 1.6 * ui);
+      run = {run.back()};
+    }
+    mode = rec.mode;
+    run.push_back(rec.estimated_pose.head<2>());
+  }
+  if (run.size() > 1) svg.Polyline(run, ModeColour(mode), 1.6 * ui);
+  for (size_t k = 0; k < r.records.size(); k += 100) {
+    if (r.records[k].has_attractor) {
+      svg.Circle(r.records[k].attractor, 3.0 * ui, "#e377c2", 0.7);
+    }
+  }
+  for (const auto& [id, p] : world.landmarks) {
+    svg.Circle(p, 3.0 * ui, "#000000", 0.9);
+  }
+  for (size_t j = 0; j < r.feature_ids.size(); ++j) {
+    const int o = 3 + 2 * static_cast<int>(j);
+    const Eigen::Vector2d m = r.mean.segment<2>(o);
+    svg.Circle(m, 2.5 * ui, "#ff7f0e");
+    svg.CovarianceEllipse(m, r.covariance.block<2, 2>(o, o), 3.0, "#e6550d",
+                          1.2 * ui);
+  }
+  svg.SetTitle(title,
+               "coverage " + Fmt(r.coverage_pct, 1) + " %, trace(P_T)/rows " +
+                   Fmt(r.final_trace_per_row, 5) + ", " +
+                   std::to_string(r.features_found) + "/" +
+                   std::to_string(world.landmarks.size()) + " features, " +
+                   std::to_string(r.infeasible_stops) + " stop-and-turns");
+  svg.SetLegend({{"#9a9a9a", "true path", LegendSymbol::kDashedLine},
+                 {"#1f77b4", "estimate (no mode)", LegendSymbol::kLine},
+                 {"#2ca02c", "explore", LegendSymbol::kLine},
+                 {"#d62728", "improve localisation", LegendSymbol::kLine},
+                 {"#9467bd", "improve map", LegendSymbol::kLine},
+                 {"#e377c2", "attractor (every 100 steps)", LegendSymbol::kDot},
+                 {"#000000", "true feature", LegendSymbol::kDot},
+                 {"#e6550d", "estimate, 3 sigma", LegendSymbol::kEllipse},
+                 {"#9ecae1", "exploration point", LegendSymbol::kDot}});
+  svg.EnableScaleBar();
+  return svg.Write(path);
+}
+
+struct ThesisRow {
+  std::string method;
+  std::vector<double> coverage, steps, trace;  // per trial, steps -1 = N/A
+  std::string printed_average;                 // the table's own "Average" row
+};
+
+// Table 4-2 as printed (6 trials each).
+std::vector<ThesisRow> ThesisTable42() {
+  return {
+      {"MPC (3 steps) + Attractor",
+       {100, 100, 100, 100, 100, 100},
+       {1777, 1124, 1643, 1644, 1760, 1685},
+       {0.0035, 0.0035, 0.0043, 0.0082, 0.0039, 0.0056},
+       "| 100 | 1606 | 0.0048 |"},
+      {"MPC (3 steps) without Attractor",
+       {86, 91, 84, 80, 95, 92},
+       {-1, -1, -1, -1, -1, -1},
+       {0.0037, 0.0046, 0.0040, 0.0036, 0.0065, 0.0044},
+       "| 88 | N/A | 0.0045 |"},
+      {"MPC (1 step) + Attractor",
+       {100, 100, 100, 100, 100, 100},
+       {2760, 2460, 2195, 2621, 2594, 2370},
+       {0.0081, 0.0092, 0.0066, 0.0043, 0.0072, 0.0088},
+       "| 100 | 2500 | 0.0074 |"},
+  };
+}
+
+}  // namespace
+
+int ActiveCommand(int argc, char** argv) {
+  for (int i = 1; i < argc; ++i) {
+    const std::string a = argv[i];
+    if (a == "--help" || a == "-h" || a == "-help" || a == "--helpfull") {
+      std::cout << kHelp;
+      return 0;
+    }
+  }
+  gflags::ParseCommandLineNonHelpFlags(&argc, &argv, /*remove_flags=*/true);
+  if (argc > 1)
+    return Fail(std::string("unexpected argument '") + argv[1] + "'", 2);
+  if (FLAGS_out.empty()) return Fail("--out is required (see --help)", 2);
+  if (FLAGS_world != "points") {
+    return Fail("--world " + FLAGS_world + ": only points is implemented", 2);
+  }
+  if (FLAGS_estimator != "ekf") {
+    return Fail("--estimator " + FLAGS_estimator +
+                    ": only ekf is implemented (the smoother option is not)",
+                2);
+  }
+  if (FLAGS_preset.empty()) {
+    return Fail("--preset is required: ch4-noise | ch4-attractor", 2);
+  }
+  ActivePreset preset;
+  Status s = GetActivePreset(FLAGS_preset, &preset);
+  if (!s.ok()) return Fail("--preset: " + s.message(), 2);
+  if (FLAGS_noise_level < 0 ||
+      FLAGS_noise_level >= static_cast<int>(preset.noise_levels.size())) {
+    return Fail("--noise_level must be in [0, " +
+                    std::to_string(preset.noise_levels.size() - 1) +
+                    "] for preset " + preset.name,
+                2);
+  }
+  auto is_default = [](const char* flag) {
+    return gflags::GetCommandLineFlagInfoOrDie(flag).is_default;
+  };
+  const std::string planner = is_default("planner") ? "mpc" : FLAGS_planner;
+  const int steps = is_default("steps") ? preset.steps : FLAGS_steps;
+  const int trials = is_default("trials") ? 6 : FLAGS_trials;
+  if (steps < 1 || trials < 1) return Fail("--steps and --trials >= 1", 2);
+  ActivePlannerSetup setup = preset.planner_setup;
+  setup.slam.motion_noise.sigma_v_mps =
+      preset.noise_levels[FLAGS_noise_level](0);
+  setup.slam.motion_noise.sigma_omega_radps =
+      preset.noise_levels[FLAGS_noise_level](1);
+  setup.slam.eets.horizon = FLAGS_horizon;
+  if (!is_default("options")) setup.slam.num_options = FLAGS_options;
+  setup.slam.eets.num_threads = is_default("threads") ? 1 : FLAGS_threads;
+  setup.slam.eets.seed = static_cast<uint64_t>(FLAGS_seed);
+  std::string error;
+  if (!setup.slam.IsValid(&error)) {
+    return Fail("--horizon/--options/--threads: " + error, 2);
+  }
+  {
+    std::unique_ptr<Planner> probe;
+    s = ActiveSlamPlanners().Create(planner, setup, &probe);
+    if (!s.ok()) return Fail("--planner: " + s.message(), 2);
+  }
+  std::error_code ec;
+  std::filesystem::create_directories(FLAGS_out, ec);
+  if (ec) return Fail("cannot create " + FLAGS_out + ": " + ec.message(), 1);
+  const std::string label = planner + "(D=" + std::to_string(FLAGS_horizon) +
+                            ", N=" + std::to_string(setup.slam.num_options) +
+                            ")";
+
+  std::vector<ActiveRunResult> results;
+  std::vector<PlotSeries> coverage_series;
+  for (int k = 0; k < trials; ++k) {
+    const uint32_t seed = static_cast<uint32_t>(FLAGS_seed + k);
+    ActiveWorld world;
+    s = MakeActiveWorld(preset, seed, &world);
+    if (!s.ok())
+      return Fail("trial " + std::to_string(k) + ": " + s.message(), 1);
+    ActiveRunOptions o;
+    o.setup = setup;
+    o.setup.slam.seed = seed;
+    o.planner = planner;
+    o.steps = steps;
+    o.seed = seed;
+    ActiveRunResult r;
+    s = RunActiveSlam(world, o, &r, [&](int, const ActiveStepRecord& rec) {
+      if (FLAGS_progress && rec.step % 500 == 0) {
+        std::cerr << "\rtrial " << k + 1 << "/" << trials << " step "
+                  << rec.step << "/" << steps << std::flush;
+      }
+    });
+    if (!s.ok())
+      return Fail("trial " + std::to_string(k) + ": " + s.message(), 1);
+    if (FLAGS_progress) {
+      std::cerr << "\rtrial " << k + 1 << "/" << trials << ": coverage "
+                << Fmt(r.coverage_pct, 1) << " %, full at "
+                << r.steps_to_full_coverage << ", trace/rows "
+                << Fmt(r.final_trace_per_row, 5) << ", "
+                << Fmt(r.ms_per_plan, 3) << " ms/plan, " << r.infeasible_stops
+                << " stops\n";
+    }
+    const std::string base = FLAGS_out + "/trial_" + std::to_string(k);
+    std::ostringstream csv;
+    csv << "step,true_x,true_y,true_theta,est_x,est_y,est_theta,trace_per_row,"
+           "coverage_pct,features,mode,attractor_x,attractor_y,plan_ms,"
+           "stop_reason\n";
+    csv.precision(9);
+    for (const ActiveStepRecord& rec : r.records) {
+      csv << rec.step << "," << rec.true_pose(0) << "," << rec.true_pose(1)
+          << "," << rec.true_pose(2) << "," << rec.estimated_pose(0) << ","
+          << rec.estimated_pose(1) << "," << rec.estimated_pose(2) << ","
+          << rec.trace_per_row << "," << rec.coverage_pct << "," << rec.features
+          << "," << rec.mode << ",";
+      if (rec.has_attractor) {
+        csv << rec.attractor(0) << "," << rec.attractor(1);
+      } else {
+        csv << ",";
+      }
+      csv << "," << rec.plan_ms << "," << rec.stop_reason << "\n";
+    }
+    s = WriteTextFile(base + ".csv", csv.str(), "trial CSV");
+    if (!s.ok()) return Fail(s.message(), 1);
+    std::ostringstream modes;
+    for (const ModeTransition& t : r.transitions) {
+      modes << "step " << t.step << ": " << ActiveModeName(t.from) << " -> "
+            << ActiveModeName(t.to) << " (" << t.reason << ")\n";
+    }
+    s = WriteTextFile(base + "_modes.txt", modes.str(), "mode log");
+    if (!s.ok()) return Fail(s.message(), 1);
+    s = WriteTrialSvg(base + ".svg", world, setup.slam, r,
+                      preset.name + " " + label + ", trial " +
+                          std::to_string(k) + " (seed " + std::to_string(seed) +
+                          ")");
+    if (!s.ok()) return Fail(s.message(), 1);
+    PlotSeries series;
+    series.label = "trial " + std::to_string(k);
+    const char* colours[] = {"#1f77b4", "#ff7f0e", "#2ca02c", "#d62728",
+                             "#9467bd", "#8c564b", "#e377c2", "#7f7f7f"};
+    series.colour = colours[k % 8];
+    for (size_t i = 0; i < r.records.size(); i += 10) {
+      series.x.push_back(r.records[i].step);
+      series.y.push_back(r.records[i].coverage_pct);
+    }
+    coverage_series.push_back(std::move(series));
+    results.push_back(std::move(r));
+  }
+
+  double coverage = 0, trace = 0, ms = 0, stops = 0, found = 0, changes = 0;
+  double full_sum = 0;
+  int full_count = 0;
+  for (const ActiveRunResult& r : results) {
+    coverage += r.coverage_pct / trials;
+    trace += r.final_trace_per_row / trials;
+    ms += r.ms_per_plan / trials;
+    stops += static_cast<double>(r.infeasible_stops) / trials;
+    found += static_cast<double>(r.features_found) / trials;
+    changes += static_cast<double>(r.transitions.size()) / trials;
+    if (r.steps_to_full_coverage >= 0) {
+      full_sum += r.steps_to_full_coverage;
+      ++full_count;
+    }
+  }
+  const double full = full_count > 0 ? full_sum / full_count : -1.0;
+  std::ostringstream json;
+  json << "{\n  \"preset\": " << JsonQuote(preset.name)
+       << ",\n  \"planner\": " << JsonQuote(planner)
+       << ",\n  \"horizon\": " << FLAGS_horizon
+       << ",\n  \"options\": " << setup.slam.num_options
+       << ",\n  \"estimator\": " << JsonQuote(FLAGS_estimator)
+       << ",\n  \"trials\": " << trials << ",\n  \"steps\": " << steps
+       << ",\n  \"seed\": " << FLAGS_seed << ",\n  \"sigma_v_mps\": "
+       << JsonNumber(setup.slam.motion_noise.sigma_v_mps)
+       << ",\n  \"sigma_omega_radps\": "
+       << JsonNumber(setup.slam.motion_noise.sigma_omega_radps)
+       << ",\n  \"coverage_pct\": " << JsonNumber(coverage)
+       << ",\n  \"steps_to_full_coverage\": " << JsonNumber(full)
+       << ",\n  \"trials_with_full_coverage\": " << full_count
+       << ",\n  \"trace_per_row\": " << JsonNumber(trace)
+       << ",\n  \"ms_per_plan\": " << JsonNumber(ms)
+       << ",\n  \"infeasible_stops\": " << JsonNumber(stops)
+       << ",\n  \"features_found\": " << JsonNumber(found)
+       << ",\n  \"mode_changes\": " << JsonNumber(changes) << "\n}\n";
+  s = WriteTextFile(FLAGS_out + "/summary.json", json.str(), "summary");
+  if (!s.ok()) return Fail(s.message(), 1);
+
+  // The table in the thesis' layout, beside its numbers.
+  std::ostringstream table;
+  table << "# splam active --preset " << preset.name << " " << label << "\n\n";
+  if (preset.name == "ch4-attractor") {
+    table << "Table 4-2 layout: area covered (%), time steps to complete "
+             "coverage, trace(P_T)/rows.\n\n";
+    table << "| trial | splam coverage | splam steps | splam trace/rows |\n"
+             "|---|---|---|---|\n";
+    for (int k = 0; k < trials; ++k) {
+      const ActiveRunResult& r = results[k];
+      table << "| " << k << " | " << Fmt(r.coverage_pct, 1) << " | "
+            << (r.steps_to_full_coverage < 0
+                    ? std::string("N/A")
+                    : std::to_string(r.steps_to_full_coverage))
+            << " | " << Fmt(r.final_trace_per_row) << " |\n";
+    }
+    table << "| average | " << Fmt(coverage, 1) << " | "
+          << (full < 0 ? std::string("N/A") : Fmt(full, 0)) << " | "
+          << Fmt(trace) << " |\n\nThesis Table 4-2 (6 trials each):\n\n"
+          << "| method | coverage | steps | trace/rows |\n|---|---|---|---|\n";
+    for (const ThesisRow& row : ThesisTable42()) {
+      table << "| " << row.method << " (per trial) |";
+      for (size_t i = 0; i < row.coverage.size(); ++i) {
+        table << " " << Fmt(row.coverage[i], 0) << "/"
+              << (row.steps[i] < 0 ? std::string("N/A") : Fmt(row.steps[i], 0))
+              << "/" << Fmt(row.trace[i]);
+      }
+      table << " | | |\n| " << row.method << " average " << row.printed_average
+            << "\n";
+    }
+  } else {
+    const double thesis[5][4] = {{0.0065, 0.0084, 0.0111, 0.0153},
+                                 {0.0057, 0.0072, 0.0091, 0.0117},
+                                 {0.0052, 0.0067, 0.0085, 0.0112},
+                                 {0.0047, 0.0061, 0.0080, 0.0106},
+                                 {0.0042, 0.0055, 0.0075, 0.0107}};
+    const char* rows[5] = {"0 (fixed ctrl)", "1", "3", "5", "7"};
+    table << "Table 4-1 layout: P_Trace = trace(P_T)/rows, noise level "
+          << FLAGS_noise_level << " (sigma_v "
+          << Fmt(setup.slam.motion_noise.sigma_v_mps, 2) << " m/s).\n\n"
+          << "| trial | splam P_Trace |\n|---|---|\n";
+    for (int k = 0; k < trials; ++k) {
+      table << "| " << k << " | " << Fmt(results[k].final_trace_per_row)
+            << " |\n";
+    }
+    table << "| average | " << Fmt(trace) << " |\n\nThesis Table 4-1, this "
+          << "noise column:\n\n| D | P_Trace |\n|---|---|\n";
+    for (int i = 0; i < 5; ++i) {
+      table << "| " << rows[i] << " | " << Fmt(thesis[i][FLAGS_noise_level])
+            << " |\n";
+    }
+  }
+  s = WriteTextFile(FLAGS_out + "/table.md", table.str(), "table");
+  if (!s.ok()) return Fail(s.message(), 1);
+
+  PlotOptions po;
+  po.title = preset.name + " " + label + ": coverage over time";
+  po.x_label = "step";
+  po.y_label = "coverage [%]";
+  po.y_min = 0;
+  po.y_max = 100;
+  s = WriteLinePlotSvg(FLAGS_out + "/coverage.svg", coverage_series, po);
+  if (!s.ok()) return Fail(s.message(), 1);
+  std::cout << "coverage " << Fmt(coverage, 1) << " %, full coverage at "
+            << Fmt(full, 0) << " (" << full_count << "/" << trials
+            << " trials), trace/rows " << Fmt(trace, 5) << ", " << Fmt(ms, 3)
+            << " ms/plan, " << Fmt(stops, 1) << " stop-and-turns; wrote "
+            << FLAGS_out << "\n";
+  return 0;
+}
+
+}  // namespace splam

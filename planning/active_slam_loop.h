@@ -1,0 +1,104 @@
+// The closed active-SLAM loop of thesis chapter 4: simulate -> estimate (EKF,
+// solvers/ekf.h) -> plan (a planner from ActiveSlamPlanners() on the EKF's
+// belief) -> act, and the thesis' set-ups as presets.
+//
+// World: point landmarks drawn by datasets/point_world_simulator.h (its
+// landmark stream, so a seed gives the same layout as SimulatePointWorld);
+// the closed loop then moves the TRUE robot with the commanded control
+// (UnicycleStep) plus the stabilising noise N(0, q dt) while moving, gives the
+// EKF the measured control (commanded + N(0, P_w)), and observes every
+// landmark in the true sensor footprint with range-bearing noise Sigma
+// (known association). The estimator is told exactly these noises.
+//
+// Per step: constraints = 0.3 m no-go discs around every ESTIMATED feature;
+// plan; if no control is feasible the robot stops and turns on the spot
+// (counted in infeasible_stops). Coverage = share of the exploration grid
+// (planning/mode_machine.h, spacing 0.5 x range) explored from the TRUE pose
+// (within sensor range, AttractorOptions::explored_needs_fov).
+#pragma once
+
+#include <Eigen/Core>
+#include <functional>
+#include <map>
+#include <string>
+#include <vector>
+
+#include "factors/graph.h"
+#include "factors/status.h"
+#include "planning/attractor.h"
+
+namespace splam {
+
+struct ActivePreset {
+  std::string name;
+  ActivePlannerSetup planner_setup;
+  int num_landmarks = 22;
+  int steps = 3000;
+  /// Exactly this many landmarks visible from the start pose (-1: any).
+  int visible_at_start = 3;
+  /// Noise levels (sigma_v [m/s], sigma_omega [rad/s]) of the preset's
+  /// table; planner_setup uses noise_levels[0].
+  std::vector<Eigen::Vector2d> noise_levels;
+};
+
+/// "ch4-noise" (4.4.3.2, Table 4-1) or "ch4-attractor" (4.5.4, Table 4-2).
+Status GetActivePreset(const std::string& name, ActivePreset* preset);
+
+struct ActiveWorld {
+  std::map<LandmarkId, Eigen::Vector2d> landmarks;
+  Eigen::Vector3d start = Eigen::Vector3d::Zero();
+};
+
+/// The preset's landmarks for `seed` (resampled with derived seeds until
+/// exactly visible_at_start are seen from the start and none is within 1 m
+/// of it). Deterministic.
+Status MakeActiveWorld(const ActivePreset& preset, uint32_t seed,
+                       ActiveWorld* world);
+
+struct ActiveStepRecord {
+  int step = 0;
+  Eigen::Vector3d true_pose = Eigen::Vector3d::Zero();
+  Eigen::Vector3d estimated_pose = Eigen::Vector3d::Zero();
+  double trace_per_row = 0.0;
+  double coverage_pct = 0.0;
+  int features = 0;
+  std::string mode = "none";
+  bool has_attractor = false;
+  Eigen::Vector2d attractor = Eigen::Vector2d::Zero();
+  double plan_ms = 0.0;
+  std::string stop_reason;
+};
+
+struct ActiveRunResult {
+  std::vector<ActiveStepRecord> records;
+  double coverage_pct = 0.0;
+  int steps_to_full_coverage = -1;
+  double final_trace_per_row = 0.0;
+  double ms_per_plan = 0.0;
+  int infeasible_stops = 0;
+  int features_found = 0;
+  std::vector<ModeTransition> transitions;
+  // Final EKF estimate (for pictures): mean, covariance, feature ids.
+  Eigen::VectorXd mean;
+  Eigen::MatrixXd covariance;
+  std::vector<LandmarkId> feature_ids;
+  std::vector<Eigen::Vector2d> exploration_points;  ///< the full grid
+};
+
+struct ActiveRunOptions {
+  ActivePlannerSetup setup;
+  std::string planner = "mpc";
+  int steps = 1000;
+  uint32_t seed = 1;  ///< noise streams
+};
+
+/// Runs the loop. `after_step` (optional) sees the EKF's state dimension and
+/// the record after every step. Errors: unknown planner, invalid setup, an
+/// estimator or planner error (named with its step).
+Status RunActiveSlam(
+    const ActiveWorld& world, const ActiveRunOptions& options,
+    ActiveRunResult* result,
+    const std::function<void(int state_dim, const ActiveStepRecord&)>&
+        after_step = {});
+
+}  // namespace splam

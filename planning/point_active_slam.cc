@@ -1,0 +1,408 @@
+#include "planning/point_active_slam.h"
+
+#include <ceres/jet.h>
+
+#include <Eigen/Cholesky>
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <utility>
+
+#include "factors/angle.h"
+#include "factors/range_bearing_factor.h"
+
+namespace splam {
+namespace {
+
+using Jet5 = ceres::Jet<double, 5>;
+
+// h(x, f) and its Jacobians from the one definition in factors/.
+void LineariseRangeBearing(const Eigen::Vector3d& pose,
+                           const Eigen::Vector2d& feature,
+                           Eigen::Matrix<double, 2, 3>* H_pose,
+                           Eigen::Matrix2d* H_feature) {
+  Vector3<Jet5> p;
+  Vector2<Jet5> f;
+  for (int i = 0; i < 3; ++i) p(i) = Jet5(pose(i), i);
+  for (int i = 0; i < 2; ++i) f(i) = Jet5(feature(i), 3 + i);
+  const Vector2<Jet5> z = ObserveRangeBearing<Jet5>(p, f);
+  for (int r = 0; r < 2; ++r) {
+    for (int c = 0; c < 3; ++c) (*H_pose)(r, c) = z(r).v(c);
+    for (int c = 0; c < 2; ++c) (*H_feature)(r, c) = z(r).v(3 + c);
+  }
+}
+
+// The single-agent EETS model (see eets.h for the concept).
+class PointSlamModel {
+ public:
+  struct AgentNode {
+    Eigen::Vector3d pose = Eigen::Vector3d::Zero();
+    int option = -1;
+    int hold = 1;
+  };
+  using JointNode = SlamPrediction;
+
+  PointSlamModel(const ActiveSlamSetup& setup,
+                 const PlanningConstraints& constraints, SlamPrediction root)
+      : setup_(setup),
+        constraints_(constraints),
+        controls_(setup.Controls()),
+        root_(std::move(root)) {
+    root_.observations = 0;
+  }
+
+  int num_agents() const { return 1; }
+  int num_options(int) const { return static_cast<int>(controls_.size()); }
+  AgentNode RootAgent(int) const {
+    AgentNode node;
+    node.pose = root_.mean.head<3>();
+    return node;
+  }
+  JointNode RootJoint() const { return root_; }
+
+  bool PredictAgent(int, const AgentNode& parent, int option, int hold,
+                    AgentNode* child) const {
+    const UnicycleControl& u = controls_[option];
+    Eigen::Vector3d pose = parent.pose;
+    for (int h = 0; h < hold; ++h) {
+      pose = UnicycleStep<double>(pose, u.v_mps, u.omega_radps, u.dt_s);
+      pose(2) = WrapAngle(pose(2));
+      if (!PositionFeasible(setup_, constraints_, pose.head<2>())) return false;
+    }
+    child->pose = pose;
+    child->option = option;
+    child->hold = hold;
+    return true;
+  }
+
+  void Update(const JointNode& parent, const AgentNode* const* children,
+              JointNode* child) const {
+    *child = parent;
+    const AgentNode& a = *children[0];
+    for (int h = 0; h < a.hold; ++h) {
+      PredictStepUnderAssumptions(setup_, controls_[a.option], child);
+    }
+  }
+
+  double Value(const JointNode& node) const {
+    return -TracePerRow(node.covariance);
+  }
+  double Gain(const JointNode& node) const { return node.observations; }
+
+ private:
+  const ActiveSlamSetup& setup_;
+  const PlanningConstraints& constraints_;
+  std::vector<UnicycleControl> controls_;
+  SlamPrediction root_;
+};
+
+}  // namespace
+
+Eigen::Matrix2d PointSensor::Covariance() const {
+  return Eigen::Vector2d(sigma_range_m * sigma_range_m,
+                         sigma_bearing_rad * sigma_bearing_rad)
+      .asDiagonal();
+}
+
+bool PointSensor::Sees(const Eigen::Vector3d& pose,
+                       const Eigen::Vector2d& p) const {
+  const Eigen::Vector2d d = p - pose.head<2>();
+  const double range = d.norm();
+  if (!(range >= min_range_m) || range > max_range_m) return false;
+  if (fov_half_angle_rad >= kPi) return true;
+  const double bearing = WrapAngle(std::atan2(d(1), d(0)) - pose(2));
+  return std::abs(bearing) <= fov_half_angle_rad;
+}
+
+bool PointSensor::IsValid(std::string* error) const {
+  if (!(max_range_m > 0.0) || !(min_range_m >= 0.0) ||
+      !(min_range_m < max_range_m)) {
+    *error = "sensor: need 0 <= min_range < max_range";
+    return false;
+  }
+  if (!(fov_half_angle_rad > 0.0)) {
+    *error = "sensor: field of view must be > 0";
+    return false;
+  }
+  if (!(sigma_range_m > 0.0) || !(sigma_bearing_rad > 0.0) ||
+      !std::isfinite(sigma_range_m) || !std::isfinite(sigma_bearing_rad)) {
+    *error = "sensor: noise sigmas must be finite and > 0";
+    return false;
+  }
+  return true;
+}
+
+bool ActiveSlamSetup::IsValid(std::string* error) const {
+  if (!sensor.IsValid(error)) return false;
+  if (!(dt_s > 0.0) || !std::isfinite(dt_s)) {
+    *error = "dt must be finite and > 0";
+    return false;
+  }
+  if (!(speed_mps >= 0.0) || !(max_omega_radps > 0.0) ||
+      !std::isfinite(speed_mps) || !std::isfinite(max_omega_radps)) {
+    *error = "speed must be >= 0 and max turn rate > 0 (finite)";
+    return false;
+  }
+  if (num_options < 1 || num_options > 64) {
+    *error = "options (N_omega) must be in [1, 64]";
+    return false;
+  }
+  if (fixed_option >= num_options) {
+    *error = "fixed_option must be < options";
+    return false;
+  }
+  if (!(world_half_size_m > boundary_margin_m) || !(boundary_margin_m >= 0)) {
+    *error = "world half size must exceed the boundary margin";
+    return false;
+  }
+  if (!(motion_noise.sigma_v_mps >= 0.0) ||
+      !(motion_noise.sigma_omega_radps >= 0.0) ||
+      !(motion_noise.stabilising_noise_per_s >= 0.0)) {
+    *error = "motion noise must be >= 0";
+    return false;
+  }
+  return eets.IsValid(error);
+}
+
+std::vector<UnicycleControl> ActiveSlamSetup::Controls() const {
+  std::vector<UnicycleControl> controls(num_options);
+  for (int k = 0; k < num_options; ++k) {
+    controls[k].v_mps = speed_mps;
+    controls[k].omega_radps =
+        num_options == 1
+            ? 0.0
+            : -max_omega_radps + 2.0 * max_omega_radps * k / (num_options - 1);
+    controls[k].dt_s = dt_s;
+  }
+  return controls;
+}
+
+UnicycleControl ActiveSlamSetup::StopAndTurn() const {
+  UnicycleControl u;
+  u.v_mps = 0.0;
+  u.omega_radps = max_omega_radps;
+  u.dt_s = dt_s;
+  return u;
+}
+
+int PredictStepUnderAssumptions(const ActiveSlamSetup& setup,
+                                const UnicycleControl& u,
+                                SlamPrediction* state) {
+  Eigen::VectorXd& x = state->mean;
+  Eigen::MatrixXd& P = state->covariance;
+  const int n = static_cast<int>(x.size());
+  // Prediction (eq. 4.8): the same algebra as Ekf::Predict.
+  Eigen::Matrix3d F;
+  Eigen::Matrix<double, 3, 2> G;
+  Eigen::Vector3d next =
+      UnicycleStep<double>(x.head<3>(), u.v_mps, u.omega_radps, u.dt_s, &F, &G);
+  next(2) = WrapAngle(next(2));
+  const UnicycleNoise& noise = setup.motion_noise;
+  const Eigen::Matrix2d Pw =
+      Eigen::Vector2d(noise.sigma_v_mps * noise.sigma_v_mps,
+                      noise.sigma_omega_radps * noise.sigma_omega_radps)
+          .asDiagonal();
+  const Eigen::Matrix3d Prr = P.topLeftCorner<3, 3>();
+  Eigen::Matrix3d Prr_new = F * Prr * F.transpose() + G * Pw * G.transpose();
+  if (u.IsMoving()) {
+    Prr_new +=
+        noise.stabilising_noise_per_s * u.dt_s * Eigen::Matrix3d::Identity();
+  }
+  if (n > 3) {
+    const Eigen::MatrixXd Prf = F * P.topRightCorner(3, n - 3);
+    P.topRightCorner(3, n - 3) = Prf;
+    P.bottomLeftCorner(n - 3, 3) = Prf.transpose();
+  }
+  P.topLeftCorner<3, 3>() = 0.5 * (Prr_new + Prr_new.transpose());
+  x.head<3>() = next;
+
+  // Assumption I: the features seen from the predicted mean pose.
+  const int J = (n - 3) / 2;
+  std::vector<int> seen;
+  for (int j = 0; j < J; ++j) {
+    if (setup.sensor.Sees(next, x.segment<2>(3 + 2 * j))) seen.push_back(j);
+  }
+  const int m = static_cast<int>(seen.size());
+  if (m == 0) return 0;
+  // Assumption II: zero innovation, so only P changes (eq. 4.16).
+  std::vector<Eigen::Matrix<double, 2, 3>> Hp(m);
+  std::vector<Eigen::Matrix2d> Hf(m);
+  Eigen::MatrixXd W(n, 2 * m);  // P^- H^T
+  for (int k = 0; k < m; ++k) {
+    const int o = 3 + 2 * seen[k];
+    LineariseRangeBearing(next, x.segment<2>(o), &Hp[k], &Hf[k]);
+    W.middleCols<2>(2 * k) = P.leftCols<3>() * Hp[k].transpose() +
+                             P.middleCols<2>(o) * Hf[k].transpose();
+  }
+  Eigen::MatrixXd S(2 * m, 2 * m);  // H P^- H^T + Sigma
+  const Eigen::Matrix2d R = setup.sensor.Covariance();
+  for (int k = 0; k < m; ++k) {
+    const int o = 3 + 2 * seen[k];
+    S.middleRows<2>(2 * k) =
+        Hp[k] * W.topRows<3>() + Hf[k] * W.middleRows<2>(o);
+    S.block<2, 2>(2 * k, 2 * k) += R;
+  }
+  S = 0.5 * (S + S.transpose());
+  const Eigen::LLT<Eigen::MatrixXd> llt(S);
+  // P = P^- - K S K^T = P^- - W S^-1 W^T.
+  const Eigen::MatrixXd V = llt.matrixL().solve(W.transpose());  // L^-1 W^T
+  P.noalias() -= V.transpose() * V;
+  P = 0.5 * (P + P.transpose()).eval();
+  state->observations += m;
+  return m;
+}
+
+double TracePerRow(const Eigen::MatrixXd& covariance) {
+  if (covariance.rows() == 0) return 0.0;
+  return covariance.trace() / static_cast<double>(covariance.rows());
+}
+
+Status PredictionFromBelief(const Belief& belief, SlamPrediction* state) {
+  if (belief.agent_states.size() != 1 || belief.agent_states[0].size() != 3) {
+    return Status::Error("active SLAM belief: need one 3-DOF robot pose");
+  }
+  const int n = 3 + 2 * static_cast<int>(belief.feature_means.size());
+  if (belief.joint_covariance.rows() != n ||
+      belief.joint_covariance.cols() != n) {
+    return Status::Error("active SLAM belief: joint covariance is " +
+                         std::to_string(belief.joint_covariance.rows()) + "x" +
+                         std::to_string(belief.joint_covariance.cols()) +
+                         ", expected " + std::to_string(n) + " square");
+  }
+  if (!belief.joint_covariance.allFinite()) {
+    return Status::Error("active SLAM belief: covariance is not finite");
+  }
+  state->mean.resize(n);
+  state->mean.head<3>() = belief.agent_states[0];
+  for (size_t j = 0; j < belief.feature_means.size(); ++j) {
+    if (belief.feature_means[j].size() != 2 ||
+        !belief.feature_means[j].allFinite()) {
+      return Status::Error("active SLAM belief: feature " + std::to_string(j) +
+                           " is not a finite 2-D point");
+    }
+    state->mean.segment<2>(3 + 2 * j) = belief.feature_means[j];
+  }
+  state->covariance = belief.joint_covariance;
+  state->observations = 0;
+  return Status::Ok();
+}
+
+Belief BeliefFromSlamState(const Eigen::VectorXd& mean,
+                           const Eigen::MatrixXd& covariance) {
+  Belief belief;
+  belief.agent_states.push_back(mean.head<3>());
+  const int J = (static_cast<int>(mean.size()) - 3) / 2;
+  for (int j = 0; j < J; ++j) {
+    belief.feature_means.push_back(mean.segment<2>(3 + 2 * j));
+    const Eigen::Matrix2d block = covariance.block<2, 2>(3 + 2 * j, 3 + 2 * j);
+    belief.feature_information.push_back(block.inverse());
+  }
+  belief.joint_covariance = covariance;
+  return belief;
+}
+
+bool PositionFeasible(const ActiveSlamSetup& setup,
+                      const PlanningConstraints& constraints,
+                      const Eigen::Vector2d& position) {
+  const double limit = setup.world_half_size_m - setup.boundary_margin_m;
+  if (std::abs(position(0)) > limit || std::abs(position(1)) > limit) {
+    return false;
+  }
+  for (const NoGoZone& zone : constraints.no_go) {
+    if ((position - zone.center_m).squaredNorm() <
+        zone.radius_m * zone.radius_m) {
+      return false;
+    }
+  }
+  return true;
+}
+
+Status PointMpcPlanner::Plan(const Belief& belief,
+                             const PlanningConstraints& constraints,
+                             PlanResult* result) {
+  std::string error;
+  if (!setup_.IsValid(&error)) return Status::Error("mpc: " + error);
+  SlamPrediction root;
+  Status s = PredictionFromBelief(belief, &root);
+  if (!s.ok()) return s;
+  const PointSlamModel model(setup_, constraints, std::move(root));
+  const EetsResult eets = RunEets(model, setup_.eets);
+  const std::vector<UnicycleControl> controls = setup_.Controls();
+  auto as_vector = [](const UnicycleControl& u) {
+    return Eigen::Vector2d(u.v_mps, u.omega_radps);
+  };
+  PlanResult out;
+  out.summary = eets.summary;
+  if (eets.summary.stop_reason == StopReason::kNoFeasibleControl) {
+    out.controls = {as_vector(setup_.StopAndTurn())};
+    out.sequence = {out.controls};
+  } else {
+    for (const std::vector<int>& step : eets.options) {
+      for (int h = 0; h < eets.summary.hold_steps; ++h) {
+        out.sequence.push_back({as_vector(controls[step[0]])});
+      }
+    }
+    out.controls = out.sequence.front();
+  }
+  *result = std::move(out);
+  return Status::Ok();
+}
+
+RandomControlPlanner::RandomControlPlanner(ActiveSlamSetup setup)
+    : setup_(std::move(setup)), state_(setup_.seed * 0x9E3779B97F4A7C15ULL) {}
+
+Status RandomControlPlanner::Plan(const Belief& belief,
+                                  const PlanningConstraints& constraints,
+                                  PlanResult* result) {
+  SlamPrediction root;
+  Status s = PredictionFromBelief(belief, &root);
+  if (!s.ok()) return s;
+  const std::vector<UnicycleControl> controls = setup_.Controls();
+  std::vector<int> feasible;
+  for (int k = 0; k < static_cast<int>(controls.size()); ++k) {
+    const Eigen::Vector3d next =
+        UnicycleStep<double>(root.mean.head<3>(), controls[k].v_mps,
+                             controls[k].omega_radps, controls[k].dt_s);
+    if (PositionFeasible(setup_, constraints, next.head<2>())) {
+      feasible.push_back(k);
+    }
+  }
+  PlanResult out;
+  UnicycleControl u = setup_.StopAndTurn();
+  if (feasible.empty()) {
+    out.summary.stop_reason = StopReason::kNoFeasibleControl;
+  } else {
+    // splitmix64: a fixed, platform-independent sequence.
+    state_ += 0x9E3779B97F4A7C15ULL;
+    uint64_t z = state_;
+    z = (z ^ (z >> 30)) * 0xBF58476D1CE4E5B9ULL;
+    z = (z ^ (z >> 27)) * 0x94D049BB133111EBULL;
+    z ^= z >> 31;
+    u = controls[feasible[z % feasible.size()]];
+    out.summary.stop_reason = StopReason::kRandomFeasible;
+  }
+  out.controls = {Eigen::Vector2d(u.v_mps, u.omega_radps)};
+  out.sequence = {out.controls};
+  out.summary.root_value = -TracePerRow(root.covariance);
+  *result = std::move(out);
+  return Status::Ok();
+}
+
+Status FixedControlPlanner::Plan(const Belief& belief,
+                                 const PlanningConstraints&,
+                                 PlanResult* result) {
+  SlamPrediction root;
+  Status s = PredictionFromBelief(belief, &root);
+  if (!s.ok()) return s;
+  const std::vector<UnicycleControl> controls = setup_.Controls();
+  int k = setup_.fixed_option;
+  if (k < 0) k = std::min(setup_.num_options - 1, setup_.num_options / 2 + 1);
+  PlanResult out;
+  out.controls = {Eigen::Vector2d(controls[k].v_mps, controls[k].omega_radps)};
+  out.sequence = {out.controls};
+  out.summary.root_value = -TracePerRow(root.covariance);
+  *result = std::move(out);
+  return Status::Ok();
+}
+
+}  // namespace splam

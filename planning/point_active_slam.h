@@ -1,0 +1,147 @@
+// Point-feature active SLAM (thesis chapter 4): the EETS engine instantiated
+// over the EKF's D-step covariance prediction.
+//
+// Belief: the EKF state zeta = [x, y, theta, f_1, ..., f_J] and its covariance
+// P (Belief::agent_states[0] = pose, feature_means = f_j,
+// joint_covariance = P). Under Assumption I (the features predicted visible
+// from the predicted mean are exactly the ones observed, no new features, the
+// no-go zones stay fixed) and Assumption II (zero innovations, so the mean
+// follows the noise-free motion and is never corrected), one step of a
+// candidate control is (eq. 4.16-4.17)
+//   P^- = Gamma P Gamma^T + Y P_w Y^T (+ q I dt while moving, as the EKF)
+//   H   = d h / d zeta at zeta^-        (range-bearing h of every visible f_j)
+//   P   = P^- - K S K^T,  S = H P^- H^T + Sigma,  K = P^- H^T S^-1
+// with Gamma, Y the Jacobians of factors/motion_model.h UnicycleStep and H
+// from factors/range_bearing_factor.h ObserveRangeBearing by autodiff (the
+// same two functions the EKF of solvers/ekf.h uses). The objective is
+// trace(P_{i+D}) / rows, minimised (EETS Value = minus it).
+//
+// Constraints: a candidate step is infeasible when the predicted position
+// enters a no-go zone (0.3 m around every estimated feature, passed in
+// PlanningConstraints) or leaves the world box. When nothing is feasible the
+// robot stops and turns on the spot (4.6.4, PlanSummary::stop_reason
+// kNoFeasibleControl).
+#pragma once
+
+#include <Eigen/Core>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "factors/motion_model.h"
+#include "factors/status.h"
+#include "planning/eets.h"
+#include "planning/planner.h"
+
+namespace splam {
+
+struct PointSensor {
+  double max_range_m = 5.0;   ///< +inf = no range limit
+  double min_range_m = 0.05;  ///< closer features are not measured
+  double fov_half_angle_rad = 0.7853981633974483;  ///< >= pi: no limit
+  double sigma_range_m = 0.2;
+  double sigma_bearing_rad = 0.017453292519943295;
+
+  Eigen::Matrix2d Covariance() const;
+  /// Whether a point at world `p` is in the footprint of `pose`.
+  bool Sees(const Eigen::Vector3d& pose, const Eigen::Vector2d& p) const;
+  bool IsValid(std::string* error) const;
+};
+
+/// Everything the point active-SLAM planners are built from.
+struct ActiveSlamSetup {
+  UnicycleNoise motion_noise;  ///< what the EKF is told (P_w, q)
+  PointSensor sensor;
+  double dt_s = 0.4;
+  double speed_mps = 0.2;
+  double max_omega_radps = 0.2617993877991494;  ///< pi / 12
+  int num_options = 5;  ///< N_omega turn rates in [-max, max] at speed
+  /// The feasible region: |x|, |y| <= world_half_size_m - boundary_margin_m.
+  double world_half_size_m = 10.0;
+  double boundary_margin_m = 0.3;
+  EetsOptions eets;   ///< horizon D, doubling, threads
+  uint64_t seed = 1;  ///< for the random planner
+  /// The fixed planner's option index (default: the gentlest left turn).
+  int fixed_option = -1;
+
+  bool IsValid(std::string* error) const;
+  /// The N_omega candidate controls (v = speed, omega evenly spaced).
+  std::vector<UnicycleControl> Controls() const;
+  /// The stop-and-turn control applied when nothing is feasible.
+  UnicycleControl StopAndTurn() const;
+};
+
+/// The planning state: mean zeta (3 + 2J) and covariance P.
+struct SlamPrediction {
+  Eigen::VectorXd mean;
+  Eigen::MatrixXd covariance;
+  int observations = 0;  ///< feature observations predicted so far
+};
+
+/// One step of eq. 4.16 in place: noise-free motion of the mean with
+/// `control`, covariance prediction, then the zero-innovation update with
+/// every feature the sensor sees from the predicted pose. Returns the number
+/// of features observed.
+int PredictStepUnderAssumptions(const ActiveSlamSetup& setup,
+                                const UnicycleControl& control,
+                                SlamPrediction* state);
+
+/// trace(P) / rows.
+double TracePerRow(const Eigen::MatrixXd& covariance);
+
+/// Copies a Belief (agent_states[0] pose, feature_means, joint_covariance)
+/// into a SlamPrediction. Error on inconsistent sizes.
+Status PredictionFromBelief(const Belief& belief, SlamPrediction* state);
+
+/// Builds a Belief from an EKF-style mean / covariance (feature_information
+/// = inverse of each feature's 2x2 block).
+Belief BeliefFromSlamState(const Eigen::VectorXd& mean,
+                           const Eigen::MatrixXd& covariance);
+
+/// Whether `position` is feasible (inside the box, outside every no-go zone).
+bool PositionFeasible(const ActiveSlamSetup& setup,
+                      const PlanningConstraints& constraints,
+                      const Eigen::Vector2d& position);
+
+/// MPC over the EKF-predicted covariance by EETS ("mpc").
+class PointMpcPlanner : public Planner {
+ public:
+  explicit PointMpcPlanner(ActiveSlamSetup setup) : setup_(std::move(setup)) {}
+  std::string name() const override { return "mpc"; }
+  Status Plan(const Belief& belief, const PlanningConstraints& constraints,
+              PlanResult* result) override;
+
+ private:
+  ActiveSlamSetup setup_;
+};
+
+/// The same options, one picked uniformly among the feasible first steps
+/// ("random"); stop and turn when none is.
+class RandomControlPlanner : public Planner {
+ public:
+  explicit RandomControlPlanner(ActiveSlamSetup setup);
+  std::string name() const override { return "random"; }
+  Status Plan(const Belief& belief, const PlanningConstraints& constraints,
+              PlanResult* result) override;
+
+ private:
+  ActiveSlamSetup setup_;
+  uint64_t state_;
+};
+
+/// Always the same control ("fixed", the thesis' constant v and omega), even
+/// when infeasible (the thesis: it "guarantees loop closure but not
+/// constraint satisfaction").
+class FixedControlPlanner : public Planner {
+ public:
+  explicit FixedControlPlanner(ActiveSlamSetup setup)
+      : setup_(std::move(setup)) {}
+  std::string name() const override { return "fixed"; }
+  Status Plan(const Belief& belief, const PlanningConstraints& constraints,
+              PlanResult* result) override;
+
+ private:
+  ActiveSlamSetup setup_;
+};
+
+}  // namespace splam

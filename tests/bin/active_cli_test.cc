@@ -1,0 +1,118 @@
+// `splam active` end to end: outputs, summary keys, flag errors.
+#include <gtest/gtest.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <algorithm>
+#include <array>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+#include <string>
+
+namespace {
+
+struct Result {
+  int exit_code = -1;
+  std::string output;
+};
+
+Result RunActive(const std::string& args) {
+  const std::string command =
+      std::string(SPLAM_CLI) + " active " + args + " 2>&1";
+  Result r;
+  FILE* pipe = popen(command.c_str(), "r");
+  if (pipe == nullptr) return r;
+  std::array<char, 4096> buffer;
+  size_t n;
+  while ((n = fread(buffer.data(), 1, buffer.size(), pipe)) > 0) {
+    r.output.append(buffer.data(), n);
+  }
+  const int status = pclose(pipe);
+  r.exit_code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+  return r;
+}
+
+std::string Slurp(const std::filesystem::path& p) {
+  std::ifstream in(p);
+  std::stringstream ss;
+  ss << in.rdbuf();
+  return ss.str();
+}
+
+class ActiveCliTest : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    dir_ = std::filesystem::temp_directory_path() /
+           ("splam_active_cli_" + std::to_string(::getpid()) + "_" +
+            ::testing::UnitTest::GetInstance()->current_test_info()->name());
+    std::filesystem::remove_all(dir_);
+  }
+  void TearDown() override { std::filesystem::remove_all(dir_); }
+  std::filesystem::path dir_;
+};
+
+TEST_F(ActiveCliTest, AttractorPresetWritesSummaryCsvAndPictures) {
+  const Result r = RunActive(
+      "--world points --preset ch4-attractor "
+      "--planner mpc+attractor --horizon 3 --options 5 "
+      "--trials 2 --steps 200 --seed 2 --out " +
+      dir_.string());
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  const std::string json = Slurp(dir_ / "summary.json");
+  for (const char* key :
+       {"\"coverage_pct\"", "\"steps_to_full_coverage\"", "\"trace_per_row\"",
+        "\"ms_per_plan\"", "\"infeasible_stops\"",
+        "\"planner\": \"mpc+attractor\""}) {
+    EXPECT_NE(json.find(key), std::string::npos) << key << "\n" << json;
+  }
+  for (const char* f : {"trial_0.csv", "trial_1.csv", "trial_0.svg",
+                        "trial_0_modes.txt", "coverage.svg", "table.md"}) {
+    EXPECT_TRUE(std::filesystem::exists(dir_ / f)) << f;
+  }
+  const std::string csv = Slurp(dir_ / "trial_0.csv");
+  EXPECT_EQ(std::count(csv.begin(), csv.end(), '\n'), 201);  // header + T
+  EXPECT_NE(csv.find(",explore,"), std::string::npos);
+  EXPECT_NE(Slurp(dir_ / "table.md").find("1606"), std::string::npos);
+  EXPECT_NE(Slurp(dir_ / "trial_0.svg").find("<svg"), std::string::npos);
+}
+
+TEST_F(ActiveCliTest, NoisePresetWithBaselines) {
+  for (const char* planner : {"random", "fixed"}) {
+    const Result r =
+        RunActive(std::string("--preset ch4-noise --planner ") + planner +
+                  " --trials 1 --steps 50 "
+                  "--noise_level 3 --out " +
+                  dir_.string());
+    ASSERT_EQ(r.exit_code, 0) << r.output;
+    EXPECT_NE(Slurp(dir_ / "summary.json").find("\"sigma_v_mps\": 0.06"),
+              std::string::npos);
+  }
+}
+
+TEST_F(ActiveCliTest, BadFlagsAreClearErrors) {
+  const std::string out = " --out " + dir_.string();
+  Result r = RunActive("--preset ch9" + out);
+  EXPECT_EQ(r.exit_code, 2);
+  EXPECT_NE(r.output.find("unknown preset 'ch9'"), std::string::npos)
+      << r.output;
+  r = RunActive("--preset ch4-attractor --planner magic" + out);
+  EXPECT_EQ(r.exit_code, 2);
+  EXPECT_NE(r.output.find("known: fixed, mpc, mpc+attractor, random"),
+            std::string::npos)
+      << r.output;
+  r = RunActive("--preset ch4-attractor --estimator smoother" + out);
+  EXPECT_EQ(r.exit_code, 2);
+  EXPECT_NE(r.output.find("smoother"), std::string::npos);
+  r = RunActive("--preset ch4-attractor --horizon 0" + out);
+  EXPECT_EQ(r.exit_code, 2);
+  r = RunActive("--preset ch4-attractor --noise_level 2" + out);
+  EXPECT_EQ(r.exit_code, 2);
+  r = RunActive("--preset ch4-attractor --world lines" + out);
+  EXPECT_EQ(r.exit_code, 2);
+  r = RunActive("--preset ch4-attractor");
+  EXPECT_EQ(r.exit_code, 2);
+}
+
+}  // namespace

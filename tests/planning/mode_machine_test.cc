@@ -1,0 +1,149 @@
+#include "planning/mode_machine.h"
+
+#include <gtest/gtest.h>
+
+namespace splam {
+namespace {
+
+PointSensor Sensor() {
+  PointSensor s;
+  s.max_range_m = 5.0;
+  s.fov_half_angle_rad = kPi / 4.0;
+  return s;
+}
+
+// Robot at the origin facing +x; features behind it (not in view) unless
+// stated.
+ModeInput Input(double robot, std::vector<double> eig,
+                std::vector<Eigen::Vector2d> where) {
+  ModeInput in;
+  in.pose = Eigen::Vector3d(0, 0, 0);
+  in.robot_max_eigenvalue = robot;
+  in.feature_max_eigenvalue = std::move(eig);
+  in.features = std::move(where);
+  return in;
+}
+
+TEST(ExplorationGridTest, SpacingAndRemoval) {
+  ExplorationGrid grid(10.0, 2.5);
+  EXPECT_EQ(grid.total(), 64);
+  EXPECT_EQ(grid.CoveragePct(), 0.0);
+  const int removed = grid.RemoveSeen(Eigen::Vector3d(0, 0, 0), Sensor());
+  EXPECT_GT(removed, 0);
+  for (const Eigen::Vector2d& p : grid.remaining()) {
+    EXPECT_FALSE(Sensor().Sees(Eigen::Vector3d(0, 0, 0), p));
+  }
+  EXPECT_NEAR(grid.CoveragePct(), 100.0 * removed / 64, 1e-12);
+  EXPECT_EQ(grid.RemoveSeen(Eigen::Vector3d(0, 0, 0), Sensor()), 0);
+}
+
+TEST(ExplorationGridTest, RangeRuleRemovesTheDisc) {
+  ExplorationGrid grid(10.0, 2.5);
+  // Cell centres at +-1.25, +-3.75, ...: only the 4 at (+-1.25, +-1.25) are
+  // within 3 m of the origin (|(1.25, 3.75)| = 3.95).
+  EXPECT_EQ(grid.RemoveInRange(Eigen::Vector2d(0, 0), 3.0), 4);
+  EXPECT_EQ(grid.remaining().size(), 60u);
+  for (const Eigen::Vector2d& p : grid.remaining()) EXPECT_GT(p.norm(), 3.0);
+  EXPECT_NEAR(grid.CoveragePct(), 100.0 * 4 / 64, 1e-12);
+}
+
+TEST(ModeMachineTest, LostRobotImprovesLocalisationOnNearestWellDefined) {
+  ModeMachine m(ModeThresholds(), Sensor());
+  ExplorationGrid grid(10.0, 2.5);
+  const auto in = Input(0.15, {0.01, 0.5, 0.015}, {{-6, 0}, {-1, 0}, {-3, 0}});
+  const ModeDecision& d = m.Step(0, in, grid);
+  EXPECT_EQ(d.mode, ActiveMode::kImproveLocalisation);
+  EXPECT_EQ(d.feature, 2);  // nearest with max eig < 0.02
+  ASSERT_EQ(m.transitions().size(), 1u);
+  EXPECT_NE(m.transitions()[0].reason.find("0.15 > 0.1"), std::string::npos)
+      << m.transitions()[0].reason;
+}
+
+TEST(ModeMachineTest, FallbackToBestDefinedWhenNoneIsWellDefined) {
+  ModeMachine m(ModeThresholds(), Sensor());
+  ExplorationGrid grid(10.0, 2.5);
+  const auto in = Input(0.15, {0.05, 0.5, 0.04}, {{-1, 0}, {-2, 0}, {-6, 0}});
+  EXPECT_EQ(m.Step(0, in, grid).feature, 2);  // smallest uncertainty
+}
+
+TEST(ModeMachineTest, PoorFeatureWithGoodRobotImprovesMap) {
+  ModeMachine m(ModeThresholds(), Sensor());
+  ExplorationGrid grid(10.0, 2.5);
+  const auto in = Input(0.05, {0.3, 0.01, 0.25}, {{-6, 0}, {-1, 0}, {-3, 0}});
+  const ModeDecision& d = m.Step(0, in, grid);
+  EXPECT_EQ(d.mode, ActiveMode::kImproveMap);
+  EXPECT_EQ(d.feature, 2);  // nearest poorly-defined (> 0.2)
+  EXPECT_EQ(d.reference, Eigen::Vector2d(-3, 0));
+}
+
+TEST(ModeMachineTest, EverythingGoodExploresNearestPointThenStageTwo) {
+  ModeMachine m(ModeThresholds(), Sensor());
+  ExplorationGrid grid(10.0, 2.5);
+  grid.RemoveSeen(Eigen::Vector3d(0, 0, 0), Sensor());
+  const auto in = Input(0.05, {0.01, 0.1}, {{-6, 0}, {-1, 0}});
+  const ModeDecision& d = m.Step(0, in, grid);
+  EXPECT_EQ(d.mode, ActiveMode::kExplore);
+  EXPECT_EQ(d.reference, grid.remaining()[grid.Nearest({0, 0})]);
+  // Stage (ii): nothing left to explore -> improve map, never explore.
+  ExplorationGrid empty(10.0, 2.5);
+  PointSensor all = Sensor();
+  all.max_range_m = 100.0;
+  all.fov_half_angle_rad = kPi;
+  empty.RemoveSeen(Eigen::Vector3d(0, 0, 0), all);
+  ASSERT_TRUE(empty.remaining().empty());
+  const ModeDecision& e = m.Step(1, in, empty);
+  EXPECT_EQ(e.mode, ActiveMode::kImproveMap);
+  EXPECT_EQ(e.feature, 1);  // the largest uncertainty (none above 0.2)
+  ASSERT_EQ(m.transitions().size(), 2u);
+  EXPECT_EQ(m.transitions()[1].from, ActiveMode::kExplore);
+  EXPECT_EQ(m.transitions()[1].step, 1);
+}
+
+TEST(ModeMachineTest, HoldsModeUntilReachedOrLost) {
+  ModeThresholds t;
+  ModeMachine m(t, Sensor());
+  ExplorationGrid grid(10.0, 2.5);
+  // Improve map on the feature behind the robot.
+  auto in = Input(0.05, {0.3, 0.01}, {{-3, 0}, {-2, 0.5}});
+  ASSERT_EQ(m.Step(0, in, grid).mode, ActiveMode::kImproveMap);
+  // Feature 0 shrinks but is not yet in view: the mode is kept.
+  in.feature_max_eigenvalue = {0.1, 0.01};
+  EXPECT_EQ(m.Step(1, in, grid).mode, ActiveMode::kImproveMap);
+  // Event b: the robot is lost -> improve localisation at once.
+  in.robot_max_eigenvalue = 0.12;
+  const ModeDecision& d = m.Step(2, in, grid);
+  EXPECT_EQ(d.mode, ActiveMode::kImproveLocalisation);
+  EXPECT_EQ(d.feature, 1);
+  EXPECT_EQ(d.reason.rfind("event b", 0), 0u) << d.reason;
+  // Still lost, reference not reached: kept (no new log entry).
+  EXPECT_EQ(m.Step(3, in, grid).mode, ActiveMode::kImproveLocalisation);
+  EXPECT_EQ(m.transitions().size(), 2u);
+  // Event a: the robot turns round, feature 1 in view; robot fine again and
+  // the map is fine -> explore.
+  in.pose = Eigen::Vector3d(0, 0, kPi);
+  in.robot_max_eigenvalue = 0.05;
+  grid.RemoveSeen(in.pose, Sensor());
+  EXPECT_EQ(m.Step(4, in, grid).mode, ActiveMode::kExplore);
+  EXPECT_EQ(m.transitions().size(), 3u);
+  EXPECT_EQ(m.transitions().back().reason.rfind("event a", 0), 0u);
+}
+
+TEST(ModeMachineTest, ThresholdsAreConfigurableAndValidated) {
+  ModeThresholds t;
+  t.localise_robot = 0.5;
+  ModeMachine m(t, Sensor());
+  ExplorationGrid grid(10.0, 2.5);
+  // 0.15 is lost with the thesis' 0.1 but fine with 0.5.
+  EXPECT_EQ(m.Step(0, Input(0.15, {0.01}, {Eigen::Vector2d(-1, 0)}), grid).mode,
+            ActiveMode::kExplore);
+  std::string error;
+  EXPECT_TRUE(t.IsValid(&error));
+  t.well_defined = 0.3;  // above poorly_defined
+  EXPECT_FALSE(t.IsValid(&error));
+  t = ModeThresholds();
+  t.map_feature = -1;
+  EXPECT_FALSE(t.IsValid(&error));
+}
+
+}  // namespace
+}  // namespace splam

@@ -1,0 +1,334 @@
+#include "planning/point_active_slam.h"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <random>
+#include <set>
+
+#include "factors/angle.h"
+#include "factors/range_bearing_factor.h"
+#include "planning/active_slam_loop.h"
+#include "planning/attractor.h"
+#include "solvers/ekf.h"
+
+namespace splam {
+namespace {
+
+ActiveSlamSetup TestSetup() {
+  ActivePreset preset;
+  EXPECT_TRUE(GetActivePreset("ch4-attractor", &preset).ok());
+  return preset.planner_setup.slam;
+}
+
+// An EKF after a few noisy steps among features around the robot.
+Ekf MakeEkf(const ActiveSlamSetup& setup, uint32_t seed) {
+  EkfOptions o;
+  o.motion_noise = setup.motion_noise;
+  Ekf ekf(o);
+  EXPECT_TRUE(ekf.Initialize(Eigen::Vector3d(0.1, -0.2, 0.3),
+                             0.01 * Eigen::Matrix3d::Identity())
+                  .ok());
+  std::mt19937 rng(seed);
+  std::uniform_real_distribution<double> u(-1.0, 1.0);
+  std::vector<EkfObservation> obs;
+  for (int j = 0; j < 6; ++j) {
+    EkfObservation ob;
+    ob.kind = EdgeKind::kRangeBearing;
+    ob.z = Eigen::Vector2d(2.0 + 1.5 * u(rng), 0.7 * u(rng));
+    ob.covariance = setup.sensor.Covariance();
+    ob.landmark = 100 + j;
+    obs.push_back(ob);
+  }
+  EXPECT_TRUE(ekf.Update(obs).ok());
+  return ekf;
+}
+
+TEST(PointActiveSlamTest, PredictionEqualsEkfWithZeroInnovations) {
+  const ActiveSlamSetup setup = TestSetup();
+  for (uint32_t seed = 1; seed <= 5; ++seed) {
+    Ekf ekf = MakeEkf(setup, seed);
+    SlamPrediction pred{ekf.mean(), ekf.covariance(), 0};
+    const std::vector<UnicycleControl> controls = setup.Controls();
+    int total_observed = 0;
+    for (int step = 0; step < 4; ++step) {  // a D = 4 branch
+      const UnicycleControl& u = controls[(seed + step) % controls.size()];
+      const int m = PredictStepUnderAssumptions(setup, u, &pred);
+      // The EKF with the same control (noise-free) and z = h(zeta^-).
+      ASSERT_TRUE(ekf.Predict(u).ok());
+      std::vector<EkfObservation> obs;
+      for (LandmarkId id : ekf.FeatureIds()) {
+        if (!setup.sensor.Sees(ekf.Pose(), ekf.Feature(id))) continue;
+        EkfObservation ob;
+        ob.kind = EdgeKind::kRangeBearing;
+        ob.covariance = setup.sensor.Covariance();
+        ob.landmark = id;
+        Eigen::Matrix2d S;
+        ASSERT_TRUE(ekf.Predicted(id, ob.kind, ob.covariance, &ob.z, &S).ok());
+        obs.push_back(ob);
+      }
+      EXPECT_EQ(m, static_cast<int>(obs.size()));
+      total_observed += m;
+      if (!obs.empty()) {
+        ASSERT_TRUE(ekf.Update(obs).ok());
+      }
+      ASSERT_EQ(pred.mean.size(), ekf.mean().size());
+      EXPECT_LT((pred.mean - ekf.mean()).cwiseAbs().maxCoeff(), 1e-12);
+      EXPECT_LT((pred.covariance - ekf.covariance()).cwiseAbs().maxCoeff(),
+                1e-12 * (1.0 + ekf.covariance().cwiseAbs().maxCoeff()))
+          << "seed " << seed << " step " << step;
+    }
+    EXPECT_EQ(pred.observations, total_observed);
+    EXPECT_GT(total_observed, 0) << "the branch must observe something";
+  }
+}
+
+TEST(PointActiveSlamTest, ObservingReducesAndMovingBlindGrowsTrace) {
+  ActiveSlamSetup setup = TestSetup();
+  Ekf ekf = MakeEkf(setup, 3);
+  SlamPrediction seen{ekf.mean(), ekf.covariance(), 0};
+  SlamPrediction blind = seen;
+  UnicycleControl u = setup.Controls()[2];
+  PredictStepUnderAssumptions(setup, u, &seen);
+  setup.sensor.max_range_m = 0.1;  // sees nothing
+  PredictStepUnderAssumptions(setup, u, &blind);
+  const double root = TracePerRow(ekf.covariance());
+  EXPECT_GT(TracePerRow(blind.covariance), root);
+  EXPECT_LT(TracePerRow(seen.covariance), TracePerRow(blind.covariance));
+  EXPECT_EQ(blind.observations, 0);
+}
+
+TEST(PointActiveSlamTest, StopsAndTurnsWhenBoxedIn) {
+  ActiveSlamSetup setup = TestSetup();
+  setup.eets.horizon = 2;
+  Ekf ekf = MakeEkf(setup, 2);
+  Belief belief = BeliefFromSlamState(ekf.mean(), ekf.covariance());
+  PlanningConstraints constraints;
+  constraints.no_go.push_back({ekf.Pose().head<2>(), 1.0});  // engulfs it
+  PointMpcPlanner mpc(setup);
+  PlanResult plan;
+  ASSERT_TRUE(mpc.Plan(belief, constraints, &plan).ok());
+  EXPECT_EQ(plan.summary.stop_reason, StopReason::kNoFeasibleControl);
+  EXPECT_EQ(plan.controls[0](0), 0.0);
+  EXPECT_EQ(plan.controls[0](1), setup.max_omega_radps);
+  RandomControlPlanner random(setup);
+  ASSERT_TRUE(random.Plan(belief, constraints, &plan).ok());
+  EXPECT_EQ(plan.summary.stop_reason, StopReason::kNoFeasibleControl);
+  EXPECT_EQ(plan.controls[0](0), 0.0);
+  // Free space: MPC finds a feasible, searched control.
+  ASSERT_TRUE(mpc.Plan(belief, PlanningConstraints(), &plan).ok());
+  EXPECT_NE(plan.summary.stop_reason, StopReason::kNoFeasibleControl);
+  EXPECT_EQ(plan.controls[0](0), setup.speed_mps);
+}
+
+TEST(PointActiveSlamTest, MpcPicksTheBranchWithTheSmallestPredictedTrace) {
+  ActiveSlamSetup setup = TestSetup();
+  setup.eets.horizon = 2;
+  setup.eets.max_doublings = 0;
+  Ekf ekf = MakeEkf(setup, 4);
+  const Belief belief = BeliefFromSlamState(ekf.mean(), ekf.covariance());
+  PointMpcPlanner mpc(setup);
+  PlanResult plan;
+  ASSERT_TRUE(mpc.Plan(belief, PlanningConstraints(), &plan).ok());
+  // Brute force over the 25 branches.
+  const std::vector<UnicycleControl> c = setup.Controls();
+  double best = std::numeric_limits<double>::infinity();
+  int best_first = -1;
+  for (size_t a = 0; a < c.size(); ++a) {
+    for (size_t b = 0; b < c.size(); ++b) {
+      SlamPrediction p{ekf.mean(), ekf.covariance(), 0};
+      PredictStepUnderAssumptions(setup, c[a], &p);
+      PredictStepUnderAssumptions(setup, c[b], &p);
+      if (TracePerRow(p.covariance) < best) {
+        best = TracePerRow(p.covariance);
+        best_first = static_cast<int>(a);
+      }
+    }
+  }
+  EXPECT_NEAR(-plan.summary.best_value, best, 1e-15);
+  EXPECT_EQ(plan.controls[0](1), c[best_first].omega_radps);
+}
+
+TEST(PointActiveSlamTest, BadBeliefIsAnError) {
+  const ActiveSlamSetup setup = TestSetup();
+  PointMpcPlanner mpc(setup);
+  Belief belief;
+  belief.agent_states.push_back(Eigen::Vector3d::Zero());
+  belief.joint_covariance = Eigen::MatrixXd::Identity(4, 4);
+  PlanResult plan;
+  plan.controls = {Eigen::Vector2d(7, 7)};
+  EXPECT_FALSE(mpc.Plan(belief, PlanningConstraints(), &plan).ok());
+  EXPECT_EQ(plan.controls[0](0), 7.0);  // untouched
+}
+
+TEST(AttractorTest, DisabledAttractorPlansExactlyLikePlainMpc) {
+  const ActiveSlamSetup setup = TestSetup();
+  AttractorOptions off;
+  off.enabled = false;
+  AttractorMpcPlanner with_off(setup, off);
+  PointMpcPlanner mpc(setup);
+  for (uint32_t seed = 1; seed <= 8; ++seed) {
+    Ekf ekf = MakeEkf(setup, seed);
+    const Belief belief = BeliefFromSlamState(ekf.mean(), ekf.covariance());
+    PlanningConstraints constraints;
+    for (const auto& f : belief.feature_means) {
+      constraints.no_go.push_back({f, 0.3});
+    }
+    PlanResult a, b;
+    ASSERT_TRUE(with_off.Plan(belief, constraints, &a).ok());
+    ASSERT_TRUE(mpc.Plan(belief, constraints, &b).ok());
+    EXPECT_EQ(a.controls[0], b.controls[0]);
+    ASSERT_EQ(a.sequence.size(), b.sequence.size());
+    for (size_t k = 0; k < a.sequence.size(); ++k) {
+      EXPECT_EQ(a.sequence[k][0], b.sequence[k][0]);
+    }
+    EXPECT_EQ(a.summary.best_value, b.summary.best_value);
+    EXPECT_EQ(a.summary.stop_reason, b.summary.stop_reason);
+    EXPECT_FALSE(with_off.has_attractor());
+  }
+  // Enabled, it plans on a different (artificial) state.
+  AttractorMpcPlanner with_on(setup, AttractorOptions());
+  Ekf ekf = MakeEkf(setup, 1);
+  const Belief belief = BeliefFromSlamState(ekf.mean(), ekf.covariance());
+  PlanResult a;
+  ASSERT_TRUE(with_on.Plan(belief, PlanningConstraints(), &a).ok());
+  EXPECT_TRUE(with_on.has_attractor());
+}
+
+TEST(AttractorTest, ExploreAugmentsImproveMovesTheFeature) {
+  const ActiveSlamSetup setup = TestSetup();
+  Ekf ekf = MakeEkf(setup, 5);
+  const SlamPrediction real{ekf.mean(), ekf.covariance(), 0};
+  const SlamPrediction copy = real;
+  const Eigen::Vector2d at =
+      PlaceAttractor(real.mean.head<3>(), Eigen::Vector2d(8.0, 8.0), 5.0);
+  EXPECT_NEAR((at - real.mean.head<2>()).norm(), 5.0, 1e-12);
+  SlamPrediction art;
+  ASSERT_TRUE(BuildArtificialState(real, ActiveMode::kExplore, at, -1,
+                                   setup.sensor, &art)
+                  .ok());
+  const int n = static_cast<int>(real.mean.size());
+  ASSERT_EQ(art.mean.size(), n + 2);
+  EXPECT_EQ(art.mean.head(n), real.mean);
+  EXPECT_EQ(art.mean.tail<2>(), at);
+  EXPECT_EQ(art.covariance.topLeftCorner(n, n), real.covariance);
+  EXPECT_EQ(art.covariance.topRightCorner(n, 2).cwiseAbs().maxCoeff(), 0.0);
+  // P_new against numeric Jacobians of RangeBearingToWorld.
+  const Eigen::Vector3d pose = real.mean.head<3>();
+  const Eigen::Vector2d d = at - pose.head<2>();
+  const Eigen::Vector2d z(d.norm(), std::atan2(d(1), d(0)) - pose(2));
+  auto g = [](const Eigen::Vector3d& x, const Eigen::Vector2d& zz) {
+    return RangeBearingToWorld<double>(x, zz(0), zz(1));
+  };
+  Eigen::Matrix<double, 2, 3> Gx;
+  Eigen::Matrix2d Gz;
+  const double h = 1e-6;
+  for (int i = 0; i < 3; ++i) {
+    Eigen::Vector3d e = Eigen::Vector3d::Zero();
+    e(i) = h;
+    Gx.col(i) = (g(pose + e, z) - g(pose - e, z)) / (2 * h);
+  }
+  for (int i = 0; i < 2; ++i) {
+    Eigen::Vector2d e = Eigen::Vector2d::Zero();
+    e(i) = h;
+    Gz.col(i) = (g(pose, z + e) - g(pose, z - e)) / (2 * h);
+  }
+  const Eigen::Matrix2d expected =
+      Gx * real.covariance.topLeftCorner<3, 3>() * Gx.transpose() +
+      Gz * setup.sensor.Covariance() * Gz.transpose();
+  EXPECT_LT((art.covariance.bottomRightCorner<2, 2>() - expected)
+                .cwiseAbs()
+                .maxCoeff(),
+            1e-7);
+  // Eq. 4.20.
+  ASSERT_TRUE(BuildArtificialState(real, ActiveMode::kImproveMap, at, 2,
+                                   setup.sensor, &art)
+                  .ok());
+  EXPECT_EQ(art.covariance, real.covariance);
+  EXPECT_EQ(art.mean.segment<2>(3 + 4), at);
+  EXPECT_EQ(art.mean.head(7), real.mean.head(7));
+  EXPECT_FALSE(BuildArtificialState(real, ActiveMode::kImproveMap, at, 99,
+                                    setup.sensor, &art)
+                   .ok());
+  EXPECT_EQ(real.mean, copy.mean);  // the input is never modified
+  EXPECT_EQ(real.covariance, copy.covariance);
+}
+
+TEST(AttractorTest, AttractorNeverEntersTheEkfState) {
+  ActivePreset preset;
+  ASSERT_TRUE(GetActivePreset("ch4-attractor", &preset).ok());
+  ActiveWorld world;
+  ASSERT_TRUE(MakeActiveWorld(preset, 3, &world).ok());
+  ActiveRunOptions options;
+  options.setup = preset.planner_setup;
+  options.planner = "mpc+attractor";
+  options.steps = 300;
+  options.seed = 3;
+  int with_attractor = 0;
+  ActiveRunResult result;
+  ASSERT_TRUE(RunActiveSlam(world, options, &result,
+                            [&](int dim, const ActiveStepRecord& rec) {
+                              EXPECT_EQ(dim, 3 + 2 * rec.features);
+                              with_attractor += rec.has_attractor;
+                            })
+                  .ok());
+  EXPECT_GT(with_attractor, 250);
+  // Every EKF feature is a real landmark, seen by the real sensor.
+  ASSERT_EQ(static_cast<int>(result.feature_ids.size()), result.features_found);
+  EXPECT_EQ(result.mean.size(), 3 + 2 * result.features_found);
+  for (LandmarkId id : result.feature_ids) {
+    EXPECT_EQ(world.landmarks.count(id), 1u) << id;
+  }
+  EXPECT_FALSE(result.transitions.empty());
+}
+
+TEST(ActiveLoopTest, PresetsAndWorlds) {
+  ActivePreset p;
+  EXPECT_FALSE(GetActivePreset("ch9", &p).ok());
+  ASSERT_TRUE(GetActivePreset("ch4-noise", &p).ok());
+  EXPECT_EQ(p.noise_levels.size(), 4u);
+  EXPECT_EQ(p.planner_setup.slam.num_options, 3);
+  ASSERT_TRUE(GetActivePreset("ch4-attractor", &p).ok());
+  for (uint32_t seed = 1; seed <= 4; ++seed) {
+    ActiveWorld w;
+    ASSERT_TRUE(MakeActiveWorld(p, seed, &w).ok());
+    EXPECT_EQ(w.landmarks.size(), 22u);
+    int visible = 0;
+    for (const auto& [id, l] : w.landmarks) {
+      visible += p.planner_setup.slam.sensor.Sees(w.start, l);
+    }
+    EXPECT_EQ(visible, 3);
+  }
+}
+
+TEST(ActiveLoopTest, BaselinesRunAndUnknownPlannerIsAnError) {
+  ActivePreset p;
+  ASSERT_TRUE(GetActivePreset("ch4-attractor", &p).ok());
+  ActiveWorld w;
+  ASSERT_TRUE(MakeActiveWorld(p, 1, &w).ok());
+  ActiveRunOptions o;
+  o.setup = p.planner_setup;
+  o.steps = 100;
+  ActiveRunResult r;
+  o.planner = "nope";
+  const Status bad = RunActiveSlam(w, o, &r);
+  ASSERT_FALSE(bad.ok());
+  EXPECT_NE(bad.message().find("mpc+attractor"), std::string::npos);
+  for (const char* name : {"random", "fixed", "mpc"}) {
+    o.planner = name;
+    ASSERT_TRUE(RunActiveSlam(w, o, &r).ok()) << name;
+    EXPECT_EQ(r.records.size(), 100u);
+    EXPECT_GE(r.features_found, 3) << name;
+    EXPECT_GT(r.coverage_pct, 0.0);
+    EXPECT_GT(r.final_trace_per_row, 0.0);
+    // The estimate stays near the truth (3 sigma on x, y).
+    const ActiveStepRecord& last = r.records.back();
+    const Eigen::Vector2d err =
+        last.estimated_pose.head<2>() - last.true_pose.head<2>();
+    const Eigen::Matrix2d P = r.covariance.topLeftCorner<2, 2>();
+    EXPECT_LT(err.dot(P.inverse() * err), 13.8) << name;  // chi2(2) 99.9 %
+  }
+}
+
+}  // namespace
+}  // namespace splam
