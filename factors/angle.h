@@ -25,4 +25,14 @@ T WrapAngle(const T& angle_radians) {
   return wrapped;
 }
 
+/// The double overload (chosen over the template for doubles): exact for any
+/// magnitude. The quotient above loses every bit of the fraction once |a| is
+/// near 1e15 (WrapAngle(-1.157e17) gave -16, found by the line-extraction
+/// fuzzer); std::remainder is exact. NaN and +-inf give NaN, as above.
+inline double WrapAngle(double angle_radians) {
+  double wrapped = std::remainder(angle_radians, kTwoPi);  // in [-pi, pi]
+  if (wrapped <= -kPi) wrapped += kTwoPi;
+  return wrapped;
+}
+
 }  // namespace splam

@@ -51,6 +51,20 @@ TEST(WrapAngle, LargeValuesStayInRangeAndCongruent) {
   }
 }
 
+// Found by the line-extraction fuzzer: the quotient form returned -16 for
+// -1.157e17 (readers then handed out unwrapped angles). Every finite double
+// must land in (-pi, pi] (the template's quotient form cannot: below it).
+TEST(WrapAngle, HugeValuesStayInRange) {
+  for (double a : {-1.157e17, 1.157e17, 1e15, -3e15, 1e100, -1e300,
+                   std::numeric_limits<double>::max(),
+                   -std::numeric_limits<double>::max()}) {
+    const double w = WrapAngle(a);
+    EXPECT_TRUE(InHalfOpenPiRange(w)) << a << " -> " << w;
+  }
+  EXPECT_TRUE(std::isnan(WrapAngle(std::numeric_limits<double>::infinity())));
+  EXPECT_TRUE(std::isnan(WrapAngle(std::numeric_limits<double>::quiet_NaN())));
+}
+
 // The contract is the half-open (-pi, pi]. Values one or a few ulps next to
 // an odd multiple of pi are where ceil() and the rounding of (a - pi) / 2pi
 // disagree; e.g. nextafter(-pi, 0) used to map to pi + 1 ulp.
