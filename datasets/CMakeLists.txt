@@ -5,7 +5,9 @@ splam_add_library(datasets
     g2o_writer.cc
     initial_guess.cc
     internal/text_parser.cc
+    laser_simulator.cc
     point_world_simulator.cc
     tum_writer.cc
     victoria_park_reader.cc
+    world.cc
   PUBLIC_DEPS splam::factors)

@@ -17,7 +17,7 @@ function(splam_add_test name)
   gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 600)
 endfunction()
 
-foreach(dir factors datasets solvers viz bin install fuzz/regressions)
+foreach(dir factors datasets frontend solvers viz bin install fuzz/regressions)
   if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${dir}/CMakeLists.txt)
     add_subdirectory(${dir})
   endif()

@@ -7,3 +7,5 @@ splam_add_test(initial_guess_test SOURCES initial_guess_test.cc
 splam_add_test(g2o_writer_test SOURCES g2o_writer_test.cc LIBS splam::datasets)
 splam_add_test(tum_writer_test SOURCES tum_writer_test.cc LIBS splam::datasets)
 splam_add_test(point_world_simulator_test SOURCES point_world_simulator_test.cc LIBS splam::datasets splam::solvers)
+splam_add_test(world_test SOURCES world_test.cc LIBS splam::datasets)
+splam_add_test(laser_simulator_test SOURCES laser_simulator_test.cc LIBS splam::datasets)

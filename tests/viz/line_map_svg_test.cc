@@ -1,0 +1,40 @@
+#include "viz/line_map_svg.h"
+
+#include <gtest/gtest.h>
+
+#include "tests/viz/viz_test_util.h"
+
+namespace splam {
+namespace {
+
+TEST(LineMapSvgTest, DrawsEveryLayerAsWellFormedSvg) {
+  LineMapPicture p;
+  p.title = "a <world> & more";
+  p.true_walls = {{Eigen::Vector2d(0, 0), Eigen::Vector2d(10, 0)},
+                  {Eigen::Vector2d(10, 0), Eigen::Vector2d(10, 5)}};
+  p.map_segments = {{Eigen::Vector2d(0.1, 0.05), Eigen::Vector2d(9, 0.05)}};
+  p.trajectory = {Eigen::Vector2d(1, 1), Eigen::Vector2d(2, 1),
+                  Eigen::Vector2d(3, 2)};
+  p.scan_points = {Eigen::Vector2d(5, 0), Eigen::Vector2d(6, 0)};
+  p.has_start = true;
+  p.start = Eigen::Vector3d(1, 1, 0.5);
+  const std::string svg = RenderLineMapSvg(p);
+  std::string error;
+  ASSERT_TRUE(testing_util::IsWellFormedXml(svg, &error)) << error;
+  EXPECT_NE(svg.find("a &lt;world&gt; &amp; more"), std::string::npos);
+  EXPECT_NE(svg.find("walls (truth)"), std::string::npos);
+  EXPECT_NE(svg.find("line segments (map)"), std::string::npos);
+  EXPECT_NE(svg.find("last scan"), std::string::npos);
+  EXPECT_EQ(svg.find("reference trajectory"), std::string::npos);  // not given
+  EXPECT_GE(testing_util::CountOf(svg, "<circle"),
+            3u);  // 2 scan points + start
+}
+
+TEST(LineMapSvgTest, WriteReportsTheBadPath) {
+  const Status s = WriteLineMapSvg("/nonexistent/dir/x.svg", LineMapPicture());
+  ASSERT_FALSE(s.ok());
+  EXPECT_NE(s.message().find("/nonexistent/dir/x.svg"), std::string::npos);
+}
+
+}  // namespace
+}  // namespace splam

@@ -1,0 +1,39 @@
+// Line-map pictures: a polygon world (walls, start, waypoints), and a line
+// SLAM result (segment map, estimated and reference trajectories, the last
+// scan overlaid at its estimated pose, true walls behind when known).
+//
+// Everything is in world coordinates [m]. Empty members are not drawn. The
+// view fits every drawn element (walls, segments, trajectories, scan points).
+#pragma once
+
+#include <Eigen/Core>
+#include <string>
+#include <utility>
+#include <vector>
+
+#include "factors/status.h"
+
+namespace splam {
+
+struct LineMapPicture {
+  std::string title;
+  std::string subtitle;
+  using SegmentList = std::vector<std::pair<Eigen::Vector2d, Eigen::Vector2d>>;
+  SegmentList true_walls;                   ///< grey, behind everything.
+  SegmentList map_segments;                 ///< the estimated segment map.
+  std::vector<Eigen::Vector2d> trajectory;  ///< estimate.
+  std::vector<Eigen::Vector2d> reference_trajectory;  ///< truth / reference.
+  std::vector<Eigen::Vector2d> odometry_trajectory;   ///< dead reckoning.
+  std::vector<Eigen::Vector2d> scan_points;           ///< world frame.
+  std::vector<Eigen::Vector2d> waypoints;
+  bool has_start = false;
+  Eigen::Vector3d start = Eigen::Vector3d::Zero();
+  int width_px = 1000;
+};
+
+/// The picture as an SVG document.
+std::string RenderLineMapSvg(const LineMapPicture& picture);
+/// Writes it; the error names the path.
+Status WriteLineMapSvg(const std::string& path, const LineMapPicture& picture);
+
+}  // namespace splam
