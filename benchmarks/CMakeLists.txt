@@ -8,3 +8,8 @@ target_compile_definitions(covariance_driver PRIVATE SPLAM_SOURCE_DIR="${PROJECT
 
 add_executable(latency_driver latency_driver.cc)
 target_link_libraries(latency_driver PRIVATE splam::solvers splam::datasets splam_warnings)
+
+find_package(benchmark REQUIRED)
+add_executable(line_extraction_benchmark line_extraction_benchmark.cc)
+target_link_libraries(line_extraction_benchmark PRIVATE splam::frontend splam::datasets
+                      benchmark::benchmark splam_warnings)

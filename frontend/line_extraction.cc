@@ -64,6 +64,33 @@ void Split(const std::vector<Eigen::Vector2d>& points, int first, int last,
   out->insert(out->end(), done.begin(), done.end());
 }
 
+// Per-scan trigonometry, computed once: cos/sin of every bearing, the points
+// and which beams are returns.
+struct ScanCache {
+  explicit ScanCache(const LaserScan& scan) : scan(scan) {
+    const int n = scan.size();
+    cos_b.resize(n);
+    sin_b.resize(n);
+    points.resize(n);
+    valid.resize(n);
+    for (int i = 0; i < n; ++i) {
+      cos_b[i] = std::cos(scan.bearings_rad[i]);
+      sin_b[i] = std::sin(scan.bearings_rad[i]);
+      valid[i] = scan.IsReturn(i);
+      points[i] = valid[i] ? Eigen::Vector2d(scan.ranges_m[i] * cos_b[i],
+                                             scan.ranges_m[i] * sin_b[i])
+                           : Eigen::Vector2d::Zero();
+    }
+  }
+  const LaserScan& scan;
+  std::vector<double> cos_b, sin_b;
+  std::vector<Eigen::Vector2d> points;
+  std::vector<char> valid;
+};
+
+bool FitCached(const ScanCache& cache, int first, int last,
+               const LineExtractionOptions& options, LineObservation* line);
+
 }  // namespace
 
 bool LineExtractionOptions::IsValid(std::string* error) const {
@@ -96,13 +123,25 @@ bool LineExtractionOptions::IsValid(std::string* error) const {
 
 bool FitLine(const LaserScan& scan, int first, int last,
              const LineExtractionOptions& options, LineObservation* line) {
+  if (first < 0 || last >= scan.size() || first > last ||
+      scan.bearings_rad.size() != scan.ranges_m.size()) {
+    return false;
+  }
+  return FitCached(ScanCache(scan), first, last, options, line);
+}
+
+namespace {
+
+bool FitCached(const ScanCache& cache, int first, int last,
+               const LineExtractionOptions& options, LineObservation* line) {
+  const LaserScan& scan = cache.scan;
   // Total least squares for the starting point.
   Eigen::Vector2d sum = Eigen::Vector2d::Zero();
   int n = 0;
   int first_return = -1, last_return = -1;
   for (int i = first; i <= last; ++i) {
-    if (!scan.IsReturn(i)) continue;
-    sum += scan.Point(i);
+    if (!cache.valid[i]) continue;
+    sum += cache.points[i];
     ++n;
     if (first_return < 0) first_return = i;
     last_return = i;
@@ -111,8 +150,8 @@ bool FitLine(const LaserScan& scan, int first, int last,
   const Eigen::Vector2d centroid = sum / n;
   Eigen::Matrix2d scatter = Eigen::Matrix2d::Zero();
   for (int i = first_return; i <= last_return; ++i) {
-    if (!scan.IsReturn(i)) continue;
-    const Eigen::Vector2d v = scan.Point(i) - centroid;
+    if (!cache.valid[i]) continue;
+    const Eigen::Vector2d v = cache.points[i] - centroid;
     scatter += v * v.transpose();
   }
   // Normal = eigenvector of the smallest eigenvalue of the 2x2 scatter:
@@ -135,11 +174,13 @@ bool FitLine(const LaserScan& scan, int first, int last,
     jtj.setZero();
     Eigen::Vector2d jtr = Eigen::Vector2d::Zero();
     sse = 0.0;
+    const double ca = std::cos(alpha), sa = std::sin(alpha);
     for (int i = first_return; i <= last_return; ++i) {
-      if (!scan.IsReturn(i)) continue;
-      const double c = std::cos(alpha - scan.bearings_rad[i]);
+      if (!cache.valid[i]) continue;
+      // cos and sin of (alpha - theta_i).
+      const double c = ca * cache.cos_b[i] + sa * cache.sin_b[i];
       if (c < 1e-3) return false;  // a beam parallel to (or behind) the line
-      const double s = std::sin(alpha - scan.bearings_rad[i]);
+      const double s = sa * cache.cos_b[i] - ca * cache.sin_b[i];
       const double predicted = d / c;
       const double r = scan.ranges_m[i] - predicted;
       const Eigen::Vector2d j(d * s / (c * c),
@@ -166,14 +207,16 @@ bool FitLine(const LaserScan& scan, int first, int last,
   };
   line->line = Eigen::Vector2d(alpha, d);
   line->covariance = 0.5 * (covariance + covariance.transpose());
-  line->endpoint_a = project(scan.Point(first_return));
-  line->endpoint_b = project(scan.Point(last_return));
+  line->endpoint_a = project(cache.points[first_return]);
+  line->endpoint_b = project(cache.points[last_return]);
   line->first_beam = first_return;
   line->last_beam = last_return;
   line->num_points = n;
   line->rms_residual_m = std::sqrt(sse / n);
   return true;
 }
+
+}  // namespace
 
 LineObservation SensorToRobot(const LineObservation& in_sensor,
                               const Eigen::Vector3d& T_robot_sensor) {
@@ -209,15 +252,13 @@ Status ExtractLines(const LaserScan& scan, const LineExtractionOptions& options,
   lines->clear();
   const int n = scan.size();
   if (n < 2) return Status::Ok();
-  std::vector<Eigen::Vector2d> points(n);
-  for (int i = 0; i < n; ++i) {
-    points[i] = scan.IsReturn(i) ? scan.Point(i) : Eigen::Vector2d::Zero();
-  }
+  const ScanCache cache(scan);
+  const std::vector<Eigen::Vector2d>& points = cache.points;
   // 1. runs of returns without jumps.
   std::vector<Span> spans;
   int start = -1;
   for (int i = 0; i <= n; ++i) {
-    bool breaks = i == n || !scan.IsReturn(i);
+    bool breaks = i == n || !cache.valid[i];
     if (!breaks && start >= 0) {
       const double step =
           std::abs(scan.bearings_rad[i] - scan.bearings_rad[i - 1]);
@@ -248,7 +289,7 @@ Status ExtractLines(const LaserScan& scan, const LineExtractionOptions& options,
   for (const Span& s : spans) {
     if (s.last - s.first + 1 < std::max(2, options.min_points / 2)) continue;
     Fitted f{s, {}};
-    if (FitLine(scan, s.first, s.last, options, &f.obs)) fitted.push_back(f);
+    if (FitCached(cache, s.first, s.last, options, &f.obs)) fitted.push_back(f);
   }
   // 4. merge neighbours in one run whose lines agree (a span too short to
   // fit between them does not stop the merge).
@@ -264,8 +305,8 @@ Status ExtractLines(const LaserScan& scan, const LineExtractionOptions& options,
         const Eigen::Matrix2d s = f.obs.covariance + prev.obs.covariance;
         if (diff.dot(s.ldlt().solve(diff)) < gate) {
           Fitted joint{{prev.span.first, f.span.last, f.span.run}, {}};
-          if (FitLine(scan, joint.span.first, joint.span.last, options,
-                      &joint.obs) &&
+          if (FitCached(cache, joint.span.first, joint.span.last, options,
+                        &joint.obs) &&
               joint.obs.rms_residual_m <=
                   options.max_rms_sigma * options.sigma_range_m) {
             prev = joint;
@@ -322,8 +363,8 @@ Status ExtractLines(const LaserScan& scan, const LineExtractionOptions& options,
     if (best_split == a.span.last && best_split + 1 == b.span.first) continue;
     Fitted na{{lo, best_split, a.span.run}, {}},
         nb{{best_split + 1, hi, a.span.run}, {}};
-    if (FitLine(scan, na.span.first, na.span.last, options, &na.obs) &&
-        FitLine(scan, nb.span.first, nb.span.last, options, &nb.obs)) {
+    if (FitCached(cache, na.span.first, na.span.last, options, &na.obs) &&
+        FitCached(cache, nb.span.first, nb.span.last, options, &nb.obs)) {
       a = na;
       b = nb;
     }
