@@ -1,4 +1,4 @@
-add_executable(splam splam_main.cc solve_command.cc consistency_command.cc)
+add_executable(splam splam_main.cc solve_command.cc consistency_command.cc lines_command.cc)
 target_include_directories(splam PRIVATE ${PROJECT_SOURCE_DIR})
 target_link_libraries(splam PRIVATE splam::solvers splam::datasets splam::viz
                       gflags splam_warnings)

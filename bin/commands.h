@@ -6,5 +6,6 @@ namespace splam {
 
 int SolveCommand(int argc, char** argv);
 int ConsistencyCommand(int argc, char** argv);
+int LinesCommand(int argc, char** argv);
 
 }  // namespace splam

@@ -18,6 +18,8 @@ constexpr Command kCommands[] = {
      "estimate a trajectory and map from a g2o / TORO / Victoria Park file"},
     {"consistency", splam::ConsistencyCommand,
      "Monte Carlo NEES of smoothing with each marginalisation policy"},
+    {"lines", splam::LinesCommand,
+     "laser line-feature SLAM on a simulated world or a laser log"},
 };
 
 void PrintUsage(std::ostream& os) {

@@ -5,6 +5,7 @@ splam_add_library(datasets
     g2o_writer.cc
     initial_guess.cc
     internal/text_parser.cc
+    laser_log_reader.cc
     laser_simulator.cc
     point_world_simulator.cc
     tum_writer.cc

@@ -111,6 +111,8 @@ bool LineExtractionOptions::IsValid(std::string* error) const {
        << merge_chi2_probability;
   } else if (!(Finite(max_rms_sigma) && max_rms_sigma > 0)) {
     os << "max_rms_sigma must be positive, got " << max_rms_sigma;
+  } else if (!(max_incidence_rad > 0 && max_incidence_rad < 0.5 * kPi)) {
+    os << "max_incidence_rad must be in (0, pi/2), got " << max_incidence_rad;
   } else if (gauss_newton_iterations < 0 || gauss_newton_iterations > 50) {
     os << "gauss_newton_iterations must be in [0, 50], got "
        << gauss_newton_iterations;
@@ -170,16 +172,22 @@ bool FitCached(const ScanCache& cache, int first, int last,
   const double inv_var = 1.0 / (options.sigma_range_m * options.sigma_range_m);
   Eigen::Matrix2d jtj = Eigen::Matrix2d::Zero();
   double sse = 0.0;
+  int used = 0;
+  const double min_cos = std::cos(options.max_incidence_rad);
   for (int it = 0; it <= options.gauss_newton_iterations; ++it) {
     jtj.setZero();
     Eigen::Vector2d jtr = Eigen::Vector2d::Zero();
     sse = 0.0;
+    used = 0;
     const double ca = std::cos(alpha), sa = std::sin(alpha);
     for (int i = first_return; i <= last_return; ++i) {
       if (!cache.valid[i]) continue;
       // cos and sin of (alpha - theta_i).
       const double c = ca * cache.cos_b[i] + sa * cache.sin_b[i];
-      if (c < 1e-3) return false;  // a beam parallel to (or behind) the line
+      // Beams at grazing incidence carry little information and make the
+      // range model strongly non-linear: they are left out of the fit.
+      if (c < min_cos) continue;
+      ++used;
       const double s = sa * cache.cos_b[i] - ca * cache.sin_b[i];
       const double predicted = d / c;
       const double r = scan.ranges_m[i] - predicted;
@@ -189,6 +197,7 @@ bool FitCached(const ScanCache& cache, int first, int last,
       jtr += j * r;
       sse += r * r;
     }
+    if (used < 2) return false;
     if (it == options.gauss_newton_iterations) break;
     const Eigen::Vector2d delta = jtj.ldlt().solve(jtr);
     if (!delta.allFinite()) return false;
@@ -211,8 +220,8 @@ bool FitCached(const ScanCache& cache, int first, int last,
   line->endpoint_b = project(cache.points[last_return]);
   line->first_beam = first_return;
   line->last_beam = last_return;
-  line->num_points = n;
-  line->rms_residual_m = std::sqrt(sse / n);
+  line->num_points = used;
+  line->rms_residual_m = std::sqrt(sse / used);
   return true;
 }
 
@@ -367,6 +376,29 @@ Status ExtractLines(const LaserScan& scan, const LineExtractionOptions& options,
         FitCached(cache, nb.span.first, nb.span.last, options, &nb.obs)) {
       a = na;
       b = nb;
+    }
+  }
+  // 4c. trim end points that do not fit their line (a corner point shared
+  // with the neighbouring wall, the edge of a door jamb): beyond 3 sigma_r.
+  for (Fitted& f : merged) {
+    for (int pass = 0; pass < 6; ++pass) {
+      Span span = f.span;
+      const double limit = 3.0 * options.sigma_range_m;
+      while (span.last > span.first && (!cache.valid[span.first] ||
+                                        distance(f.obs, span.first) > limit)) {
+        ++span.first;
+      }
+      while (span.last > span.first &&
+             (!cache.valid[span.last] || distance(f.obs, span.last) > limit)) {
+        --span.last;
+      }
+      if (span.first == f.span.first && span.last == f.span.last) break;
+      Fitted trimmed{span, {}};
+      if (span.last - span.first + 1 < 2 ||
+          !FitCached(cache, span.first, span.last, options, &trimmed.obs)) {
+        break;
+      }
+      f = trimmed;
     }
   }
   // 5. keep the good ones.

@@ -18,10 +18,12 @@
 //      on the range model r_l = d / cos(alpha - theta_l) (eq. 5.14-5.15), the
 //      maximum-likelihood fit when only the ranges are noisy, refines it; the
 //      covariance is Sigma = (J^T R^-1 J)^-1 with R = sigma_r^2 I at the
-//      estimate (eq. 5.16-5.18);
+//      estimate (eq. 5.16-5.18); beams at more than max_incidence_rad from
+//      the line's normal are left out of the fit;
 //   4. merge: neighbouring segments whose lines agree within the chi-square
 //      gate merge_chi2_probability (Mahalanobis distance of the difference
 //      with Sigma_1 + Sigma_2) are refitted as one;
+//   4c. end points farther than 3 sigma_r from their line are trimmed;
 //   5. keep lines with >= min_points points, end points >= min_length_m apart
 //      and range residuals with RMS <= max_rms_sigma * sigma_r (a curved or
 //      cluttered run is not a line).
@@ -53,6 +55,10 @@ struct LineExtractionOptions {
   double merge_chi2_probability = 0.999;
   double max_rms_sigma = 3.0;
   int gauss_newton_iterations = 3;
+  /// Beams hitting the line at more than this angle from its normal are
+  /// left out of the fit (grazing incidence: the range model is strongly
+  /// non-linear there and eq. 5.18 underestimates the spread).
+  double max_incidence_rad = 1.2;
 
   bool IsValid(std::string* error) const;
 };

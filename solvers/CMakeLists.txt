@@ -1,4 +1,4 @@
 splam_add_library(solvers
-  SOURCES smoother.cc graph_runner.cc cholmod_covariance.cc
-  PUBLIC_DEPS splam::factors Ceres::ceres
+  SOURCES smoother.cc graph_runner.cc cholmod_covariance.cc line_slam.cc
+  PUBLIC_DEPS splam::factors splam::frontend Ceres::ceres
   PRIVATE_DEPS SuiteSparse::CHOLMOD)

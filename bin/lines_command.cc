@@ -1,0 +1,550 @@
+// splam lines: laser line-feature SLAM on a simulated world or a real log.
+#include <gflags/gflags.h>
+
+#include <Eigen/Dense>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <iostream>
+#include <map>
+#include <string>
+#include <vector>
+
+#include "bin/commands.h"
+#include "datasets/internal/rng.h"
+#include "datasets/laser_log_reader.h"
+#include "datasets/laser_simulator.h"
+#include "datasets/world.h"
+#include "factors/chi_square.h"
+#include "factors/line_factor.h"
+#include "factors/motion_model.h"
+#include "factors/se2.h"
+#include "solvers/line_slam.h"
+#include "viz/json.h"
+#include "viz/line_map_svg.h"
+
+DECLARE_string(out);     // `splam solve`
+DECLARE_string(input);   // `splam solve`
+DECLARE_string(format);  // `splam solve`
+DECLARE_bool(progress);  // `splam solve`
+DECLARE_int32(seed);     // `splam consistency`
+DECLARE_int32(steps);    // `splam consistency`
+DECLARE_int32(runs);     // `splam consistency`
+DEFINE_string(world, "",
+              "lines: built-in world (office | divider) or a world file");
+DEFINE_string(association, "nn",
+              "lines: nn (nearest neighbour, chi-square gate) | known");
+DEFINE_double(odometry_noise_fraction, 0.05,
+              "lines, CARMEN logs: odometry noise sigma per metre travelled");
+DEFINE_double(
+    odometry_noise_deg_per_m, 2.0,
+    "lines, CARMEN logs: heading noise sigma [deg] per metre travelled");
+DEFINE_double(
+    min_scan_distance, 0.2,
+    "lines, real logs: use a scan only after this much travel [m] ...");
+DEFINE_double(min_scan_rotation_deg, 10.0,
+              "lines, real logs: ... or this much rotation");
+DEFINE_int32(max_scans, 0,
+             "lines, real logs: stop after this many scans (0: all)");
+DEFINE_double(min_line_length, -1,
+              "lines: minimum line length [m] (-1: 0.5 sim, 1.0 real)");
+DEFINE_double(max_range, 15.0,
+              "lines, real logs: ignore returns beyond this range [m]");
+
+namespace splam {
+namespace {
+
+constexpr char kHelp[] =
+    R"(splam lines - laser line-feature SLAM (thesis chapter 5)
+
+usage:
+  splam lines --world office|divider|FILE --out DIR [--seed 1] [--steps 3000]
+              [--runs 1] [--association nn|known]
+  splam lines --input LOG --out DIR [--format auto|carmen|duke|mines]
+              [--odometry_noise_fraction 0.05] [--odometry_noise_deg_per_m 2]
+
+Simulation: the robot drives the world's waypoint route (unicycle, dt 0.055 s,
+control noise sigma_v 0.05 m/s, sigma_omega 2 deg/s), scanning every 50 steps
+(361 beams over +-90 deg, 8 m, sigma_r 0.02 m). Lines are extracted
+(split-and-merge, covariance by eq. 5.12-5.18), associated (nearest neighbour
+in a 99.99 % chi-square gate, new lines confirmed after 2 scans) and smoothed
+incrementally. With --runs R > 1 the seeds S..S+R-1 are run and the NEES of
+the newest pose after each scan is averaged over the runs (95 % band
+chi2(0.025, 3R)/R .. chi2(0.975, 3R)/R).
+
+Real logs: CARMEN (.log or .log.gz; the Radish logs hold corrected poses, so
+odometry is built from consecutive corrected poses plus seeded Gaussian noise
+of --odometry_noise_fraction of the distance on x and y and
+--odometry_noise_deg_per_m on the heading, with floors of 1 cm and 0.25 deg;
+ATE is against the corrected poses), Duke DP-SLAM loop5.log and Mines
+ParisTech exp1/exp2.dat (raw wheel odometry, modelled with the same noise
+model; no reference trajectory).
+
+writes:
+  DIR/map.svg       segment map, trajectory (and reference), the last scan
+  DIR/world.svg     (simulation) the world, its route and the start pose
+  DIR/summary.json  scans, lines, poses, seconds, final_cost, ate_m (RMS
+                    position error after a rigid 2D alignment) and, in
+                    simulation, line_error_alpha_rad, line_error_d_m (RMS over
+                    the mapped lines against the true walls), anees
+                    (newest-pose NEES averaged over scans and runs),
+                    anees_low, anees_high, nees_inside_fraction
+)";
+
+int Fail(const std::string& message, int code) {
+  std::cerr << "splam lines: " << message << "\n";
+  return code;
+}
+
+// RMS position error after the least-squares rigid alignment (2D Umeyama
+// without scale) of `estimate` onto `reference`.
+double AlignedAte(const std::vector<Eigen::Vector2d>& estimate,
+                  const std::vector<Eigen::Vector2d>& reference) {
+  const size_t n = std::min(estimate.size(), reference.size());
+  if (n == 0) return 0.0;
+  Eigen::Vector2d me = Eigen::Vector2d::Zero(), mr = Eigen::Vector2d::Zero();
+  for (size_t i = 0; i < n; ++i) me += estimate[i] / n, mr += reference[i] / n;
+  Eigen::Matrix2d c = Eigen::Matrix2d::Zero();
+  for (size_t i = 0; i < n; ++i)
+    c += (reference[i] - mr) * (estimate[i] - me).transpose();
+  const double angle = std::atan2(c(1, 0) - c(0, 1), c(0, 0) + c(1, 1));
+  const Eigen::Matrix2d R = Rotation2(angle);
+  double sum = 0;
+  for (size_t i = 0; i < n; ++i) {
+    sum += (R * (estimate[i] - me) + mr - reference[i]).squaredNorm();
+  }
+  return std::sqrt(sum / n);
+}
+
+LineMapPicture MapPicture(const LineSlam& slam, const std::string& title) {
+  LineMapPicture p;
+  p.title = title;
+  for (const auto& [id, segs] : slam.segments().features()) {
+    for (const Segment2& s : segs) p.map_segments.push_back({s.a, s.b});
+  }
+  const int n = slam.smoother().num_poses();
+  for (int i = 0; i < n; ++i)
+    p.trajectory.push_back(slam.smoother().Pose(i).head<2>());
+  return p;
+}
+
+void AddLastScan(const LaserScan& scan, const Eigen::Vector3d& T_w_robot,
+                 LineMapPicture* p) {
+  const Eigen::Vector3d T_w_sensor =
+      Compose<double>(T_w_robot, scan.T_robot_sensor);
+  for (int i = 0; i < scan.size(); ++i) {
+    if (scan.IsReturn(i)) {
+      p->scan_points.push_back(
+          TransformPoint<double>(T_w_sensor, scan.Point(i)));
+    }
+  }
+}
+
+LineSlamOptions BaseOptions(bool real) {
+  LineSlamOptions o;
+  o.extraction.min_length_m =
+      FLAGS_min_line_length >= 0 ? FLAGS_min_line_length : (real ? 1.0 : 0.5);
+  if (real) {
+    // Real walls are not perfect lines and range errors are not independent:
+    // a floor on the line covariance keeps the smoother from trusting one
+    // scan's wall more than odometry.
+    o.extraction.sigma_range_m = 0.02;
+    o.extraction.split_distance_m = 0.1;
+    o.extraction.max_rms_sigma = 2.5;
+    o.extraction.min_points = 10;
+    o.extra_sigma_alpha_rad = 0.01;
+    o.extra_sigma_d_m = 0.03;
+    o.tentative_sigma_alpha_rad = 0.05;
+    o.tentative_sigma_d_m = 0.15;
+  }
+  return o;
+}
+
+struct SimResult {
+  JsonObject json;
+  std::vector<double> nees_per_scan;  // newest-pose NEES, per scan
+  int nees_failures = 0;
+};
+
+Status RunWorld(const World& world, uint32_t seed, int steps, bool known,
+                bool last, const std::string& out_dir, SimResult* result) {
+  LineWorldOptions sim_options;
+  sim_options.steps = steps;
+  LineWorldRun sim;
+  Status s = SimulateLineWorld(world, sim_options, seed, &sim);
+  if (!s.ok()) return s;
+  const auto start = std::chrono::steady_clock::now();
+  LineSlam slam(BaseOptions(false));
+  LineSlam::Labeler labels = [&](int k, const LineObservation& l) -> int64_t {
+    std::map<int, int> count;
+    int total = 0;
+    for (int b = l.first_beam; b <= l.last_beam; ++b) {
+      const int w = sim.hit_wall[k][b];
+      if (w < 0) continue;
+      ++count[world.line_of_wall[w]];
+      ++total;
+    }
+    for (const auto& [line, c] : count) {
+      if (2 * c > total) return line;
+    }
+    return -1;
+  };
+  s = slam.Start(sim.true_poses[0], sim.scans[0], &labels, known);
+  if (!s.ok()) return s;
+  auto nees_of = [&](int k) {
+    Eigen::MatrixXd cov;
+    if (!slam.smoother().MarginalCovariance({k}, {}, &cov).ok()) {
+      ++result->nees_failures;
+      return;
+    }
+    Eigen::Vector3d e = slam.smoother().Pose(k) - sim.true_poses[k];
+    e(2) = WrapAngle(e(2));
+    result->nees_per_scan.push_back(e.dot(cov.inverse() * e));
+  };
+  for (size_t k = 1; k < sim.scans.size(); ++k) {
+    const Eigen::Matrix3d info =
+        RelativePoseFactorInformation(sim.odometry[k - 1]);
+    s = slam.AddScan(sim.odometry[k - 1].T_a_b, info, sim.scans[k], &labels,
+                     known);
+    if (!s.ok()) return s;
+    nees_of(static_cast<int>(k));
+  }
+  const SolveSummary final_solve = slam.Finish();
+  const double seconds =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - start)
+          .count();
+  std::vector<Eigen::Vector2d> est, ref;
+  for (size_t k = 0; k < sim.true_poses.size(); ++k) {
+    est.push_back(slam.smoother().Pose(static_cast<PoseId>(k)).head<2>());
+    ref.push_back(sim.true_poses[k].head<2>());
+  }
+  // Line errors against the true walls (majority label of each feature).
+  double sa = 0, sd = 0;
+  int nl = 0, unlabelled = 0;
+  for (LandmarkId id : slam.features()) {
+    auto v = slam.votes().find(id);
+    if (v == slam.votes().end() || v->second.empty()) {
+      ++unlabelled;
+      continue;
+    }
+    int64_t best = -1, best_count = 0;
+    for (const auto& [label, c] : v->second) {
+      if (c > best_count) best = label, best_count = c;
+    }
+    // (alpha, d) and (alpha + pi, -d) are the same line (the smoother's
+    // manifold lets d change sign; a wall through the origin has d = 0):
+    // compare with the nearer representation.
+    const Eigen::Vector2d l = slam.smoother().Landmark(id);
+    const Eigen::Vector2d t = world.lines[best];
+    const double ea1 = WrapAngle(l(0) - t(0)), ed1 = l(1) - t(1);
+    const double ea2 = WrapAngle(l(0) + kPi - t(0)), ed2 = -l(1) - t(1);
+    const bool first = ea1 * ea1 + ed1 * ed1 <= ea2 * ea2 + ed2 * ed2;
+    sa += first ? ea1 * ea1 : ea2 * ea2;
+    sd += first ? ed1 * ed1 : ed2 * ed2;
+    ++nl;
+  }
+  double nees_mean = 0;
+  for (double v : result->nees_per_scan) nees_mean += v;
+  if (!result->nees_per_scan.empty()) nees_mean /= result->nees_per_scan.size();
+  JsonObject& j = result->json;
+  j.Set("world", world.name);
+  j.Set("seed", static_cast<int64_t>(seed));
+  j.Set("association", known ? "known" : "nn");
+  j.Set("scans", slam.num_scans());
+  j.Set("lines", static_cast<int64_t>(slam.features().size()));
+  j.Set("poses", slam.smoother().num_poses());
+  j.Set("seconds", seconds);
+  j.Set("final_cost", final_solve.final_cost);
+  j.Set("ate_m", AlignedAte(est, ref));
+  j.Set("line_error_alpha_rad", nl > 0 ? std::sqrt(sa / nl) : 0.0);
+  j.Set("line_error_d_m", nl > 0 ? std::sqrt(sd / nl) : 0.0);
+  j.Set("lines_without_truth", unlabelled);
+  j.Set("anees", nees_mean);
+  j.Set("lines_extracted", slam.stats().lines_extracted);
+  j.Set("tentative_created", slam.stats().tentative_created);
+  j.Set("tentative_deleted", slam.stats().tentative_deleted);
+  j.Set("same_feature_twice_in_scan", slam.stats().duplicates_in_scan);
+  if (last) {
+    LineMapPicture p =
+        MapPicture(slam, "splam lines: " + world.name + " (seed " +
+                             std::to_string(seed) + ")");
+    for (const WallSegment& w : world.walls) p.true_walls.push_back({w.a, w.b});
+    p.reference_trajectory = ref;
+    AddLastScan(sim.scans.back(), slam.smoother().Pose(slam.num_scans() - 1),
+                &p);
+    char sub[200];
+    std::snprintf(sub, sizeof(sub), "%d scans, %zu lines, ATE %.3f m",
+                  slam.num_scans(), slam.features().size(),
+                  AlignedAte(est, ref));
+    p.subtitle = sub;
+    s = WriteLineMapSvg(out_dir + "/map.svg", p);
+    if (!s.ok()) return s;
+    LineMapPicture wp;
+    wp.title = "world: " + world.name;
+    for (const WallSegment& w : world.walls)
+      wp.true_walls.push_back({w.a, w.b});
+    wp.waypoints = world.waypoints;
+    wp.has_start = true;
+    wp.start = world.start;
+    s = WriteLineMapSvg(out_dir + "/world.svg", wp);
+    if (!s.ok()) return s;
+  }
+  return Status::Ok();
+}
+
+int RunSimulation(const std::string& out_dir) {
+  World world;
+  Status s = BuiltinWorldText(FLAGS_world).empty()
+                 ? ReadWorld(FLAGS_world, &world)
+                 : BuiltinWorld(FLAGS_world, &world);
+  if (!s.ok()) return Fail(s.message(), 1);
+  const bool known = FLAGS_association == "known";
+  const int steps = gflags::GetCommandLineFlagInfoOrDie("steps").is_default
+                        ? 3000
+                        : FLAGS_steps;
+  const int runs =
+      gflags::GetCommandLineFlagInfoOrDie("runs").is_default ? 1 : FLAGS_runs;
+  std::vector<double> nees_sum;
+  std::vector<int> nees_count;
+  SimResult last;
+  double ate_sum = 0, ea_sum = 0, ed_sum = 0, sec_sum = 0;
+  for (int r = 0; r < runs; ++r) {
+    SimResult result;
+    s = RunWorld(world, static_cast<uint32_t>(FLAGS_seed + r), steps, known,
+                 r == runs - 1, out_dir, &result);
+    if (!s.ok())
+      return Fail("seed " + std::to_string(FLAGS_seed + r) + ": " + s.message(),
+                  1);
+    if (result.nees_per_scan.size() > nees_sum.size()) {
+      nees_sum.resize(result.nees_per_scan.size(), 0.0);
+      nees_count.resize(result.nees_per_scan.size(), 0);
+    }
+    for (size_t k = 0; k < result.nees_per_scan.size(); ++k) {
+      nees_sum[k] += result.nees_per_scan[k];
+      ++nees_count[k];
+    }
+    const std::string js = result.json.ToString();
+    auto value = [&](const std::string& key) {
+      const size_t p = js.find("\"" + key + "\": ");
+      return p == std::string::npos
+                 ? 0.0
+                 : std::atof(js.c_str() + p + key.size() + 4);
+    };
+    ate_sum += value("ate_m");
+    ea_sum += value("line_error_alpha_rad");
+    ed_sum += value("line_error_d_m");
+    sec_sum += value("seconds");
+    if (FLAGS_progress) {
+      std::fprintf(stderr, "\rrun %d/%d: ATE %.3f m, ANEES %.2f", r + 1, runs,
+                   value("ate_m"), value("anees"));
+    }
+    last = std::move(result);
+  }
+  if (FLAGS_progress) std::fprintf(stderr, "\n");
+  JsonObject json = last.json;
+  if (runs > 1) {
+    const double low = ChiSquareQuantile(0.025, 3.0 * runs) / runs;
+    const double high = ChiSquareQuantile(0.975, 3.0 * runs) / runs;
+    double anees = 0;
+    int inside = 0, n = 0;
+    for (size_t k = 0; k < nees_sum.size(); ++k) {
+      if (nees_count[k] != runs) continue;
+      const double v = nees_sum[k] / runs;
+      anees += v;
+      inside += (v >= low && v <= high);
+      ++n;
+    }
+    json.Set("runs", runs);
+    json.Set("anees", n > 0 ? anees / n : 0.0);
+    json.Set("anees_low", low);
+    json.Set("anees_high", high);
+    json.Set("nees_inside_fraction",
+             n > 0 ? static_cast<double>(inside) / n : 0.0);
+    json.Set("ate_m", ate_sum / runs);
+    json.Set("line_error_alpha_rad", ea_sum / runs);
+    json.Set("line_error_d_m", ed_sum / runs);
+    json.Set("seconds", sec_sum / runs);
+    json.Set("note",
+             "ate_m, line errors and seconds are means over the runs; scans, "
+             "lines, poses and final_cost are the last run's");
+  } else {
+    const double low = ChiSquareQuantile(0.025, 3.0),
+                 high = ChiSquareQuantile(0.975, 3.0);
+    json.Set("anees_low", low);
+    json.Set("anees_high", high);
+  }
+  s = json.Write(out_dir + "/summary.json");
+  if (!s.ok()) return Fail(s.message(), 1);
+  std::cout << json.ToString();
+  return 0;
+}
+
+int RunLog(const std::string& out_dir) {
+  LaserLog log;
+  Status s = ReadLaserLog(FLAGS_input, FLAGS_format, &log);
+  if (!s.ok()) return Fail(s.message(), 1);
+  const bool has_reference = log.records.front().has_reference;
+  // Select scans by travel (odometry or reference).
+  std::vector<const LaserLogRecord*> used;
+  for (const LaserLogRecord& r : log.records) {
+    if (FLAGS_max_scans > 0 && static_cast<int>(used.size()) >= FLAGS_max_scans)
+      break;
+    const Eigen::Vector3d& p = has_reference ? r.reference : r.odometry;
+    if (!used.empty()) {
+      const Eigen::Vector3d& q =
+          has_reference ? used.back()->reference : used.back()->odometry;
+      const Eigen::Vector3d d = Between<double>(q, p);
+      if (d.head<2>().norm() < FLAGS_min_scan_distance &&
+          std::abs(d(2)) < FLAGS_min_scan_rotation_deg * kPi / 180) {
+        continue;
+      }
+    }
+    used.push_back(&r);
+  }
+  internal::Rng rng(static_cast<uint32_t>(FLAGS_seed), 21);
+  const double frac = FLAGS_odometry_noise_fraction;
+  const double deg_per_m = FLAGS_odometry_noise_deg_per_m * kPi / 180;
+  auto covariance_of = [&](const Eigen::Vector3d& delta) {
+    const double dist = delta.head<2>().norm();
+    const double sxy = std::max(0.01, frac * dist);
+    const double sth = std::max(0.25 * kPi / 180, deg_per_m * dist);
+    return Eigen::Vector3d(sxy * sxy, sxy * sxy, sth * sth)
+        .asDiagonal()
+        .toDenseMatrix();
+  };
+  const auto start = std::chrono::steady_clock::now();
+  LineSlam slam(BaseOptions(true));
+  auto clamp_scan = [](LaserScan scan) {
+    scan.max_range_m = std::min(scan.max_range_m, FLAGS_max_range);
+    return scan;
+  };
+  const Eigen::Vector3d T0 =
+      has_reference ? used[0]->reference : used[0]->odometry;
+  s = slam.Start(T0, clamp_scan(used[0]->scan));
+  if (!s.ok()) return Fail(s.message(), 1);
+  std::vector<Eigen::Vector2d> odometry_path{T0.head<2>()};
+  Eigen::Vector3d dead_reckoning = T0;
+  for (size_t k = 1; k < used.size(); ++k) {
+    const Eigen::Vector3d& a =
+        has_reference ? used[k - 1]->reference : used[k - 1]->odometry;
+    const Eigen::Vector3d& b =
+        has_reference ? used[k]->reference : used[k]->odometry;
+    Eigen::Vector3d delta = Between<double>(a, b);
+    const Eigen::Matrix3d cov = covariance_of(delta);
+    if (has_reference) {
+      // Seeded noise, exactly the covariance the smoother is told.
+      for (int i = 0; i < 3; ++i)
+        delta(i) += std::sqrt(cov(i, i)) * rng.Gaussian();
+      delta(2) = WrapAngle(delta(2));
+    }
+    RelativePoseWithCovariance odo;
+    odo.T_a_b = delta;
+    odo.covariance = cov;
+    dead_reckoning = Compose<double>(dead_reckoning, delta);
+    odometry_path.push_back(dead_reckoning.head<2>());
+    s = slam.AddScan(delta, RelativePoseFactorInformation(odo),
+                     clamp_scan(used[k]->scan));
+    if (!s.ok()) {
+      return Fail(log.source + ":" + std::to_string(used[k]->source_line) +
+                      ": " + s.message(),
+                  1);
+    }
+    if (FLAGS_progress && (k % 20 == 0 || k + 1 == used.size())) {
+      std::fprintf(stderr, "\rscan %zu/%zu, %zu lines", k + 1, used.size(),
+                   slam.features().size());
+    }
+  }
+  if (FLAGS_progress) std::fprintf(stderr, "\n");
+  const SolveSummary final_solve = slam.Finish();
+  const double seconds =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - start)
+          .count();
+  JsonObject json;
+  json.Set("input", log.source);
+  json.Set("format", log.format);
+  json.Set("scans", slam.num_scans());
+  json.Set("scans_in_log", static_cast<int64_t>(log.records.size()));
+  json.Set("lines", static_cast<int64_t>(slam.features().size()));
+  json.Set("poses", slam.smoother().num_poses());
+  json.Set("seconds", seconds);
+  json.Set("final_cost", final_solve.final_cost);
+  std::vector<Eigen::Vector2d> est, ref;
+  for (size_t k = 0; k < used.size(); ++k) {
+    est.push_back(slam.smoother().Pose(static_cast<PoseId>(k)).head<2>());
+    if (has_reference) ref.push_back(used[k]->reference.head<2>());
+  }
+  if (has_reference) {
+    json.Set("ate_m", AlignedAte(est, ref));
+    json.Set("ate_odometry_m", AlignedAte(odometry_path, ref));
+    json.Set("odometry_noise_fraction", frac);
+    json.Set("odometry_noise_deg_per_m", FLAGS_odometry_noise_deg_per_m);
+    json.Set("seed", FLAGS_seed);
+  }
+  json.Set("lines_extracted", slam.stats().lines_extracted);
+  json.Set("tentative_created", slam.stats().tentative_created);
+  json.Set("tentative_deleted", slam.stats().tentative_deleted);
+  LineMapPicture p = MapPicture(
+      slam,
+      "splam lines: " + std::filesystem::path(log.source).filename().string());
+  p.reference_trajectory = ref;
+  p.odometry_trajectory = odometry_path;
+  AddLastScan(used.back()->scan, slam.smoother().Pose(slam.num_scans() - 1),
+              &p);
+  char sub[200];
+  std::snprintf(sub, sizeof(sub), "%d scans, %zu lines%s", slam.num_scans(),
+                slam.features().size(),
+                has_reference
+                    ? (", ATE vs corrected poses " +
+                       std::to_string(AlignedAte(est, ref)).substr(0, 5) + " m")
+                          .c_str()
+                    : "");
+  p.subtitle = sub;
+  s = WriteLineMapSvg(out_dir + "/map.svg", p);
+  if (!s.ok()) return Fail(s.message(), 1);
+  s = json.Write(out_dir + "/summary.json");
+  if (!s.ok()) return Fail(s.message(), 1);
+  std::cout << json.ToString();
+  return 0;
+}
+
+}  // namespace
+
+int LinesCommand(int argc, char** argv) {
+  for (int i = 1; i < argc; ++i) {
+    const std::string a = argv[i];
+    if (a == "--help" || a == "-h" || a == "-help" || a == "--helpfull") {
+      std::cout << kHelp;
+      return 0;
+    }
+  }
+  gflags::ParseCommandLineNonHelpFlags(&argc, &argv, /*remove_flags=*/true);
+  if (argc > 1)
+    return Fail(std::string("unexpected argument '") + argv[1] + "'", 2);
+  if (FLAGS_out.empty()) return Fail("--out is required (see --help)", 2);
+  if (FLAGS_world.empty() == FLAGS_input.empty()) {
+    return Fail("give exactly one of --world and --input (see --help)", 2);
+  }
+  if (FLAGS_association != "nn" && FLAGS_association != "known") {
+    return Fail("--association must be nn or known", 2);
+  }
+  if (!FLAGS_input.empty() && FLAGS_association == "known") {
+    return Fail("--association known needs a simulated --world", 2);
+  }
+  if (FLAGS_runs < 1 || FLAGS_steps < 50)
+    return Fail("--runs >= 1 and --steps >= 50", 2);
+  if (!(FLAGS_odometry_noise_fraction > 0) ||
+      !(FLAGS_odometry_noise_deg_per_m > 0) || !(FLAGS_max_range > 0)) {
+    return Fail(
+        "--odometry_noise_fraction, --odometry_noise_deg_per_m and --max_range "
+        "must "
+        "be positive",
+        2);
+  }
+  std::error_code ec;
+  std::filesystem::create_directories(FLAGS_out, ec);
+  if (ec) return Fail("cannot create " + FLAGS_out + ": " + ec.message(), 1);
+  return FLAGS_world.empty() ? RunLog(FLAGS_out) : RunSimulation(FLAGS_out);
+}
+
+}  // namespace splam

@@ -1,0 +1,338 @@
+#include "datasets/laser_log_reader.h"
+
+#include <sys/wait.h>
+
+#include <cerrno>
+#include <cmath>
+#include <cstdio>
+#include <cstring>
+#include <fstream>
+#include <sstream>
+
+#include "datasets/internal/text_parser.h"
+#include "factors/angle.h"
+
+namespace splam {
+namespace {
+
+using internal::Quote;
+using internal::Where;
+
+bool EndsWith(const std::string& s, const std::string& suffix) {
+  return s.size() >= suffix.size() &&
+         s.compare(s.size() - suffix.size(), suffix.size(), suffix) == 0;
+}
+
+// Shell single-quoting: ' -> '\''.
+std::string ShellQuote(const std::string& s) {
+  std::string out = "'";
+  for (char c : s) {
+    if (c == '\'') {
+      out += "'\\''";
+    } else {
+      out += c;
+    }
+  }
+  return out + "'";
+}
+
+Status Number(const std::string& where, std::string_view token,
+              const char* what, double* value) {
+  const std::vector<std::string_view> tokens = {"x", token};
+  int64_t ids[1];
+  return internal::ParseFields(where, tokens, {what}, 0, ids, value);
+}
+
+}  // namespace
+
+Status ReadMaybeGzipped(const std::string& path, std::string* text) {
+  if (!EndsWith(path, ".gz")) {
+    std::ifstream in;
+    Status s = internal::OpenForReading(path, &in);
+    if (!s.ok()) return s;
+    std::stringstream buffer;
+    buffer << in.rdbuf();
+    *text = buffer.str();
+    return Status::Ok();
+  }
+  {
+    std::ifstream probe(path, std::ios::binary);
+    if (!probe) {
+      return Status::Error("cannot open '" + path +
+                           "': " + std::strerror(errno));
+    }
+  }
+  const std::string command =
+      "gzip -dc -- " + ShellQuote(path) + " 2>/dev/null";
+  FILE* pipe = popen(command.c_str(), "r");
+  if (pipe == nullptr) {
+    return Status::Error("cannot run gzip to decompress '" + path +
+                         "': " + std::strerror(errno));
+  }
+  std::string out;
+  char buffer[1 << 16];
+  size_t n;
+  while ((n = std::fread(buffer, 1, sizeof(buffer), pipe)) > 0)
+    out.append(buffer, n);
+  const int status = pclose(pipe);
+  if (status != 0) {
+    const int code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+    return Status::Error("cannot decompress '" + path +
+                         "': `gzip -dc` exited with " + std::to_string(code) +
+                         (code == 127 ? " (gzip is not installed)"
+                                      : " (not a valid gzip file?)"));
+  }
+  *text = std::move(out);
+  return Status::Ok();
+}
+
+Status ReadCarmenLog(const std::string& path, LaserLog* log) {
+  std::string text;
+  Status s = ReadMaybeGzipped(path, &text);
+  if (!s.ok()) return s;
+  std::istringstream in(text);
+  internal::LineReader reader(in);
+  LaserLog out;
+  out.source = path;
+  out.format = "carmen";
+  double max_range = 80.99;
+  while (reader.Next()) {
+    const auto& t = reader.tokens();
+    const std::string where = Where(path, reader.line_number());
+    if (t[0] == "PARAM" && t.size() >= 3 &&
+        (t[1] == "robot_front_laser_max" || t[1] == "laser_front_laser_max")) {
+      double v;
+      s = Number(where, t[2], "value", &v);
+      if (!s.ok()) return s;
+      max_range = v;
+      continue;
+    }
+    if (t[0] != "FLASER") continue;  // ODOM, NEFF, PARAM, SYNC, ... unused
+    double count;
+    if (t.size() < 2) return Status::Error(where + ": truncated FLASER line");
+    s = Number(where, t[1], "num_readings", &count);
+    if (!s.ok()) return s;
+    const int n = static_cast<int>(count);
+    if (count != n || n < 2 || n > 10000) {
+      return Status::Error(
+          where +
+          ": FLASER num_readings must be an integer in [2, 10000], got " +
+          Quote(t[1]));
+    }
+    // FLASER n r_1..r_n x y theta odom_x odom_y odom_theta ipc_time host
+    // log_time
+    if (static_cast<int>(t.size()) < 2 + n + 6) {
+      return Status::Error(where + ": truncated FLASER line: expected " +
+                           std::to_string(n) +
+                           " ranges and 6 pose fields, got " +
+                           std::to_string(t.size() - 2) + " fields");
+    }
+    LaserLogRecord r;
+    r.source_line = reader.line_number();
+    r.scan.ranges_m.resize(n);
+    r.scan.bearings_rad.resize(n);
+    const double step = (n % 2 == 1) ? kPi / (n - 1) : kPi / n;
+    for (int i = 0; i < n; ++i) {
+      s = Number(where, t[2 + i], ("range " + std::to_string(i + 1)).c_str(),
+                 &r.scan.ranges_m[i]);
+      if (!s.ok()) return s;
+      if (r.scan.ranges_m[i] < 0) {
+        return Status::Error(where + ": negative range " + Quote(t[2 + i]));
+      }
+      r.scan.bearings_rad[i] = -kPi / 2 + step * i;
+    }
+    r.scan.max_range_m = max_range - 0.5;
+    r.scan.min_range_m = 0.02;
+    double v[6];
+    const char* names[6] = {"x",      "y",      "theta",
+                            "odom_x", "odom_y", "odom_theta"};
+    for (int i = 0; i < 6; ++i) {
+      s = Number(where, t[2 + n + i], names[i], &v[i]);
+      if (!s.ok()) return s;
+    }
+    r.has_reference = true;
+    r.reference = Eigen::Vector3d(v[0], v[1], WrapAngle(v[2]));
+    r.odometry = Eigen::Vector3d(v[3], v[4], WrapAngle(v[5]));
+    if (static_cast<int>(t.size()) > 2 + n + 6) {
+      double time;
+      if (Number(where, t[2 + n + 6], "ipc_time", &time).ok()) r.time_s = time;
+    }
+    out.records.push_back(std::move(r));
+  }
+  if (reader.read_error()) return Status::Error(path + ": read error");
+  if (out.records.empty()) return Status::Error(path + ": no FLASER lines");
+  *log = std::move(out);
+  return Status::Ok();
+}
+
+Status ReadDukeLog(const std::string& path, LaserLog* log) {
+  std::string text;
+  Status s = ReadMaybeGzipped(path, &text);
+  if (!s.ok()) return s;
+  std::istringstream in(text);
+  internal::LineReader reader(in);
+  LaserLog out;
+  out.source = path;
+  out.format = "duke";
+  bool have_odometry = false;
+  Eigen::Vector3d odometry = Eigen::Vector3d::Zero();
+  while (reader.Next()) {
+    const auto& t = reader.tokens();
+    const std::string where = Where(path, reader.line_number());
+    if (t[0] == "Odometry") {
+      int64_t ids[1];
+      double v[3];
+      s = internal::ParseFields(where, t, {"x", "y", "theta"}, 0, ids, v);
+      if (!s.ok()) return s;
+      odometry = Eigen::Vector3d(v[0], v[1], WrapAngle(v[2]));
+      have_odometry = true;
+    } else if (t[0] == "Laser") {
+      if (!have_odometry) {
+        return Status::Error(where +
+                             ": Laser line without a preceding Odometry line");
+      }
+      double count;
+      if (t.size() < 2) return Status::Error(where + ": truncated Laser line");
+      s = Number(where, t[1], "num_readings", &count);
+      if (!s.ok()) return s;
+      const int n = static_cast<int>(count);
+      if (count != n || n < 2 || n > 10000) {
+        return Status::Error(
+            where + ": Laser num_readings must be an integer in [2, 10000]");
+      }
+      if (static_cast<int>(t.size()) != 2 + n) {
+        return Status::Error(where + ": Laser line: expected " +
+                             std::to_string(n) + " ranges, got " +
+                             std::to_string(t.size() - 2));
+      }
+      LaserLogRecord r;
+      r.source_line = reader.line_number();
+      r.odometry = odometry;
+      r.scan.ranges_m.resize(n);
+      r.scan.bearings_rad.resize(n);
+      for (int i = 0; i < n; ++i) {
+        s = Number(where, t[2 + i], ("range " + std::to_string(i + 1)).c_str(),
+                   &r.scan.ranges_m[i]);
+        if (!s.ok()) return s;
+        r.scan.bearings_rad[i] = -kPi / 2 + kPi * i / (n - 1);
+      }
+      r.scan.max_range_m = 7.95;
+      r.scan.min_range_m = 0.02;
+      out.records.push_back(std::move(r));
+      have_odometry = false;
+    } else {
+      return Status::Error(where + ": unknown record " + Quote(t[0]) +
+                           " (expected Odometry or Laser)");
+    }
+  }
+  if (reader.read_error()) return Status::Error(path + ": read error");
+  if (out.records.empty()) return Status::Error(path + ": no Laser lines");
+  *log = std::move(out);
+  return Status::Ok();
+}
+
+Status ReadMinesLog(const std::string& path, LaserLog* log) {
+  std::string text;
+  Status s = ReadMaybeGzipped(path, &text);
+  if (!s.ok()) return s;
+  std::istringstream in(text);
+  internal::LineReader reader(in);
+  LaserLog out;
+  out.source = path;
+  out.format = "mines";
+  constexpr int kBeams = 682, kFirstRange = 24, kSkip = 70;
+  constexpr double kWheelRadius = 0.077, kHalfAxle = 0.165;
+  Eigen::Vector3d pose = Eigen::Vector3d::Zero();
+  double prev_left = 0, prev_right = 0;
+  bool first = true;
+  while (reader.Next()) {
+    const auto& t = reader.tokens();
+    const std::string where = Where(path, reader.line_number());
+    if (t.size() < static_cast<size_t>(kFirstRange + kBeams) ||
+        t.size() > static_cast<size_t>(kFirstRange + kBeams + 1)) {
+      return Status::Error(
+          where + ": expected " + std::to_string(kFirstRange + kBeams) +
+          " or " + std::to_string(kFirstRange + kBeams + 1) +
+          " fields (timestamp, unused, left ticks, right ticks, 20 "
+          "unused, 682 ranges [mm]), got " +
+          std::to_string(t.size()));
+    }
+    double time_us, left, right;
+    if (!(s = Number(where, t[0], "timestamp", &time_us)).ok()) return s;
+    if (!(s = Number(where, t[2], "left_ticks", &left)).ok()) return s;
+    if (!(s = Number(where, t[3], "right_ticks", &right)).ok()) return s;
+    if (!first) {
+      const double dl = (left - prev_left) * kPi / 2000.0 * kWheelRadius;
+      const double dr = (right - prev_right) * kPi / 2000.0 * kWheelRadius;
+      const double ds = 0.5 * (dl + dr);
+      const double dtheta = (dr - dl) / (2.0 * kHalfAxle);
+      const double mid = pose(2) + 0.5 * dtheta;
+      pose = Eigen::Vector3d(pose(0) + ds * std::cos(mid),
+                             pose(1) + ds * std::sin(mid),
+                             WrapAngle(pose(2) + dtheta));
+    }
+    first = false;
+    prev_left = left;
+    prev_right = right;
+    LaserLogRecord r;
+    r.source_line = reader.line_number();
+    r.time_s = time_us * 1e-6;
+    r.odometry = pose;
+    r.scan.T_robot_sensor = Eigen::Vector3d(0.145, 0.0, 0.0);
+    r.scan.min_range_m = 0.02;
+    r.scan.max_range_m = 6.0;
+    for (int i = kSkip; i < kBeams - kSkip; ++i) {
+      double mm;
+      s = Number(where, t[kFirstRange + i],
+                 ("range " + std::to_string(i + 1)).c_str(), &mm);
+      if (!s.ok()) return s;
+      r.scan.ranges_m.push_back(mm * 1e-3);
+      r.scan.bearings_rad.push_back((-120.0 + i * 240.0 / 681.0) * kPi / 180.0);
+    }
+    out.records.push_back(std::move(r));
+  }
+  if (reader.read_error()) return Status::Error(path + ": read error");
+  if (out.records.empty()) return Status::Error(path + ": no scan lines");
+  *log = std::move(out);
+  return Status::Ok();
+}
+
+Status ReadLaserLog(const std::string& path, const std::string& format,
+                    LaserLog* log) {
+  if (format == "carmen") return ReadCarmenLog(path, log);
+  if (format == "duke") return ReadDukeLog(path, log);
+  if (format == "mines") return ReadMinesLog(path, log);
+  if (format != "auto") {
+    return Status::Error("unknown laser log format '" + format +
+                         "' (expected auto, carmen, duke or mines)");
+  }
+  if (EndsWith(path, ".gz")) return ReadCarmenLog(path, log);
+  std::ifstream in;
+  Status s = internal::OpenForReading(path, &in);
+  if (!s.ok()) return s;
+  std::string line;
+  for (int i = 0; i < 200 && std::getline(in, line); ++i) {
+    if (line.rfind("FLASER", 0) == 0 || line.rfind("PARAM", 0) == 0 ||
+        line.rfind("ODOM", 0) == 0 || line.rfind("#", 0) == 0) {
+      if (line.rfind("FLASER", 0) == 0 || line.rfind("ODOM", 0) == 0) {
+        return ReadCarmenLog(path, log);
+      }
+      continue;
+    }
+    if (line.rfind("Odometry", 0) == 0 || line.rfind("Laser", 0) == 0) {
+      return ReadDukeLog(path, log);
+    }
+    std::istringstream tokens(line);
+    int n = 0;
+    std::string tok;
+    while (tokens >> tok) ++n;
+    if (n >= 706) return ReadMinesLog(path, log);
+    if (n > 0) break;
+  }
+  return Status::Error(
+      path +
+      ": cannot tell the log format (no FLASER, Odometry/Laser or "
+      "706-field lines); pass --format");
+}
+
+}  // namespace splam

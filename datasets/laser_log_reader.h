@@ -1,0 +1,62 @@
+// Readers for real 2D laser logs (see ../shared/datasets/README.md):
+//   CARMEN  FLASER/ODOM text logs, plain or gzip-compressed (.gz). The Radish
+//           "corrected" logs carry GMapping-corrected poses, not raw odometry:
+//           every record's pose is marked as a REFERENCE (has_reference), and
+//           the FLASER odometry fields (equal to the corrected pose in these
+//           files) are the record's `odometry`.
+//           Beams: N over 180 degrees from -90 deg, step 1 deg for N = 180/181
+//           and 0.5 deg for N = 360/361 (pi/(N-1) for odd N, pi/N for even N).
+//           Readings >= the PARAM robot_front_laser_max (80.99 m when absent
+//           minus 0.5 m) are "no return".
+//   Duke    DP-SLAM loop5.log: "Odometry x y theta" followed by
+//           "Laser 181 r_1 ... r_181" (1 deg steps, -90..90 deg; ranges
+//           >= 7.95 m unusable). Raw wheel odometry; no reference.
+//   Mines   BreezySLAM exp1/exp2.dat: per line timestamp [us], unused,
+//           left and right cumulative wheel ticks, 20 unused fields, 682
+//           Hokuyo ranges [mm] (index i at -120 deg + i * 240 deg / 681; 0 and
+//           values < 20 mm are no return), optional trailing field. Odometry by
+//           differential drive: wheel angle = ticks * pi / 2000 rad, wheel
+//           radius 77 mm, half axle 165 mm; the laser sits 145 mm ahead of the
+//           centre (T_robot_sensor); the 70 beams at each edge are dropped.
+// gzip: the .gz files are decompressed by running `gzip -dc` (popen): zlib is
+// not a dependency of the Debian stack splam builds on, and every Debian
+// system has gzip. A missing gzip or a corrupt file is a clear error.
+// Every parse error names "file:line:" and what was expected.
+#pragma once
+
+#include <Eigen/Core>
+#include <string>
+#include <vector>
+
+#include "factors/laser_scan.h"
+#include "factors/status.h"
+
+namespace splam {
+
+struct LaserLogRecord {
+  Eigen::Vector3d odometry = Eigen::Vector3d::Zero();  ///< odometry frame pose.
+  bool has_reference = false;
+  Eigen::Vector3d reference = Eigen::Vector3d::Zero();  ///< corrected pose.
+  double time_s = 0.0;
+  int source_line = 0;
+  LaserScan scan;
+};
+
+struct LaserLog {
+  std::string source;
+  std::string format;  ///< "carmen", "duke" or "mines".
+  std::vector<LaserLogRecord> records;
+};
+
+Status ReadCarmenLog(const std::string& path, LaserLog* log);
+Status ReadDukeLog(const std::string& path, LaserLog* log);
+Status ReadMinesLog(const std::string& path, LaserLog* log);
+/// format: "auto" (by content: FLASER / Odometry+Laser / 700-field lines),
+/// "carmen", "duke" or "mines".
+Status ReadLaserLog(const std::string& path, const std::string& format,
+                    LaserLog* log);
+
+/// The whole file as text (gzip-decompressed when the name ends in .gz).
+Status ReadMaybeGzipped(const std::string& path, std::string* text);
+
+}  // namespace splam
