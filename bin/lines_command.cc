@@ -49,6 +49,20 @@ DEFINE_int32(max_scans, 0,
              "lines, real logs: stop after this many scans (0: all)");
 DEFINE_double(min_line_length, -1,
               "lines: minimum line length [m] (-1: 0.5 sim, 1.0 real)");
+DEFINE_double(gate_probability, -1,
+              "lines: chi-square gate probability (-1: 0.9999 sim, 0.99 real)");
+DEFINE_double(
+    line_sigma_alpha_deg, -1,
+    "lines: added to every line's alpha sigma [deg] (-1: 0 sim, 1 real)");
+DEFINE_double(
+    line_sigma_d, -1,
+    "lines: added to every line's d sigma [m] (-1: 0 sim, 0.05 real)");
+DEFINE_int32(confirm_scans, -1,
+             "lines: scans to confirm a new line (-1: 2 sim, 3 real)");
+DEFINE_double(
+    segment_gate, -1,
+    "lines: along-line gap [m] allowed between an observed segment and the "
+    "mapped feature (-1: 1.0)");
 DEFINE_double(max_range, 15.0,
               "lines, real logs: ignore returns beyond this range [m]");
 
@@ -153,11 +167,20 @@ LineSlamOptions BaseOptions(bool real) {
     o.extraction.split_distance_m = 0.1;
     o.extraction.max_rms_sigma = 2.5;
     o.extraction.min_points = 10;
-    o.extra_sigma_alpha_rad = 0.01;
-    o.extra_sigma_d_m = 0.03;
+    o.extra_sigma_alpha_rad = 1.0 * kPi / 180;
+    o.extra_sigma_d_m = 0.05;
+    o.gate_probability = 0.99;
+    o.confirm_scans = 3;
     o.tentative_sigma_alpha_rad = 0.05;
     o.tentative_sigma_d_m = 0.15;
   }
+  if (FLAGS_gate_probability > 0) o.gate_probability = FLAGS_gate_probability;
+  if (FLAGS_line_sigma_alpha_deg >= 0) {
+    o.extra_sigma_alpha_rad = FLAGS_line_sigma_alpha_deg * kPi / 180;
+  }
+  if (FLAGS_line_sigma_d >= 0) o.extra_sigma_d_m = FLAGS_line_sigma_d;
+  if (FLAGS_confirm_scans > 0) o.confirm_scans = FLAGS_confirm_scans;
+  if (FLAGS_segment_gate >= 0) o.segment_gate_m = FLAGS_segment_gate;
   return o;
 }
 
@@ -265,6 +288,7 @@ Status RunWorld(const World& world, uint32_t seed, int steps, bool known,
   j.Set("tentative_created", slam.stats().tentative_created);
   j.Set("tentative_deleted", slam.stats().tentative_deleted);
   j.Set("same_feature_twice_in_scan", slam.stats().duplicates_in_scan);
+  j.Set("ambiguous_lines", slam.stats().ambiguous);
   if (last) {
     LineMapPicture p =
         MapPicture(slam, "splam lines: " + world.name + " (seed " +
@@ -484,6 +508,7 @@ int RunLog(const std::string& out_dir) {
   json.Set("lines_extracted", slam.stats().lines_extracted);
   json.Set("tentative_created", slam.stats().tentative_created);
   json.Set("tentative_deleted", slam.stats().tentative_deleted);
+  json.Set("ambiguous_lines", slam.stats().ambiguous);
   LineMapPicture p = MapPicture(
       slam,
       "splam lines: " + std::filesystem::path(log.source).filename().string());

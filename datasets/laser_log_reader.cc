@@ -36,9 +36,9 @@ std::string ShellQuote(const std::string& s) {
   return out + "'";
 }
 
-Status Number(const std::string& where, std::string_view token,
-              const char* what, double* value) {
-  const std::vector<std::string_view> tokens = {"x", token};
+Status Number(const std::string& where, std::string_view tag,
+              std::string_view token, const char* what, double* value) {
+  const std::vector<std::string_view> tokens = {tag, token};
   int64_t ids[1];
   return internal::ParseFields(where, tokens, {what}, 0, ids, value);
 }
@@ -102,7 +102,7 @@ Status ReadCarmenLog(const std::string& path, LaserLog* log) {
     if (t[0] == "PARAM" && t.size() >= 3 &&
         (t[1] == "robot_front_laser_max" || t[1] == "laser_front_laser_max")) {
       double v;
-      s = Number(where, t[2], "value", &v);
+      s = Number(where, t[0], t[2], "value", &v);
       if (!s.ok()) return s;
       max_range = v;
       continue;
@@ -110,7 +110,7 @@ Status ReadCarmenLog(const std::string& path, LaserLog* log) {
     if (t[0] != "FLASER") continue;  // ODOM, NEFF, PARAM, SYNC, ... unused
     double count;
     if (t.size() < 2) return Status::Error(where + ": truncated FLASER line");
-    s = Number(where, t[1], "num_readings", &count);
+    s = Number(where, t[0], t[1], "num_readings", &count);
     if (!s.ok()) return s;
     const int n = static_cast<int>(count);
     if (count != n || n < 2 || n > 10000) {
@@ -133,7 +133,8 @@ Status ReadCarmenLog(const std::string& path, LaserLog* log) {
     r.scan.bearings_rad.resize(n);
     const double step = (n % 2 == 1) ? kPi / (n - 1) : kPi / n;
     for (int i = 0; i < n; ++i) {
-      s = Number(where, t[2 + i], ("range " + std::to_string(i + 1)).c_str(),
+      s = Number(where, t[0], t[2 + i],
+                 ("range " + std::to_string(i + 1)).c_str(),
                  &r.scan.ranges_m[i]);
       if (!s.ok()) return s;
       if (r.scan.ranges_m[i] < 0) {
@@ -147,7 +148,7 @@ Status ReadCarmenLog(const std::string& path, LaserLog* log) {
     const char* names[6] = {"x",      "y",      "theta",
                             "odom_x", "odom_y", "odom_theta"};
     for (int i = 0; i < 6; ++i) {
-      s = Number(where, t[2 + n + i], names[i], &v[i]);
+      s = Number(where, t[0], t[2 + n + i], names[i], &v[i]);
       if (!s.ok()) return s;
     }
     r.has_reference = true;
@@ -155,7 +156,8 @@ Status ReadCarmenLog(const std::string& path, LaserLog* log) {
     r.odometry = Eigen::Vector3d(v[3], v[4], WrapAngle(v[5]));
     if (static_cast<int>(t.size()) > 2 + n + 6) {
       double time;
-      if (Number(where, t[2 + n + 6], "ipc_time", &time).ok()) r.time_s = time;
+      if (Number(where, t[0], t[2 + n + 6], "ipc_time", &time).ok())
+        r.time_s = time;
     }
     out.records.push_back(std::move(r));
   }
@@ -193,7 +195,7 @@ Status ReadDukeLog(const std::string& path, LaserLog* log) {
       }
       double count;
       if (t.size() < 2) return Status::Error(where + ": truncated Laser line");
-      s = Number(where, t[1], "num_readings", &count);
+      s = Number(where, t[0], t[1], "num_readings", &count);
       if (!s.ok()) return s;
       const int n = static_cast<int>(count);
       if (count != n || n < 2 || n > 10000) {
@@ -211,7 +213,8 @@ Status ReadDukeLog(const std::string& path, LaserLog* log) {
       r.scan.ranges_m.resize(n);
       r.scan.bearings_rad.resize(n);
       for (int i = 0; i < n; ++i) {
-        s = Number(where, t[2 + i], ("range " + std::to_string(i + 1)).c_str(),
+        s = Number(where, t[0], t[2 + i],
+                   ("range " + std::to_string(i + 1)).c_str(),
                    &r.scan.ranges_m[i]);
         if (!s.ok()) return s;
         r.scan.bearings_rad[i] = -kPi / 2 + kPi * i / (n - 1);
@@ -258,14 +261,18 @@ Status ReadMinesLog(const std::string& path, LaserLog* log) {
           std::to_string(t.size()));
     }
     double time_us, left, right;
-    if (!(s = Number(where, t[0], "timestamp", &time_us)).ok()) return s;
-    if (!(s = Number(where, t[2], "left_ticks", &left)).ok()) return s;
-    if (!(s = Number(where, t[3], "right_ticks", &right)).ok()) return s;
+    if (!(s = Number(where, "scan", t[0], "timestamp", &time_us)).ok())
+      return s;
+    if (!(s = Number(where, "scan", t[2], "left_ticks", &left)).ok()) return s;
+    if (!(s = Number(where, "scan", t[3], "right_ticks", &right)).ok())
+      return s;
     if (!first) {
       const double dl = (left - prev_left) * kPi / 2000.0 * kWheelRadius;
       const double dr = (right - prev_right) * kPi / 2000.0 * kWheelRadius;
-      const double ds = 0.5 * (dl + dr);
-      const double dtheta = (dr - dl) / (2.0 * kHalfAxle);
+      // BreezySLAM's WheeledRobot: dxy = r (dL + dR), dtheta = r / h (dR - dL)
+      // with the wheel angles from ticks * 180 / 2000 degrees.
+      const double ds = dl + dr;
+      const double dtheta = (dr - dl) / kHalfAxle;
       const double mid = pose(2) + 0.5 * dtheta;
       pose = Eigen::Vector3d(pose(0) + ds * std::cos(mid),
                              pose(1) + ds * std::sin(mid),
@@ -283,7 +290,7 @@ Status ReadMinesLog(const std::string& path, LaserLog* log) {
     r.scan.max_range_m = 6.0;
     for (int i = kSkip; i < kBeams - kSkip; ++i) {
       double mm;
-      s = Number(where, t[kFirstRange + i],
+      s = Number(where, "scan", t[kFirstRange + i],
                  ("range " + std::to_string(i + 1)).c_str(), &mm);
       if (!s.ok()) return s;
       r.scan.ranges_m.push_back(mm * 1e-3);

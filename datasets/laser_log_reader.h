@@ -14,9 +14,10 @@
 //   Mines   BreezySLAM exp1/exp2.dat: per line timestamp [us], unused,
 //           left and right cumulative wheel ticks, 20 unused fields, 682
 //           Hokuyo ranges [mm] (index i at -120 deg + i * 240 deg / 681; 0 and
-//           values < 20 mm are no return), optional trailing field. Odometry by
-//           differential drive: wheel angle = ticks * pi / 2000 rad, wheel
-//           radius 77 mm, half axle 165 mm; the laser sits 145 mm ahead of the
+//           values < 20 mm are no return), optional trailing field. Odometry as
+//           BreezySLAM's WheeledRobot: wheel angles a = ticks * pi / 2000 rad,
+//           wheel radius r = 77 mm, half axle h = 165 mm, ds = r (da_L + da_R),
+//           dtheta = r (da_R - da_L) / h; the laser sits 145 mm ahead of the
 //           centre (T_robot_sensor); the 70 beams at each edge are dropped.
 // gzip: the .gz files are decompressed by running `gzip -dc` (popen): zlib is
 // not a dependency of the Debian stack splam builds on, and every Debian

@@ -33,6 +33,25 @@ bool Innovation(const Eigen::Vector3d& pose, const Eigen::Vector2d& line_w,
   return r->allFinite();
 }
 
+// True if the observed segment (robot frame, seen from T) projected onto the
+// feature's line lies within `gap` of one of its mapped segments.
+bool NearMappedExtent(const SegmentMap& map, LandmarkId id,
+                      const Eigen::Vector2d& line_w, const Eigen::Vector3d& T,
+                      const LineObservation& obs, double gap) {
+  const std::vector<Segment2>* segs = map.Segments(id);
+  if (segs == nullptr || segs->empty()) return true;
+  const Eigen::Vector2d dir(-std::sin(line_w(0)), std::cos(line_w(0)));
+  const double ta = dir.dot(TransformPoint<double>(T, obs.endpoint_a));
+  const double tb = dir.dot(TransformPoint<double>(T, obs.endpoint_b));
+  const double lo = std::min(ta, tb), hi = std::max(ta, tb);
+  for (const Segment2& s : *segs) {
+    const double sa = dir.dot(s.a), sb = dir.dot(s.b);
+    if (lo <= std::max(sa, sb) + gap && hi >= std::min(sa, sb) - gap)
+      return true;
+  }
+  return false;
+}
+
 }  // namespace
 
 bool LineSlamOptions::IsValid(std::string* error) const {
@@ -55,8 +74,9 @@ bool LineSlamOptions::IsValid(std::string* error) const {
                tentative_sigma_alpha_rad >= 0 && Finite(tentative_sigma_d_m) &&
                tentative_sigma_d_m >= 0)) {
     os << "extra and tentative sigmas must be >= 0";
-  } else if (!(Finite(segment_merge_gap_m) && segment_merge_gap_m >= 0)) {
-    os << "segment_merge_gap_m must be >= 0";
+  } else if (!(Finite(segment_merge_gap_m) && segment_merge_gap_m >= 0 &&
+               Finite(segment_gate_m) && segment_gate_m >= 0)) {
+    os << "segment_merge_gap_m and segment_gate_m must be >= 0";
   } else {
     return true;
   }
@@ -110,7 +130,7 @@ Status LineSlam::AddScan(const Eigen::Vector3d& T_prev_this,
 
 void LineSlam::AddSegment(PoseId pose, LandmarkId id,
                           const LineObservation& obs) {
-  const Eigen::Vector3d T = smoother_->Pose(pose);
+  Eigen::Vector3d T = smoother_->Pose(pose);
   segments_.Add(id, smoother_->Landmark(id),
                 TransformPoint<double>(T, obs.endpoint_a),
                 TransformPoint<double>(T, obs.endpoint_b));
@@ -121,6 +141,7 @@ Status LineSlam::AddObservation(PoseId pose, LandmarkId id,
                                 bool add_factor) {
   if (label >= 0) ++votes_[id][label];
   if (!add_factor) return Status::Ok();
+  observed_by_[id].insert(pose);
   const Eigen::Matrix2d information = obs.covariance.inverse();
   Status s = smoother_->AddLineObservation(
       pose, id, obs.line, 0.5 * (information + information.transpose()));
@@ -139,6 +160,40 @@ Status LineSlam::Confirm(Tentative* t) {
     if (!s.ok()) return s;
   }
   return Status::Ok();
+}
+
+LandmarkId LineSlam::MatchingFeature(const Tentative& t) const {
+  const Buffered& b = t.observations.back();
+  const Eigen::Vector3d T = smoother_->Pose(b.pose);
+  const double gate = ChiSquareQuantile(options_.gate_probability, 2.0);
+  LandmarkId best = -1;
+  double best_m = gate;
+  for (LandmarkId id : features_) {
+    bool seen_by_same_pose = false;
+    for (const Buffered& o : t.observations) {
+      // One factor per feature per scan: a feature this line's scans
+      // already observed is a different line.
+      auto v = observed_by_.find(id);
+      if (v != observed_by_.end() && v->second.count(o.pose) != 0) {
+        seen_by_same_pose = true;
+      }
+    }
+    if (seen_by_same_pose) continue;
+    const Eigen::Vector2d lw = smoother_->Landmark(id);
+    Eigen::Vector2d r = ObserveLine<double>(T, lw) - b.obs.line;
+    r(0) = WrapAngle(r(0));
+    Eigen::Matrix2d S = 2.0 * b.obs.covariance;
+    S(0, 0) +=
+        options_.tentative_sigma_alpha_rad * options_.tentative_sigma_alpha_rad;
+    S(1, 1) += options_.tentative_sigma_d_m * options_.tentative_sigma_d_m;
+    const double m = r.dot(S.ldlt().solve(r));
+    if (m < best_m && NearMappedExtent(segments_, id, lw, T, b.obs,
+                                       options_.segment_gate_m)) {
+      best_m = m;
+      best = id;
+    }
+  }
+  return best;
 }
 
 void LineSlam::ReprojectAll() {
@@ -167,9 +222,11 @@ Status LineSlam::ProcessScan(PoseId pose, const LaserScan& scan,
   }
   // Compose the new pose (Update with only odometry composes).
   smoother_->Update();
-  const Eigen::Vector3d T = smoother_->Pose(pose);
+  Eigen::Vector3d T = smoother_->Pose(pose);
   // Per observation: the chosen feature (-1: none) and its distance.
   std::vector<LandmarkId> chosen(lines.size(), -1);
+  std::vector<int> in_gate(lines.size(), 0);
+  std::vector<char> added(lines.size(), 0);  // factor already added
   std::vector<double> chosen_m(lines.size(),
                                std::numeric_limits<double>::infinity());
   std::vector<LineObservation> segment_only;  // second segments of a feature
@@ -191,53 +248,118 @@ Status LineSlam::ProcessScan(PoseId pose, const LaserScan& scan,
       chosen_m[i] = 0.0;
     }
   } else if (!features_.empty() && !lines.empty()) {
-    // Candidates that pass the pre-filter for some observation.
-    std::vector<LandmarkId> candidates;
-    for (LandmarkId id : features_) {
-      const Eigen::Vector2d h = ObserveLine<double>(T, smoother_->Landmark(id));
-      for (const LineObservation& l : lines) {
-        if (std::abs(WrapAngle(h(0) - l.line(0))) <
-                options_.prefilter_alpha_rad &&
-            std::abs(h(1) - l.line(1)) < options_.prefilter_d_m) {
-          candidates.push_back(id);
-          break;
+    // Sequential nearest neighbour: the most certain association is made
+    // first and the pose re-estimated with it (Update) before the next line
+    // is gated, so one good wall tightens the gate of the others and a line
+    // that only fits the uncertain prediction is not accepted.
+    std::vector<char> done(lines.size(), 0);
+    std::vector<LandmarkId> used;
+    const double gate = ChiSquareQuantile(options_.gate_probability, 2.0);
+    for (size_t round = 0; round < lines.size(); ++round) {
+      const Eigen::Vector3d T_now = smoother_->Pose(pose);
+      std::vector<LandmarkId> candidates;
+      for (LandmarkId id : features_) {
+        const Eigen::Vector2d h =
+            ObserveLine<double>(T_now, smoother_->Landmark(id));
+        for (size_t i = 0; i < lines.size(); ++i) {
+          if (done[i]) continue;
+          if (std::abs(WrapAngle(h(0) - lines[i].line(0))) <
+                  options_.prefilter_alpha_rad &&
+              std::abs(h(1) - lines[i].line(1)) < options_.prefilter_d_m) {
+            candidates.push_back(id);
+            break;
+          }
         }
       }
-    }
-    Eigen::MatrixXd P;
-    const bool have_cov =
-        !candidates.empty() &&
-        smoother_->MarginalCovariance({pose}, candidates, &P).ok();
-    if (!candidates.empty() && !have_cov) ++stats_.covariance_failures;
-    const double gate = ChiSquareQuantile(options_.gate_probability, 2.0);
-    for (size_t c = 0; c < candidates.size(); ++c) {
-      const Eigen::Vector2d lw = smoother_->Landmark(candidates[c]);
+      if (candidates.empty()) break;
+      Eigen::MatrixXd P;
+      const bool have_cov =
+          smoother_->MarginalCovariance({pose}, candidates, &P).ok();
+      if (!have_cov) ++stats_.covariance_failures;
+      const double position_sigma =
+          have_cov ? std::sqrt(std::max(P(0, 0), P(1, 1))) : 0.0;
       for (size_t i = 0; i < lines.size(); ++i) {
-        Eigen::Vector2d r;
-        Eigen::Matrix<double, 2, 3> jp;
-        Eigen::Matrix2d jl;
-        if (!Innovation(T, lw, lines[i].line, &r, &jp, &jl)) continue;
-        if (std::abs(r(0)) > options_.prefilter_alpha_rad ||
-            std::abs(r(1)) > options_.prefilter_d_m) {
-          continue;
+        if (done[i]) continue;
+        in_gate[i] = 0;
+        chosen[i] = -1;
+        chosen_m[i] = std::numeric_limits<double>::infinity();
+      }
+      for (size_t c = 0; c < candidates.size(); ++c) {
+        const Eigen::Vector2d lw = smoother_->Landmark(candidates[c]);
+        for (size_t i = 0; i < lines.size(); ++i) {
+          if (done[i]) continue;
+          Eigen::Vector2d r;
+          Eigen::Matrix<double, 2, 3> jp;
+          Eigen::Matrix2d jl;
+          if (!Innovation(T_now, lw, lines[i].line, &r, &jp, &jl)) continue;
+          if (std::abs(r(0)) > options_.prefilter_alpha_rad ||
+              std::abs(r(1)) > options_.prefilter_d_m) {
+            continue;
+          }
+          Eigen::Matrix2d S = lines[i].covariance;
+          if (have_cov) {
+            Eigen::Matrix<double, 2, 5> j;
+            j << jp, jl;
+            Eigen::Matrix<double, 5, 5> pj;
+            const int o = 3 + 2 * static_cast<int>(c);
+            pj.topLeftCorner<3, 3>() = P.topLeftCorner<3, 3>();
+            pj.topRightCorner<3, 2>() = P.block<3, 2>(0, o);
+            pj.bottomLeftCorner<2, 3>() = P.block<2, 3>(o, 0);
+            pj.bottomRightCorner<2, 2>() = P.block<2, 2>(o, o);
+            S += j * pj * j.transpose();
+          }
+          const double m = r.dot(S.ldlt().solve(r));
+          if (!(m < gate)) continue;
+          // The observed segment must lie near the feature's mapped extent:
+          // parallel walls of other rooms and collinear walls far along the
+          // line are different features.
+          if (!NearMappedExtent(
+                  segments_, candidates[c], lw, T_now, lines[i],
+                  options_.segment_gate_m + 3.0 * position_sigma)) {
+            continue;
+          }
+          ++in_gate[i];
+          if (m < chosen_m[i]) {
+            chosen_m[i] = m;
+            chosen[i] = candidates[c];
+          }
         }
-        Eigen::Matrix2d S = lines[i].covariance;
-        if (have_cov) {
-          Eigen::Matrix<double, 2, 5> j;
-          j << jp, jl;
-          Eigen::Matrix<double, 5, 5> pj;
-          const int o = 3 + 2 * static_cast<int>(c);
-          pj.topLeftCorner<3, 3>() = P.topLeftCorner<3, 3>();
-          pj.topRightCorner<3, 2>() = P.block<3, 2>(0, o);
-          pj.bottomLeftCorner<2, 3>() = P.block<2, 3>(o, 0);
-          pj.bottomRightCorner<2, 2>() = P.block<2, 2>(o, o);
-          S += j * pj * j.transpose();
-        }
-        const double m = r.dot(S.ldlt().solve(r));
-        if (m < gate && m < chosen_m[i]) {
-          chosen_m[i] = m;
-          chosen[i] = candidates[c];
-        }
+      }
+      // The most certain unambiguous association of this round.
+      int best = -1;
+      for (size_t i = 0; i < lines.size(); ++i) {
+        if (done[i] || in_gate[i] != 1) continue;
+        if (best < 0 || chosen_m[i] < chosen_m[best])
+          best = static_cast<int>(i);
+      }
+      if (best < 0) break;
+      done[best] = 1;
+      if (std::find(used.begin(), used.end(), chosen[best]) != used.end()) {
+        // A second segment of a feature already used in this scan (a wall
+        // broken by a doorway): it goes to the segment map only.
+        segment_only.push_back(lines[best]);
+        segment_only_id.push_back(chosen[best]);
+        chosen[best] = -2;
+        ++stats_.duplicates_in_scan;
+        continue;
+      }
+      used.push_back(chosen[best]);
+      s = AddObservation(pose, chosen[best], lines[best], label[best], true);
+      if (!s.ok()) {
+        return Status::Error("scan " + std::to_string(k) + ": " + s.message());
+      }
+      added[best] = 1;
+      smoother_->Update();
+    }
+    for (size_t i = 0; i < lines.size(); ++i) {
+      if (done[i]) continue;
+      if (in_gate[i] > 1) {
+        // Ambiguous (two features in the gate): neither a factor nor a new
+        // feature.
+        chosen[i] = -3;
+        ++stats_.ambiguous;
+      } else {
+        chosen[i] = -1;
       }
     }
   }
@@ -260,16 +382,32 @@ Status LineSlam::ProcessScan(PoseId pose, const LaserScan& scan,
     }
   }
   for (size_t i = 0; i < lines.size(); ++i) {
-    if (chosen[i] < 0) continue;
+    if (chosen[i] < 0 || added[i]) continue;
     s = AddObservation(pose, chosen[i], lines[i], label[i], true);
     if (!s.ok())
       return Status::Error("scan " + std::to_string(k) + ": " + s.message());
   }
   // Tentative features for the rest (NN mode only).
+  T = smoother_->Pose(pose);
   if (!known) {
     std::vector<char> touched(tentatives_.size(), 0);
+    const double same_line_gate =
+        ChiSquareQuantile(options_.gate_probability, 2.0);
     for (size_t i = 0; i < lines.size(); ++i) {
       if (chosen[i] != -1) continue;
+      // Two unmapped pieces of one line in this scan (a wall broken by a
+      // doorway): only the larger starts or extends a tentative feature.
+      bool smaller_piece = false;
+      for (size_t j = 0; j < lines.size() && !smaller_piece; ++j) {
+        if (j == i || chosen[j] != -1) continue;
+        Eigen::Vector2d diff = lines[i].line - lines[j].line;
+        diff(0) = WrapAngle(diff(0));
+        const Eigen::Matrix2d S = lines[i].covariance + lines[j].covariance;
+        smaller_piece = diff.dot(S.ldlt().solve(diff)) < same_line_gate &&
+                        (lines[j].num_points > lines[i].num_points ||
+                         (lines[j].num_points == lines[i].num_points && j < i));
+      }
+      if (smaller_piece) continue;
       const Eigen::Vector2d l_w = LineToWorld<double>(T, lines[i].line);
       int best = -1;
       double best_m = ChiSquareQuantile(options_.gate_probability, 2.0);
@@ -311,6 +449,22 @@ Status LineSlam::ProcessScan(PoseId pose, const LaserScan& scan,
     std::vector<Tentative> keep;
     for (Tentative& t : tentatives_) {
       if (t.scans_seen >= options_.confirm_scans) {
+        // A confirmed line that is an existing feature after all (its first
+        // sightings were outside that feature's mapped extent, which has
+        // grown since) joins it instead of duplicating it.
+        const LandmarkId existing = MatchingFeature(t);
+        if (existing >= 0) {
+          for (const Buffered& b : t.observations) {
+            s = AddObservation(b.pose, existing, b.obs, b.label, true);
+            if (!s.ok()) {
+              return Status::Error("scan " + std::to_string(k) + ": " +
+                                   s.message());
+            }
+            AddSegment(b.pose, existing, b.obs);
+          }
+          ++stats_.joined_existing;
+          continue;
+        }
         s = Confirm(&t);
         if (!s.ok())
           return Status::Error("scan " + std::to_string(k) + ": " +

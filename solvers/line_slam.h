@@ -14,13 +14,19 @@
 //      of one scan pick the same feature (a wall broken by a doorway), the
 //      nearer one becomes the factor and both segments go to the segment map.
 //      Innovations wrap alpha, and the prediction is formed in the robot frame
-//      where d > 0, so a wall whose alpha is near +-pi is never duplicated;
+//      where d > 0, so a wall whose alpha is near +-pi is never duplicated.
+//      A candidate must also be near in extent: the observed segment, placed
+//      in the world with the pose estimate, must come within segment_gate_m
+//      (+ 3 position sigmas) of the feature's mapped segments along its line.
+//      A line with two or more features inside the gate is ambiguous and is
+//      not used at all;
 //   4. false lines: an unassociated line starts a TENTATIVE feature that lives
 //      outside the smoother. It is confirmed, and enters the smoother with all
 //      its buffered observations, once seen in `confirm_scans` scans; a
 //      tentative feature not seen for `tentative_max_age_scans` scans is
 //      deleted. A spurious line from one noisy scan therefore never pulls a
-//      pose;
+//      pose. A line that reaches confirmation but matches an existing feature
+//      (gate and extent, from its newest observation) joins that feature;
 //   5. Update() (incremental), then the segment map Omega is re-projected
 //      onto the new line estimates (eq. 5.4) and the scan's segments added.
 // With `known` labels (simulation) step 3-4 are replaced by the labels.
@@ -30,6 +36,7 @@
 #include <functional>
 #include <map>
 #include <memory>
+#include <set>
 #include <string>
 #include <vector>
 
@@ -59,6 +66,10 @@ struct LineSlamOptions {
   double tentative_sigma_alpha_rad = 0.03;
   double tentative_sigma_d_m = 0.1;
   double segment_merge_gap_m = 0.1;
+  /// Association also needs the observed segment (in the world, from the
+  /// pose estimate) within this distance plus 3 position sigmas of the
+  /// feature's mapped segments, measured along the line.
+  double segment_gate_m = 1.0;
 
   bool IsValid(std::string* error) const;
 };
@@ -72,6 +83,8 @@ struct LineSlamStats {
   int confirmed = 0;
   int tentative_deleted = 0;
   int covariance_failures = 0;
+  int ambiguous = 0;        ///< lines with two features in the gate (unused).
+  int joined_existing = 0;  ///< confirmed lines that joined a feature.
 };
 
 class LineSlam {
@@ -127,6 +140,7 @@ class LineSlam {
   Status Confirm(Tentative* t);
   void AddSegment(PoseId pose, LandmarkId id, const LineObservation& obs);
   void ReprojectAll();
+  LandmarkId MatchingFeature(const Tentative& t) const;
 
   LineSlamOptions options_;
   std::unique_ptr<Smoother> smoother_;
@@ -135,6 +149,7 @@ class LineSlam {
   std::vector<LandmarkId> features_;
   std::map<LandmarkId, std::map<int64_t, int>> votes_;
   std::map<int64_t, LandmarkId> known_ids_;
+  std::map<LandmarkId, std::set<PoseId>> observed_by_;
   std::vector<Tentative> tentatives_;
   std::vector<LineObservation> last_lines_;
   LandmarkId next_id_ = 0;

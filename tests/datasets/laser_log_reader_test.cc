@@ -1,0 +1,177 @@
+#include "datasets/laser_log_reader.h"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+
+#include "factors/angle.h"
+
+namespace splam {
+namespace {
+
+std::string TempFile(const std::string& name, const std::string& text) {
+  const std::string path =
+      (std::filesystem::temp_directory_path() / ("splam_" + name)).string();
+  std::ofstream(path) << text;
+  return path;
+}
+
+std::string Carmen(int n, const std::string& extra = "") {
+  std::ostringstream os;
+  os << "# CARMEN\nPARAM robot_front_laser_max 30.0\nODOM 0 0 0 0 0 0 1 h 1\n";
+  os << "FLASER " << n;
+  for (int i = 0; i < n; ++i) os << " " << (i == 3 ? 30.0 : 1.0 + 0.01 * i);
+  os << " 1.5 2.5 0.25 1.5 2.5 0.25 12.5 host 12.5" << extra << "\n";
+  return os.str();
+}
+
+TEST(LaserLogReaderTest, ReadsCarmenFlaser) {
+  LaserLog log;
+  const std::string path = TempFile("a.log", Carmen(181));
+  ASSERT_TRUE(ReadLaserLog(path, "auto", &log).ok());
+  EXPECT_EQ(log.format, "carmen");
+  ASSERT_EQ(log.records.size(), 1u);
+  const LaserLogRecord& r = log.records[0];
+  EXPECT_TRUE(r.has_reference);
+  EXPECT_EQ(r.reference, Eigen::Vector3d(1.5, 2.5, 0.25));
+  ASSERT_EQ(r.scan.size(), 181);
+  EXPECT_NEAR(r.scan.bearings_rad[0], -kPi / 2, 1e-12);
+  EXPECT_NEAR(r.scan.bearings_rad[180], kPi / 2, 1e-12);  // 1 deg steps
+  EXPECT_FALSE(r.scan.IsReturn(3));  // at the sensor maximum
+  EXPECT_TRUE(r.scan.IsReturn(4));
+  EXPECT_EQ(r.source_line, 4);
+  // 360 beams: 0.5 deg steps from -90 deg.
+  ASSERT_TRUE(ReadCarmenLog(TempFile("b.log", Carmen(360)), &log).ok());
+  EXPECT_NEAR(
+      log.records[0].scan.bearings_rad[1] - log.records[0].scan.bearings_rad[0],
+      kPi / 360, 1e-12);
+}
+
+TEST(LaserLogReaderTest, ReadsGzippedCarmen) {
+  const std::string path = TempFile("c.log", Carmen(180));
+  std::remove((path + ".gz").c_str());
+  ASSERT_EQ(std::system(("gzip -k " + path).c_str()), 0);
+  LaserLog log;
+  Status s = ReadLaserLog(path + ".gz", "auto", &log);
+  ASSERT_TRUE(s.ok()) << s.message();
+  ASSERT_EQ(log.records.size(), 1u);
+  EXPECT_EQ(log.records[0].scan.size(), 180);
+  // Not gzip data: a clear error naming the file.
+  const std::string bad = TempFile("bad.log.gz", "not gzip");
+  s = ReadLaserLog(bad, "auto", &log);
+  ASSERT_FALSE(s.ok());
+  EXPECT_NE(s.message().find("cannot decompress '" + bad + "'"),
+            std::string::npos)
+      << s.message();
+  s = ReadLaserLog("/nonexistent/x.log.gz", "auto", &log);
+  ASSERT_FALSE(s.ok());
+  EXPECT_NE(s.message().find("/nonexistent/x.log.gz"), std::string::npos);
+}
+
+TEST(LaserLogReaderTest, CarmenErrorsNameTheLine) {
+  LaserLog log;
+  Status s = ReadCarmenLog(TempFile("d.log", "FLASER 5 1 1 1\n"), &log);
+  ASSERT_FALSE(s.ok());
+  EXPECT_NE(s.message().find("d.log:1: truncated FLASER line"),
+            std::string::npos)
+      << s.message();
+  std::string text = Carmen(181);
+  text.replace(text.find("FLASER 181 1"), 12, "FLASER 181 x");
+  s = ReadCarmenLog(TempFile("e.log", text), &log);
+  ASSERT_FALSE(s.ok());
+  EXPECT_NE(s.message().find("e.log:4: FLASER field range 1 is not a number: 'x'"),
+            std::string::npos)
+      << s.message();
+  s = ReadCarmenLog(TempFile("f.log", "ODOM 0 0 0\n"), &log);
+  ASSERT_FALSE(s.ok());
+  EXPECT_NE(s.message().find("no FLASER lines"), std::string::npos);
+}
+
+TEST(LaserLogReaderTest, ReadsDukeAndReportsErrors) {
+  std::ostringstream os;
+  os << "Odometry 1 2 0.5\nLaser 181";
+  for (int i = 0; i < 181; ++i) os << " 2.0";
+  os << "\n";
+  LaserLog log;
+  ASSERT_TRUE(ReadLaserLog(TempFile("g.log", os.str()), "auto", &log).ok());
+  EXPECT_EQ(log.format, "duke");
+  ASSERT_EQ(log.records.size(), 1u);
+  EXPECT_FALSE(log.records[0].has_reference);
+  EXPECT_EQ(log.records[0].odometry, Eigen::Vector3d(1, 2, 0.5));
+  EXPECT_NEAR(log.records[0].scan.bearings_rad[90], 0.0, 1e-12);
+  Status s = ReadDukeLog(TempFile("h.log", "Laser 2 1 1\n"), &log);
+  ASSERT_FALSE(s.ok());
+  EXPECT_NE(
+      s.message().find("h.log:1: Laser line without a preceding Odometry"),
+      std::string::npos);
+  s = ReadDukeLog(TempFile("i.log", "Odometry 0 0 0\nLaser 3 1 1\n"), &log);
+  ASSERT_FALSE(s.ok());
+  EXPECT_NE(s.message().find("i.log:2: Laser line: expected 3 ranges, got 2"),
+            std::string::npos)
+      << s.message();
+}
+
+TEST(LaserLogReaderTest, ReadsMinesWheelTicks) {
+  auto line = [](long t, int left, int right) {
+    std::ostringstream os;
+    os << t << " 0 " << left << " " << right;
+    for (int i = 0; i < 20; ++i) os << " 0";
+    for (int i = 0; i < 682; ++i) os << " " << (i % 2 == 0 ? 1500 : 0);
+    os << " 0\n";
+    return os.str();
+  };
+  // Both wheels 2000 ticks forward: r * (pi + pi) = 0.077 * 2 pi m straight.
+  const std::string text = line(1000000, 0, 0) + line(1100000, 2000, 2000) +
+                           line(1200000, 2000, 2100);
+  LaserLog log;
+  ASSERT_TRUE(ReadLaserLog(TempFile("exp.dat", text), "auto", &log).ok());
+  EXPECT_EQ(log.format, "mines");
+  ASSERT_EQ(log.records.size(), 3u);
+  EXPECT_NEAR(log.records[1].odometry(0), 0.077 * 2 * kPi, 1e-12);
+  EXPECT_NEAR(log.records[1].odometry(2), 0.0, 1e-12);
+  // Right wheel 100 ticks more: dtheta = r * (100 pi / 2000) / h.
+  EXPECT_NEAR(log.records[2].odometry(2), 0.077 * (100 * kPi / 2000) / 0.165,
+              1e-12);
+  const LaserScan& scan = log.records[0].scan;
+  EXPECT_EQ(scan.size(), 682 - 140);  // 70 beams dropped at each edge
+  EXPECT_NEAR(scan.bearings_rad[0], (-120.0 + 70 * 240.0 / 681.0) * kPi / 180,
+              1e-12);
+  EXPECT_EQ(scan.T_robot_sensor, Eigen::Vector3d(0.145, 0, 0));
+  EXPECT_TRUE(scan.IsReturn(0));   // 1500 mm
+  EXPECT_FALSE(scan.IsReturn(1));  // 0 = no return
+  Status s = ReadMinesLog(TempFile("short.dat", "1 2 3 4\n"), &log);
+  ASSERT_FALSE(s.ok());
+  EXPECT_NE(s.message().find("short.dat:1: expected 706 or 707 fields"),
+            std::string::npos)
+      << s.message();
+}
+
+TEST(LaserLogReaderTest, SharedDatasetsHaveTheDocumentedCounts) {
+  const std::string dir = SPLAM_SHARED_DATASETS_DIR;
+  if (!std::filesystem::exists(dir + "/dpslam_duke_loop5/loop5.log")) {
+    GTEST_SKIP() << "shared datasets not found in " << dir;
+  }
+  LaserLog log;
+  ASSERT_TRUE(
+      ReadLaserLog(dir + "/radish_corrected_logs/intel-corrected.log.gz",
+                   "auto", &log)
+          .ok());
+  EXPECT_EQ(log.records.size(), 910u);
+  EXPECT_EQ(log.records[0].scan.size(), 180);
+  ASSERT_TRUE(
+      ReadLaserLog(dir + "/dpslam_duke_loop5/loop5.log", "auto", &log).ok());
+  EXPECT_EQ(log.records.size(), 551u);
+  ASSERT_TRUE(
+      ReadLaserLog(dir + "/breezyslam_mines/exp1.dat", "auto", &log).ok());
+  EXPECT_EQ(log.records.size(), 756u);
+  EXPECT_NEAR(log.records.back().time_s - log.records.front().time_s, 74.6,
+              0.1);
+}
+
+}  // namespace
+}  // namespace splam
