@@ -13,8 +13,8 @@ namespace {
 std::vector<splam::LaserScan> OfficeScans() {
   splam::World world;
   if (!splam::BuiltinWorld("office", &world).ok()) std::abort();
-  splam::LineWorldRun run;
-  if (!splam::SimulateLineWorld(world, splam::LineWorldOptions(), 1, &run)
+  splam::LaserWorldRun run;
+  if (!splam::SimulateLaserWorld(world, splam::LaserWorldOptions(), 1, &run)
            .ok()) {
     std::abort();
   }

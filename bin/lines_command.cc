@@ -192,10 +192,10 @@ struct SimResult {
 
 Status RunWorld(const World& world, uint32_t seed, int steps, bool known,
                 bool last, const std::string& out_dir, SimResult* result) {
-  LineWorldOptions sim_options;
+  LaserWorldOptions sim_options;
   sim_options.steps = steps;
-  LineWorldRun sim;
-  Status s = SimulateLineWorld(world, sim_options, seed, &sim);
+  LaserWorldRun sim;
+  Status s = SimulateLaserWorld(world, sim_options, seed, &sim);
   if (!s.ok()) return s;
   const auto start = std::chrono::steady_clock::now();
   LineSlam slam(BaseOptions(false));
@@ -293,7 +293,7 @@ Status RunWorld(const World& world, uint32_t seed, int steps, bool known,
     LineMapPicture p =
         MapPicture(slam, "splam lines: " + world.name + " (seed " +
                              std::to_string(seed) + ")");
-    for (const WallSegment& w : world.walls) p.true_walls.push_back({w.a, w.b});
+    for (const WorldWall& w : world.walls) p.true_walls.push_back({w.a, w.b});
     p.reference_trajectory = ref;
     AddLastScan(sim.scans.back(), slam.smoother().Pose(slam.num_scans() - 1),
                 &p);
@@ -306,7 +306,7 @@ Status RunWorld(const World& world, uint32_t seed, int steps, bool known,
     if (!s.ok()) return s;
     LineMapPicture wp;
     wp.title = "world: " + world.name;
-    for (const WallSegment& w : world.walls)
+    for (const WorldWall& w : world.walls)
       wp.true_walls.push_back({w.a, w.b});
     wp.waypoints = world.waypoints;
     wp.has_start = true;

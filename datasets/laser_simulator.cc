@@ -63,7 +63,7 @@ double CastRay(const World& world, const Eigen::Vector2d& origin,
   return best;
 }
 
-UnicycleNoise LineWorldOptions::OdometryNoise() const {
+UnicycleNoise LaserWorldOptions::OdometryNoise() const {
   UnicycleNoise noise;
   noise.sigma_v_mps = sigma_v_mps;
   noise.sigma_omega_radps = sigma_omega_radps;
@@ -71,7 +71,7 @@ UnicycleNoise LineWorldOptions::OdometryNoise() const {
   return noise;
 }
 
-bool LineWorldOptions::IsValid(std::string* error) const {
+bool LaserWorldOptions::IsValid(std::string* error) const {
   std::ostringstream os;
   if (steps < 1) {
     os << "steps must be >= 1, got " << steps;
@@ -95,17 +95,17 @@ bool LineWorldOptions::IsValid(std::string* error) const {
   } else {
     return true;
   }
-  if (error != nullptr) *error = "LineWorldOptions: " + os.str();
+  if (error != nullptr) *error = "LaserWorldOptions: " + os.str();
   return false;
 }
 
-Status SimulateLineWorld(const World& world, const LineWorldOptions& options,
-                         uint32_t seed, LineWorldRun* run) {
-  if (run == nullptr) return Status::Error("SimulateLineWorld: null run");
+Status SimulateLaserWorld(const World& world, const LaserWorldOptions& options,
+                         uint32_t seed, LaserWorldRun* run) {
+  if (run == nullptr) return Status::Error("SimulateLaserWorld: null run");
   std::string error;
   if (!options.IsValid(&error)) return Status::Error(error);
   if (world.waypoints.empty()) {
-    return Status::Error("SimulateLineWorld: world '" + world.name +
+    return Status::Error("SimulateLaserWorld: world '" + world.name +
                          "' has no waypoints to drive");
   }
   internal::Rng control_rng(seed, kControlStream);
@@ -116,7 +116,7 @@ Status SimulateLineWorld(const World& world, const LineWorldOptions& options,
   const double truth_sigma =
       std::sqrt(options.stabilising_noise_per_s * options.dt_s);
 
-  LineWorldRun out;
+  LaserWorldRun out;
   Eigen::Vector3d T_w_true = world.start;
   auto scan_now = [&]() {
     std::vector<int> hits;

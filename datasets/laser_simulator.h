@@ -55,7 +55,7 @@ LaserScan SimulateScan(const World& world, const Eigen::Vector3d& T_w_sensor,
                        const LaserOptions& options, GaussianFn* gaussian,
                        std::vector<int>* hit_wall);
 
-struct LineWorldOptions {
+struct LaserWorldOptions {
   int steps = 3000;
   double dt_s = 0.055;
   int scan_every_steps = 50;
@@ -72,7 +72,7 @@ struct LineWorldOptions {
   bool IsValid(std::string* error) const;
 };
 
-struct LineWorldRun {
+struct LaserWorldRun {
   /// One entry per scan (scan 0 at step 0, then every scan_every_steps).
   std::vector<LaserScan> scans;
   std::vector<Eigen::Vector3d> true_poses;
@@ -85,8 +85,8 @@ struct LineWorldRun {
 
 /// Simulates one run in `world` (which must have waypoints). Errors: invalid
 /// options, a world without waypoints, a null run.
-Status SimulateLineWorld(const World& world, const LineWorldOptions& options,
-                         uint32_t seed, LineWorldRun* run);
+Status SimulateLaserWorld(const World& world, const LaserWorldOptions& options,
+                         uint32_t seed, LaserWorldRun* run);
 
 }  // namespace splam
 

@@ -23,7 +23,7 @@ bool Inside(const World& w, const Eigen::Vector2d& p) {
 void AssignLines(World* w) {
   w->line_of_wall.clear();
   w->lines.clear();
-  for (const WallSegment& wall : w->walls) {
+  for (const WorldWall& wall : w->walls) {
     const Eigen::Vector2d l = WallLine(wall);
     int found = -1;
     for (size_t j = 0; j < w->lines.size(); ++j) {
@@ -49,7 +49,7 @@ void AssignLines(World* w) {
 
 }  // namespace
 
-Eigen::Vector2d WallLine(const WallSegment& wall) {
+Eigen::Vector2d WallLine(const WorldWall& wall) {
   const Eigen::Vector2d dir = (wall.b - wall.a).normalized();
   Eigen::Vector2d normal(-dir(1), dir(0));
   double d = normal.dot(wall.a);
@@ -100,7 +100,7 @@ Status ParseWorld(const std::string& text, const std::string& source,
       s = internal::ParseFields(where, tokens, {"x1", "y1", "x2", "y2"}, 0, ids,
                                 v);
       if (!s.ok()) return s;
-      WallSegment wall{Eigen::Vector2d(v[0], v[1]),
+      WorldWall wall{Eigen::Vector2d(v[0], v[1]),
                        Eigen::Vector2d(v[2], v[3])};
       if ((wall.b - wall.a).norm() < 1e-9) {
         return Status::Error(where + ": wall has zero length");

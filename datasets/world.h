@@ -27,7 +27,7 @@
 
 namespace splam {
 
-struct WallSegment {
+struct WorldWall {
   Eigen::Vector2d a = Eigen::Vector2d::Zero();
   Eigen::Vector2d b = Eigen::Vector2d::Zero();
 };
@@ -37,7 +37,7 @@ struct World {
   Eigen::Vector2d bounds_min = Eigen::Vector2d::Zero();
   Eigen::Vector2d bounds_max = Eigen::Vector2d::Zero();
   Eigen::Vector3d start = Eigen::Vector3d::Zero();
-  std::vector<WallSegment> walls;
+  std::vector<WorldWall> walls;
   std::map<int64_t, Eigen::Vector2d> points;
   std::map<int64_t, Eigen::Vector2d> targets;
   std::vector<Eigen::Vector2d> waypoints;
@@ -49,7 +49,7 @@ struct World {
 };
 
 /// The infinite line (alpha in (-pi, pi], d >= 0) through a wall.
-Eigen::Vector2d WallLine(const WallSegment& wall);
+Eigen::Vector2d WallLine(const WorldWall& wall);
 
 /// Parses the format above. `source` names the input in errors.
 Status ParseWorld(const std::string& text, const std::string& source,

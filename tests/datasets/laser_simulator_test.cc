@@ -55,7 +55,7 @@ TEST(LaserSimulatorTest, NoiseFreeScanMatchesGeometry) {
     }
     // Every return lies on its wall.
     const Eigen::Vector2d p = TransformPoint<double>(pose, scan.Point(i));
-    const WallSegment& wall = w.walls[hits[i]];
+    const WorldWall& wall = w.walls[hits[i]];
     const Eigen::Vector2d l = WallLine(wall);
     EXPECT_NEAR(p.dot(Eigen::Vector2d(std::cos(l(0)), std::sin(l(0)))), l(1),
                 1e-9);
@@ -93,7 +93,7 @@ TEST(LaserSimulatorTest, RangeNoiseHasTheStatedSigma) {
 }
 
 bool Crosses(const Eigen::Vector2d& p, const Eigen::Vector2d& q,
-             const WallSegment& w) {
+             const WorldWall& w) {
   auto cross = [](const Eigen::Vector2d& a, const Eigen::Vector2d& b) {
     return a(0) * b(1) - a(1) * b(0);
   };
@@ -105,9 +105,9 @@ bool Crosses(const Eigen::Vector2d& p, const Eigen::Vector2d& q,
 TEST(LaserSimulatorTest, RobotDrivesTheOfficeWithoutCrossingWalls) {
   World w;
   ASSERT_TRUE(BuiltinWorld("office", &w).ok());
-  LineWorldOptions opt;
-  LineWorldRun run;
-  ASSERT_TRUE(SimulateLineWorld(w, opt, 7, &run).ok());
+  LaserWorldOptions opt;
+  LaserWorldRun run;
+  ASSERT_TRUE(SimulateLaserWorld(w, opt, 7, &run).ok());
   EXPECT_EQ(run.scans.size(), 61u);  // step 0, then every 50 of 3000 steps
   EXPECT_EQ(run.odometry.size(), 60u);
   EXPECT_EQ(run.true_path.size(), 3001u);
@@ -116,7 +116,7 @@ TEST(LaserSimulatorTest, RobotDrivesTheOfficeWithoutCrossingWalls) {
     const Eigen::Vector2d p = run.true_path[k - 1].head<2>(),
                           q = run.true_path[k].head<2>();
     path += (q - p).norm();
-    for (const WallSegment& wall : w.walls) {
+    for (const WorldWall& wall : w.walls) {
       ASSERT_FALSE(Crosses(p, q, wall)) << "step " << k;
     }
   }
@@ -126,12 +126,12 @@ TEST(LaserSimulatorTest, RobotDrivesTheOfficeWithoutCrossingWalls) {
 TEST(LaserSimulatorTest, OdometryNeesIsThree) {
   World w;
   ASSERT_TRUE(BuiltinWorld("divider", &w).ok());
-  LineWorldOptions opt;
+  LaserWorldOptions opt;
   double nees = 0;
   int n = 0;
   for (uint32_t seed = 1; seed <= 10; ++seed) {
-    LineWorldRun run;
-    ASSERT_TRUE(SimulateLineWorld(w, opt, seed, &run).ok());
+    LaserWorldRun run;
+    ASSERT_TRUE(SimulateLaserWorld(w, opt, seed, &run).ok());
     for (size_t i = 0; i < run.odometry.size(); ++i) {
       const Eigen::Vector3d truth =
           Between(run.true_poses[i], run.true_poses[i + 1]);
@@ -148,15 +148,15 @@ TEST(LaserSimulatorTest, OdometryNeesIsThree) {
 TEST(LaserSimulatorTest, RejectsBadOptions) {
   World w;
   ASSERT_TRUE(BuiltinWorld("office", &w).ok());
-  LineWorldOptions opt;
+  LaserWorldOptions opt;
   opt.laser.num_beams = 1;
-  LineWorldRun run;
-  Status s = SimulateLineWorld(w, opt, 1, &run);
+  LaserWorldRun run;
+  Status s = SimulateLaserWorld(w, opt, 1, &run);
   ASSERT_FALSE(s.ok());
   EXPECT_NE(s.message().find("num_beams"), std::string::npos);
-  opt = LineWorldOptions();
+  opt = LaserWorldOptions();
   w.waypoints.clear();
-  EXPECT_FALSE(SimulateLineWorld(w, opt, 1, &run).ok());
+  EXPECT_FALSE(SimulateLaserWorld(w, opt, 1, &run).ok());
 }
 
 }  // namespace

@@ -15,16 +15,16 @@ namespace {
 
 struct Sim {
   World world;
-  LineWorldRun run;
+  LaserWorldRun run;
   LineSlam::Labeler labels;
 };
 
 Sim Simulate(const std::string& name, uint32_t seed, int steps = 3000) {
   Sim sim;
   EXPECT_TRUE(BuiltinWorld(name, &sim.world).ok());
-  LineWorldOptions opt;
+  LaserWorldOptions opt;
   opt.steps = steps;
-  EXPECT_TRUE(SimulateLineWorld(sim.world, opt, seed, &sim.run).ok());
+  EXPECT_TRUE(SimulateLaserWorld(sim.world, opt, seed, &sim.run).ok());
   return sim;
 }
 
