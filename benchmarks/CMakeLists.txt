@@ -18,3 +18,8 @@ target_link_libraries(planning_benchmark PRIVATE splam::planning_mission splam_w
 
 add_executable(active_planning_driver active_planning_driver.cc)
 target_link_libraries(active_planning_driver PRIVATE splam::planning_active splam_warnings)
+
+find_package(benchmark REQUIRED)
+add_executable(line_extraction_benchmark line_extraction_benchmark.cc)
+target_link_libraries(line_extraction_benchmark PRIVATE splam::frontend splam::datasets
+                      benchmark::benchmark splam_warnings)

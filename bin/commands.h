@@ -9,5 +9,6 @@ int ConsistencyCommand(int argc, char** argv);
 int TargetsCommand(int argc, char** argv);
 int CompareCommand(int argc, char** argv);
 int ActiveCommand(int argc, char** argv);
+int LinesCommand(int argc, char** argv);
 
 }  // namespace splam

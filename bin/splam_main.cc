@@ -24,6 +24,8 @@ constexpr Command kCommands[] = {
      "EKF-SLAM vs full and marginalised smoothing: NEES, RMSE, time"},
     {"active", splam::ActiveCommand,
      "active SLAM with point features: MPC + attractor (thesis ch. 4)"},
+    {"lines", splam::LinesCommand,
+     "laser line-feature SLAM on a simulated world or a laser log"},
 };
 
 void PrintUsage(std::ostream& os) {

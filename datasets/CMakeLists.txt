@@ -9,9 +9,12 @@ splam_add_library(datasets
     dlr_reader.cc
     line_world_simulator.cc
     mrclam_reader.cc
+    laser_log_reader.cc
+    laser_simulator.cc
     point_world_simulator.cc
     roh_angulation_reader.cc
     target_scenario.cc
     tum_writer.cc
     victoria_park_reader.cc
+    world.cc
   PUBLIC_DEPS splam::factors)

@@ -15,3 +15,6 @@ splam_add_test(line_world_simulator_test SOURCES line_world_simulator_test.cc
                LIBS splam::datasets)
 splam_add_test(dlr_reader_test SOURCES dlr_reader_test.cc
                LIBS splam::datasets splam::solvers GTest::gmock)
+splam_add_test(world_test SOURCES world_test.cc LIBS splam::datasets)
+splam_add_test(laser_simulator_test SOURCES laser_simulator_test.cc LIBS splam::datasets)
+splam_add_test(laser_log_reader_test SOURCES laser_log_reader_test.cc LIBS splam::datasets)
