@@ -7,6 +7,7 @@
 #
 #   scripts/fuzz.sh [seconds] [harness...]     harnesses: g2o victoria_park
 #                                              format end_to_end incremental
+#                                              laser_log world line_extraction
 #                                              (default all)
 #   SPLAM_FUZZ_SECONDS=600 scripts/fuzz.sh     same as the first argument
 #   SPLAM_FUZZ_CXX=clang++-14                  compiler (default clang++)
@@ -20,7 +21,8 @@ cd "$(dirname "$0")/.."
 seconds="${1:-${SPLAM_FUZZ_SECONDS:-60}}"
 [ $# -gt 0 ] && shift
 harnesses=("$@")
-[ ${#harnesses[@]} -gt 0 ] || harnesses=(g2o victoria_park format end_to_end incremental)
+[ ${#harnesses[@]} -gt 0 ] || harnesses=(g2o victoria_park format end_to_end incremental laser_log
+                                        world line_extraction)
 if ! [[ "$seconds" =~ ^[0-9]+$ ]] || [ "$seconds" -lt 1 ]; then
   echo "fuzz: seconds must be a positive integer, got '$seconds'" >&2
   exit 2
@@ -48,6 +50,8 @@ for h in "${harnesses[@]}"; do
   [ -d tests/fuzz/regressions/"$h" ] && seeds+=(tests/fuzz/regressions/"$h")
   case "$h" in
     end_to_end|incremental) max_len=4096 ;;  # they skip longer inputs
+    laser_log) max_len=16384 ;;  # a Mines line is ~3.5 KB
+    line_extraction) max_len=1108 ;;  # 8-byte header + 1100 beams
     *) max_len=8192 ;;
   esac
   before=$(find "$artifacts" -type f | wc -l)

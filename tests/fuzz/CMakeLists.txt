@@ -19,7 +19,8 @@ target_link_options(splam_warnings INTERFACE -fsanitize=address,undefined)
 
 include(${CMAKE_CURRENT_SOURCE_DIR}/harnesses.cmake)
 
-foreach(harness g2o victoria_park format end_to_end incremental)
+foreach(harness g2o victoria_park format end_to_end incremental laser_log world
+        line_extraction)
   add_executable(${harness}_fuzzer ${harness}_fuzzer.cc)
   target_link_libraries(${harness}_fuzzer PRIVATE splam_fuzz_harnesses
                         splam_warnings)

@@ -5,11 +5,14 @@
 
 #include <Eigen/Cholesky>
 #include <algorithm>
+#include <charconv>
+#include <cctype>
 #include <cmath>
 #include <cstdlib>
 #include <cstdint>
 #include <filesystem>
 #include <fstream>
+#include <limits>
 #include <map>
 #include <set>
 #include <sstream>
@@ -21,9 +24,13 @@
 #include "datasets/g2o_reader.h"
 #include "datasets/g2o_writer.h"
 #include "datasets/initial_guess.h"
+#include "datasets/laser_log_reader.h"
 #include "datasets/victoria_park_reader.h"
+#include "datasets/world.h"
 #include "factors/angle.h"
 #include "factors/graph.h"
+#include "factors/se2.h"
+#include "frontend/line_extraction.h"
 #include "factors/status.h"
 #include "solvers/graph_runner.h"
 #include "solvers/smoother.h"
@@ -33,6 +40,7 @@ namespace fuzz {
 namespace {
 
 bool known_issue_checks = true;
+bool unfixed_issue_checks = false;
 
 // Lines as std::getline counts them (what the readers number).
 int CountLines(std::string_view input) {
@@ -345,6 +353,13 @@ std::string CheckFormat(std::string_view input, const std::string& scratch_path)
 
 void SetKnownIssueChecks(bool enabled) { known_issue_checks = enabled; }
 
+void SetUnfixedIssueChecks(bool enabled) { unfixed_issue_checks = enabled; }
+
+void SetUnfixedIssueChecksFromEnvironment() {
+  const char* value = std::getenv("SPLAM_FUZZ_UNFIXED");
+  SetUnfixedIssueChecks(value != nullptr && std::string(value) == "1");
+}
+
 void SetKnownIssueChecksFromEnvironment() {
   const char* value = std::getenv("SPLAM_FUZZ_KNOWN_ISSUES");
   SetKnownIssueChecks(value == nullptr || std::string(value) != "0");
@@ -582,6 +597,639 @@ std::string CheckIncremental(std::string_view input) {
   if (!failure.empty()) return failure;
   if (std::isnan(summary.final_cost) || summary.final_cost < 0.0) {
     return "RunIncremental succeeded with a NaN or negative cost";
+  }
+  return "";
+}
+
+// ---------------------------------------------------------------------------
+// Laser logs, worlds and the line extractor (issue 5's readers and front-end).
+
+namespace {
+
+// A reader error: as CheckErrorMessage, except that, with the unfixed-issue
+// checks off, an end-of-input error "<source>: ..." without a line is
+// accepted (see SetUnfixedIssueChecks).
+std::string CheckReaderError(const Status& s, const std::string& source,
+                             int lines) {
+  std::string failure = CheckErrorMessage(s, source, lines);
+  if (failure.empty() || unfixed_issue_checks) return failure;
+  const std::string& m = s.message();
+  const std::string whole_input = source + ": ";
+  if (m.compare(0, whole_input.size(), whole_input) == 0 &&
+      m.size() > whole_input.size() && m.find('\n') == std::string::npos &&
+      m.find('\r') == std::string::npos) {
+    return "";
+  }
+  return failure;
+}
+
+bool IsWrapped(double angle) { return angle > -kPi && angle <= kPi; }
+
+// True if the input has a number of magnitude >= 1e15: WrapAngle (factors/
+// angle.h) is wrong there (WrapAngle(-1.157e17) == -16, an open bug), so the
+// readers' angles are checked to be wrapped only without such numbers or
+// with the unfixed-issue checks on.
+bool HasHugeNumber(std::string_view input) {
+  size_t i = 0;
+  while (i < input.size()) {
+    while (i < input.size() && std::isspace(static_cast<unsigned char>(input[i]))) ++i;
+    size_t j = i;
+    while (j < input.size() && !std::isspace(static_cast<unsigned char>(input[j]))) ++j;
+    const char* begin = input.data() + i;
+    if (j > i && *begin == '+') ++begin;
+    double value = 0.0;
+    const auto result = std::from_chars(begin, input.data() + j, value);
+    if (result.ec == std::errc() && std::abs(value) >= 1e15) return true;
+    i = j;
+  }
+  return false;
+}
+
+bool check_wrapping = true;  // set per input by the laser log and world checks
+
+LaserLog SentinelLog() {
+  LaserLog log;
+  log.source = "sentinel";
+  log.format = "sentinel";
+  LaserLogRecord r;
+  r.source_line = 424242;
+  r.time_s = 4.2;
+  r.scan.ranges_m = {1.0, 2.0};
+  r.scan.bearings_rad = {0.0, 0.1};
+  log.records.push_back(r);
+  return log;
+}
+
+// Exactly equal, NaN equal to NaN (ReadMinesLog's odometry can be NaN, an
+// open bug).
+template <typename A, typename B>
+bool SameOrNaN(const A& a, const B& b) {
+  return a.rows() == b.rows() && a.cols() == b.cols() &&
+         ((a.array() == b.array()) || (a.array().isNaN() && b.array().isNaN()))
+             .all();
+}
+
+// "" when the logs are equal.
+std::string DiffLogs(const LaserLog& a, const LaserLog& b) {
+  if (a.source != b.source) return "source differs";
+  if (a.format != b.format) return "format differs";
+  if (a.records.size() != b.records.size()) return "record count differs";
+  for (size_t i = 0; i < a.records.size(); ++i) {
+    const LaserLogRecord& p = a.records[i];
+    const LaserLogRecord& q = b.records[i];
+    if (p.source_line != q.source_line || p.time_s != q.time_s ||
+        p.has_reference != q.has_reference ||
+        !SameOrNaN(p.odometry, q.odometry) ||
+        !SameMatrix(p.reference, q.reference) ||
+        p.scan.ranges_m != q.scan.ranges_m ||
+        p.scan.bearings_rad != q.scan.bearings_rad ||
+        p.scan.min_range_m != q.scan.min_range_m ||
+        p.scan.max_range_m != q.scan.max_range_m ||
+        !SameMatrix(p.scan.T_robot_sensor, q.scan.T_robot_sensor)) {
+      return "record #" + std::to_string(i) + " differs";
+    }
+  }
+  return "";
+}
+
+std::string CheckPose(const Eigen::Vector3d& pose, const std::string& what) {
+  if (!pose.allFinite()) return what + " is not finite";
+  if (check_wrapping && !IsWrapped(pose(2))) {
+    return what + " angle is not in (-pi, pi]";
+  }
+  return "";
+}
+
+// Well-formedness of a log a reader accepted.
+std::string CheckLog(const LaserLog& log, const std::string& source,
+                     const std::string& format, int lines) {
+  if (log.source != source) return "LaserLog::source is '" + log.source + "'";
+  if (log.format != format) return "LaserLog::format is '" + log.format + "'";
+  if (log.records.empty()) return "accepted a log without records";
+  for (size_t i = 0; i < log.records.size(); ++i) {
+    const LaserLogRecord& r = log.records[i];
+    const std::string what = "record #" + std::to_string(i) + " (line " +
+                             std::to_string(r.source_line) + ")";
+    if (r.source_line < 1 || r.source_line > lines) {
+      return what + ": source line outside the input's " +
+             std::to_string(lines) + " lines";
+    }
+    if (i > 0 && r.source_line <= log.records[i - 1].source_line) {
+      return what + ": records are not in file order";
+    }
+    const bool dead_reckoned = format == "mines";
+    if (!dead_reckoned || unfixed_issue_checks) {
+      std::string failure = CheckPose(r.odometry, what + ": odometry");
+      if (!failure.empty()) return failure;
+    }
+    if (r.has_reference != (format == "carmen")) {
+      return what + ": has_reference is wrong for " + format;
+    }
+    std::string failure = CheckPose(r.reference, what + ": reference");
+    if (!failure.empty()) return failure;
+    if (!std::isfinite(r.time_s)) return what + ": time is not finite";
+    const LaserScan& scan = r.scan;
+    if (scan.size() < 2) return what + ": scan has fewer than 2 beams";
+    if (scan.bearings_rad.size() != scan.ranges_m.size()) {
+      return what + ": bearings and ranges differ in number";
+    }
+    // CARMEN's max range comes from the PARAM robot_front_laser_max line,
+    // which is not range-checked (an open bug, see SetUnfixedIssueChecks).
+    const bool limits_from_param = format == "carmen" && !unfixed_issue_checks;
+    if (!limits_from_param &&
+        !(std::isfinite(scan.min_range_m) && std::isfinite(scan.max_range_m) &&
+          scan.min_range_m >= 0.0 && scan.min_range_m < scan.max_range_m)) {
+      std::ostringstream os;
+      os.precision(17);
+      os << what << ": range limits are not 0 <= min < max: ["
+         << scan.min_range_m << ", " << scan.max_range_m << ")";
+      return os.str();
+    }
+    if (!scan.T_robot_sensor.allFinite()) {
+      return what + ": sensor pose is not finite";
+    }
+    for (int b = 0; b < scan.size(); ++b) {
+      const double bearing = scan.bearings_rad[b];
+      if (!std::isfinite(bearing) || bearing < -kPi || bearing > kPi) {
+        return what + ": bearing " + std::to_string(b) + " not in [-pi, pi]";
+      }
+      if (b > 0 && !(bearing > scan.bearings_rad[b - 1])) {
+        return what + ": bearings do not increase";
+      }
+      const double range = scan.ranges_m[b];
+      if (!std::isfinite(range)) return what + ": non-finite range";
+      if (range < 0.0 && (format == "carmen" || unfixed_issue_checks)) {
+        return what + ": negative range";
+      }
+    }
+  }
+  return "";
+}
+
+enum class LogReader { kCarmen, kDuke, kMines, kAuto };
+
+Status ReadLog(LogReader reader, const std::string& path, LaserLog* log) {
+  switch (reader) {
+    case LogReader::kCarmen:
+      return ReadCarmenLog(path, log);
+    case LogReader::kDuke:
+      return ReadDukeLog(path, log);
+    case LogReader::kMines:
+      return ReadMinesLog(path, log);
+    case LogReader::kAuto:
+      break;
+  }
+  return ReadLaserLog(path, "auto", log);
+}
+
+// True if a FLASER or Laser line's num_readings is a number outside the
+// range of an int: ReadCarmenLog and ReadDukeLog cast it to int before the
+// range check, undefined behaviour that UBSan reports (an open bug; the
+// harness skips such inputs unless the unfixed-issue checks are on).
+bool HasIntOverflowingReadingCount(std::string_view input) {
+  std::istringstream in{std::string(input)};
+  std::string line;
+  while (std::getline(in, line)) {
+    std::istringstream tokens(line);
+    std::string tag, count;
+    if (!(tokens >> tag >> count) || (tag != "FLASER" && tag != "Laser")) {
+      continue;
+    }
+    double value = 0.0;
+    const char* begin = count.data();
+    const auto [end, ec] =
+        std::from_chars(begin + (count[0] == '+'), begin + count.size(), value);
+    if (ec == std::errc() && std::isfinite(value) &&
+        std::abs(value) >= 2147483648.0) {
+      return true;
+    }
+  }
+  return false;
+}
+
+}  // namespace
+
+std::string CheckLaserLog(std::string_view input,
+                          const std::string& scratch_path) {
+  if (!unfixed_issue_checks && HasIntOverflowingReadingCount(input)) return "";
+  check_wrapping = unfixed_issue_checks || !HasHugeNumber(input);
+  {
+    std::ofstream out(scratch_path, std::ios::binary | std::ios::trunc);
+    out.write(input.data(), static_cast<std::streamsize>(input.size()));
+    out.close();
+    if (!out) return "cannot write the scratch file " + scratch_path;
+  }
+  const int lines = CountLines(input);
+  const struct {
+    LogReader reader;
+    const char* format;
+  } readers[] = {{LogReader::kCarmen, "carmen"},
+                 {LogReader::kDuke, "duke"},
+                 {LogReader::kMines, "mines"}};
+  Status statuses[3];
+  LaserLog logs[3];
+  // Every reader's broken invariant, so that one reader's bug does not hide
+  // another's.
+  std::string failures;
+  for (int k = 0; k < 3; ++k) {
+    logs[k] = SentinelLog();
+    statuses[k] = ReadLog(readers[k].reader, scratch_path, &logs[k]);
+    const std::string name = std::string(readers[k].format) + " reader: ";
+    std::string failure;
+    if (!statuses[k].ok()) {
+      failure = CheckReaderError(statuses[k], scratch_path, lines);
+      if (failure.empty()) {
+        failure = DiffLogs(logs[k], SentinelLog());
+        if (!failure.empty()) failure = "a rejected input changed the log: " + failure;
+      }
+    } else {
+      failure = CheckLog(logs[k], scratch_path, readers[k].format, lines);
+    }
+    if (!failure.empty()) failures += (failures.empty() ? "" : " | ") + name + failure;
+  }
+  if (!failures.empty()) return failures;
+  // "auto" must give what the reader of the format it detects gives.
+  LaserLog detected = SentinelLog();
+  const Status a = ReadLog(LogReader::kAuto, scratch_path, &detected);
+  if (a.ok()) {
+    for (int k = 0; k < 3; ++k) {
+      if (detected.format == readers[k].format) {
+        if (!statuses[k].ok()) return "auto accepted what its reader rejects";
+        const std::string diff = DiffLogs(detected, logs[k]);
+        if (!diff.empty()) return "auto and its reader differ: " + diff;
+        return "";
+      }
+    }
+    return "auto reported format '" + detected.format + "'";
+  }
+  bool matches = false;
+  for (int k = 0; k < 3; ++k) {
+    matches = matches || (!statuses[k].ok() &&
+                          statuses[k].message() == a.message());
+  }
+  if (!matches) {
+    std::string failure = CheckReaderError(a, scratch_path, lines);
+    if (!failure.empty()) return "auto: " + failure;
+  }
+  const std::string diff = DiffLogs(detected, SentinelLog());
+  if (!diff.empty()) return "auto: a rejected input changed the log: " + diff;
+  return "";
+}
+
+namespace {
+
+World SentinelWorld() {
+  World w;
+  w.name = "sentinel";
+  w.bounds_max = Eigen::Vector2d(4, 2);
+  w.walls.push_back({Eigen::Vector2d(0, 0), Eigen::Vector2d(1, 0)});
+  w.points[4242] = Eigen::Vector2d(1, 1);
+  w.line_of_wall = {0};
+  w.lines = {Eigen::Vector2d(-0.5 * kPi, 0.0)};
+  return w;
+}
+
+std::string DiffWorlds(const World& a, const World& b) {
+  auto same_points = [](const std::map<int64_t, Eigen::Vector2d>& x,
+                        const std::map<int64_t, Eigen::Vector2d>& y) {
+    if (x.size() != y.size()) return false;
+    for (auto i = x.begin(), j = y.begin(); i != x.end(); ++i, ++j) {
+      if (i->first != j->first || !SameMatrix(i->second, j->second)) {
+        return false;
+      }
+    }
+    return true;
+  };
+  auto same_vectors = [](const std::vector<Eigen::Vector2d>& x,
+                         const std::vector<Eigen::Vector2d>& y) {
+    if (x.size() != y.size()) return false;
+    for (size_t i = 0; i < x.size(); ++i) {
+      if (!SameMatrix(x[i], y[i])) return false;
+    }
+    return true;
+  };
+  if (a.name != b.name) return "name differs";
+  if (!SameMatrix(a.bounds_min, b.bounds_min) ||
+      !SameMatrix(a.bounds_max, b.bounds_max) || !SameMatrix(a.start, b.start)) {
+    return "bounds or start differ";
+  }
+  if (a.walls.size() != b.walls.size()) return "wall count differs";
+  for (size_t i = 0; i < a.walls.size(); ++i) {
+    if (!SameMatrix(a.walls[i].a, b.walls[i].a) ||
+        !SameMatrix(a.walls[i].b, b.walls[i].b)) {
+      return "wall #" + std::to_string(i) + " differs";
+    }
+  }
+  if (!same_points(a.points, b.points)) return "points differ";
+  if (!same_points(a.targets, b.targets)) return "targets differ";
+  if (!same_vectors(a.waypoints, b.waypoints)) return "waypoints differ";
+  if (a.line_of_wall != b.line_of_wall || !same_vectors(a.lines, b.lines)) {
+    return "lines differ";
+  }
+  return "";
+}
+
+bool StrictlyInside(const World& w, const Eigen::Vector2d& p) {
+  return (p.array() > w.bounds_min.array()).all() &&
+         (p.array() < w.bounds_max.array()).all();
+}
+
+// Well-formedness of a world the reader accepted.
+std::string CheckWorldData(const World& w, const std::string& source) {
+  if (w.name != source) return "World::name is '" + w.name + "'";
+  if (!w.bounds_min.allFinite() || !w.bounds_max.allFinite()) {
+    return "bounds are not finite";
+  }
+  if (!(w.bounds_min.array() < w.bounds_max.array()).all()) {
+    return "bounds do not have min < max";
+  }
+  std::string failure = CheckPose(w.start, "start");
+  if (!failure.empty()) return failure;
+  if (!StrictlyInside(w, w.start.head<2>())) return "start outside the bounds";
+  if (w.walls.empty()) return "accepted a world without walls";
+  if (w.line_of_wall.size() != w.walls.size()) {
+    return "line_of_wall does not have one entry per wall";
+  }
+  for (const auto* m : {&w.points, &w.targets}) {
+    for (const auto& [id, p] : *m) {
+      if (!p.allFinite()) return "point or target " + std::to_string(id) +
+                                 " is not finite";
+    }
+  }
+  for (const Eigen::Vector2d& p : w.waypoints) {
+    if (!p.allFinite()) return "waypoint is not finite";
+    if (!StrictlyInside(w, p)) return "waypoint outside the bounds";
+  }
+  for (const Eigen::Vector2d& l : w.lines) {
+    if (!l.allFinite()) continue;  // checked per wall below
+    if (!IsWrapped(l(0))) return "a wall line's alpha is not in (-pi, pi]";
+    if (l(1) < 0.0) return "a wall line has d < 0";
+  }
+  for (size_t i = 0; i < w.walls.size(); ++i) {
+    const WallSegment& wall = w.walls[i];
+    const std::string what = "wall #" + std::to_string(i);
+    if (!wall.a.allFinite() || !wall.b.allFinite()) {
+      return what + " is not finite";
+    }
+    if (!((wall.b - wall.a).norm() > 0.0)) return what + " has zero length";
+    const int index = w.line_of_wall[i];
+    if (index < 0 || index >= static_cast<int>(w.lines.size())) {
+      return what + " names line " + std::to_string(index) + " of " +
+             std::to_string(w.lines.size());
+    }
+    const Eigen::Vector2d own = WallLine(wall);
+    const Eigen::Vector2d& shared = w.lines[index];
+    // Walls longer than ~1.3e154 m overflow |b - a|^2 in WallLine (an open
+    // bug, see SetUnfixedIssueChecks).
+    const bool overflows = !std::isfinite((wall.b - wall.a).squaredNorm());
+    if (overflows && !unfixed_issue_checks) continue;
+    if (!own.allFinite() || !shared.allFinite()) {
+      return what + ": its line is not finite";
+    }
+    // Both end points lie on the wall's own line (rounding: a few ulps of
+    // the coordinates).
+    const Eigen::Vector2d normal(std::cos(own(0)), std::sin(own(0)));
+    const double scale = 1.0 + wall.a.norm() + wall.b.norm();
+    if (std::abs(normal.dot(wall.a) - own(1)) > 1e-12 * scale ||
+        std::abs(normal.dot(wall.b) - own(1)) > 1e-12 * scale) {
+      return what + ": its end points are not on WallLine(wall)";
+    }
+    // The reader groups lines within 1e-6 in alpha and d (alpha and
+    // alpha + pi when d ~ 0).
+    const double dalpha = std::abs(WrapAngle(own(0) - shared(0)));
+    const bool same = (dalpha < 1e-6 || (shared(1) < 1e-6 &&
+                                         std::abs(dalpha - kPi) < 1e-6)) &&
+                      std::abs(own(1) - shared(1)) < 1e-6;
+    if (!same) return what + " is not on its line";
+  }
+  return "";
+}
+
+}  // namespace
+
+std::string CheckWorld(std::string_view input) {
+  check_wrapping = unfixed_issue_checks || !HasHugeNumber(input);
+  const int lines = CountLines(input);
+  World world = SentinelWorld();
+  const Status s = ParseWorld(std::string(input), kSourceName, &world);
+  if (!s.ok()) {
+    std::string failure = CheckReaderError(s, kSourceName, lines);
+    if (failure.empty()) {
+      failure = DiffWorlds(world, SentinelWorld());
+      if (!failure.empty()) failure = "a rejected input changed the world: " + failure;
+    }
+    return failure;
+  }
+  return CheckWorldData(world, kSourceName);
+}
+
+namespace {
+
+// The bytes of a line extraction input, read front to back; 0 past the end.
+uint8_t ByteAt(std::string_view input, size_t i) {
+  return i < input.size() ? static_cast<uint8_t>(input[i]) : 0;
+}
+
+constexpr size_t kLineExtractionHeaderBytes = 8;
+
+// DecodeLineExtractionInput: a scan and extraction options. Header (8 bytes):
+//   h0: sigma_range_m {1, 10, 20, 50} mm (bits 0-1), min_points
+//       {2, 3, 4, 6, 8, 10, 12, 16} (2-4), min_length_m {0.5, 0} (5),
+//       gauss_newton_iterations {0, 1, 3, 8} (6-7);
+//   h1: max_range_m {1, 5.6, 8, 81} (0-1), min_range_m {0.02, 0} (2), sensor
+//       pose {0, (0.145, 0, 0), (-0.3, 0.2, 2.5), (0, 0, pi)} (3-4), bearing
+//       mode (5-7): 0-3 increasing, 4 decreasing, 5 pairs of equal bearings,
+//       6 one NaN bearing, 7 one +inf bearing;
+//   h2: first bearing -pi + h2 * 2 pi / 256;
+//   h3: field of view (h3 + 1) * 2 pi / 128 (up to 4 pi: beams may wrap);
+//   h4: range step {1, 5, 20, 100} mm (0-1), starting range
+//       (h4 >> 2) / 63 * 1.05 * max_range (2-7);
+//   h5: index (mod n) of the NaN or inf bearing;
+//   h6: max_incidence_rad {1.2, 0.3, 1.5, 1.0} (0-1), split_distance_m
+//       {0.1, 0.02, 0.3, 1.0} (2-3), gap_range_factor {4, 0, 1, 20} (4-5),
+//       max_point_gap_m {0.3, 0.05, 1, 5} (6-7);
+//   h7: max_rms_sigma {3, 1, 10, 0.5} (0-1), merge_chi2_probability
+//       {0.999, 0.5, 0.9, 0.999999} (2-3).
+// Then one byte per beam (at most kLineExtractionMaxBeams): 0xFF NaN, 0xFE
+// +inf, 0xFD -inf, 0xFC exactly max_range, 0xFB minus the current range, 0xFA
+// zero, 0xF9 exactly min_range, 0xF8 the largest double below max_range;
+// any other byte b moves the current range by (b - 124) range steps (so
+// smooth walls and corners are a few bytes away; it may go negative).
+}  // namespace
+
+void DecodeLineExtractionInput(std::string_view input, LaserScan* scan,
+                               LineExtractionOptions* options) {
+  const uint8_t h[kLineExtractionHeaderBytes] = {
+      ByteAt(input, 0), ByteAt(input, 1), ByteAt(input, 2), ByteAt(input, 3),
+      ByteAt(input, 4), ByteAt(input, 5), ByteAt(input, 6), ByteAt(input, 7)};
+  static constexpr double kSigma[] = {0.001, 0.01, 0.02, 0.05};
+  static constexpr int kMinPoints[] = {2, 3, 4, 6, 8, 10, 12, 16};
+  static constexpr int kIterations[] = {0, 1, 3, 8};
+  static constexpr double kMaxRange[] = {1.0, 5.6, 8.0, 81.0};
+  static constexpr double kStep[] = {0.001, 0.005, 0.02, 0.1};
+  static constexpr double kIncidence[] = {1.2, 0.3, 1.5, 1.0};
+  static constexpr double kSplit[] = {0.1, 0.02, 0.3, 1.0};
+  static constexpr double kGapFactor[] = {4.0, 0.0, 1.0, 20.0};
+  static constexpr double kGap[] = {0.3, 0.05, 1.0, 5.0};
+  static constexpr double kRms[] = {3.0, 1.0, 10.0, 0.5};
+  static constexpr double kMerge[] = {0.999, 0.5, 0.9, 0.999999};
+  options->sigma_range_m = kSigma[h[0] & 3];
+  options->min_points = kMinPoints[(h[0] >> 2) & 7];
+  options->min_length_m = (h[0] >> 5) & 1 ? 0.0 : 0.5;
+  options->gauss_newton_iterations = kIterations[(h[0] >> 6) & 3];
+  options->max_incidence_rad = kIncidence[h[6] & 3];
+  options->split_distance_m = kSplit[(h[6] >> 2) & 3];
+  options->gap_range_factor = kGapFactor[(h[6] >> 4) & 3];
+  options->max_point_gap_m = kGap[(h[6] >> 6) & 3];
+  options->max_rms_sigma = kRms[h[7] & 3];
+  options->merge_chi2_probability = kMerge[(h[7] >> 2) & 3];
+
+  scan->max_range_m = kMaxRange[h[1] & 3];
+  scan->min_range_m = (h[1] >> 2) & 1 ? 0.0 : 0.02;
+  const Eigen::Vector3d sensors[] = {Eigen::Vector3d::Zero(),
+                                     Eigen::Vector3d(0.145, 0.0, 0.0),
+                                     Eigen::Vector3d(-0.3, 0.2, 2.5),
+                                     Eigen::Vector3d(0.0, 0.0, kPi)};
+  scan->T_robot_sensor = sensors[(h[1] >> 3) & 3];
+  const int mode = (h[1] >> 5) & 7;
+  const double first = -kPi + h[2] * kTwoPi / 256.0;
+  const double fov = (h[3] + 1) * kTwoPi / 128.0;
+  const double range_step = kStep[h[4] & 3];
+  double level = (h[4] >> 2) / 63.0 * 1.05 * scan->max_range_m;
+
+  const size_t beams = input.size() > kLineExtractionHeaderBytes
+                           ? input.size() - kLineExtractionHeaderBytes
+                           : 0;
+  const int n = static_cast<int>(
+      std::min<size_t>(beams, kLineExtractionMaxBeams));
+  scan->ranges_m.resize(n);
+  scan->bearings_rad.resize(n);
+  const double step = n > 1 ? fov / (n - 1) : 0.0;
+  for (int i = 0; i < n; ++i) {
+    const uint8_t b = ByteAt(input, kLineExtractionHeaderBytes + i);
+    double r;
+    switch (b) {
+      case 0xFF: r = std::numeric_limits<double>::quiet_NaN(); break;
+      case 0xFE: r = std::numeric_limits<double>::infinity(); break;
+      case 0xFD: r = -std::numeric_limits<double>::infinity(); break;
+      case 0xFC: r = scan->max_range_m; break;
+      case 0xFB: r = -level; break;
+      case 0xFA: r = 0.0; break;
+      case 0xF9: r = scan->min_range_m; break;
+      case 0xF8: r = std::nextafter(scan->max_range_m, 0.0); break;
+      default:
+        level += (static_cast<int>(b) - 124) * range_step;
+        r = level;
+    }
+    scan->ranges_m[i] = r;
+    const int k = mode == 5 ? i / 2 * 2 : i;
+    scan->bearings_rad[i] = mode == 4 ? first + fov - k * step : first + k * step;
+  }
+  if (n > 0 && (mode == 6 || mode == 7)) {
+    scan->bearings_rad[h[5] % n] = mode == 6
+                                       ? std::numeric_limits<double>::quiet_NaN()
+                                       : std::numeric_limits<double>::infinity();
+  }
+}
+
+namespace {
+
+std::string Describe(const LineObservation& o) {
+  std::ostringstream os;
+  os.precision(17);
+  os << "line (" << o.line(0) << ", " << o.line(1) << ") beams ["
+     << o.first_beam << ", " << o.last_beam << "] points " << o.num_points
+     << " ends (" << o.endpoint_a.transpose() << ") (" << o.endpoint_b.transpose()
+     << ") rms " << o.rms_residual_m << " cov [" << o.covariance(0, 0) << " "
+     << o.covariance(0, 1) << "; " << o.covariance(1, 0) << " "
+     << o.covariance(1, 1) << "]";
+  return os.str();
+}
+
+}  // namespace
+
+std::string CheckLineExtraction(std::string_view input) {
+  LaserScan scan;
+  LineExtractionOptions options;
+  DecodeLineExtractionInput(input, &scan, &options);
+  std::string error;
+  if (!options.IsValid(&error)) return "the decoder made invalid options: " + error;
+  bool finite_bearings = true;
+  for (double b : scan.bearings_rad) finite_bearings &= std::isfinite(b);
+
+  LineObservation sentinel;
+  sentinel.num_points = 424242;
+  std::vector<LineObservation> lines = {sentinel};
+  const Status s = ExtractLines(scan, options, &lines);
+  if (!s.ok()) {
+    if (finite_bearings) return "ExtractLines rejected a valid scan: " + s.message();
+    if (s.message().empty() || s.message().find('\n') != std::string::npos) {
+      return "ExtractLines error is empty or not one line: " + s.message();
+    }
+    if (lines.size() != 1 || lines[0].num_points != 424242) {
+      return "ExtractLines failed but changed its output";
+    }
+    return "";
+  }
+  const int n = scan.size();
+  // Slack for rounding: ranges are at most 81 m.
+  constexpr double kTolerance = 1e-6;
+  for (size_t i = 0; i < lines.size(); ++i) {
+    const LineObservation& o = lines[i];
+    const std::string what = "line #" + std::to_string(i) + " " + Describe(o);
+    if (!o.line.allFinite() || !o.covariance.allFinite() ||
+        !o.endpoint_a.allFinite() || !o.endpoint_b.allFinite() ||
+        !std::isfinite(o.rms_residual_m)) {
+      return what + ": not finite";
+    }
+    if (!IsWrapped(o.line(0))) return what + ": alpha not in (-pi, pi]";
+    if (o.line(1) < 0.0) return what + ": d < 0";
+    if (o.covariance(0, 1) != o.covariance(1, 0)) {
+      return what + ": covariance not symmetric";
+    }
+    Eigen::LLT<Eigen::Matrix2d> llt(o.covariance);
+    if (llt.info() != Eigen::Success || !Eigen::Matrix2d(llt.matrixL()).allFinite() ||
+        !(o.covariance.determinant() > 0.0)) {
+      return what + ": covariance not positive definite";
+    }
+    if (o.first_beam < 0 || o.last_beam >= n || o.first_beam > o.last_beam) {
+      return what + ": beams outside the scan of " + std::to_string(n);
+    }
+    if (!scan.IsReturn(o.first_beam) || !scan.IsReturn(o.last_beam)) {
+      return what + ": first or last beam is not a return";
+    }
+    // Split shares the split beam between the two halves, so neighbouring
+    // lines may share one end beam (a corner), no more.
+    if (i > 0 && (o.first_beam < lines[i - 1].last_beam ||
+                  o.last_beam <= lines[i - 1].last_beam)) {
+      return what + ": overlaps or precedes the previous line";
+    }
+    if (o.num_points < options.min_points ||
+        o.num_points > o.last_beam - o.first_beam + 1) {
+      return what + ": point count outside [min_points, beams]";
+    }
+    if (o.length() < options.min_length_m) return what + ": shorter than min_length_m";
+    if (o.rms_residual_m < 0.0 ||
+        o.rms_residual_m > options.max_rms_sigma * options.sigma_range_m) {
+      return what + ": RMS residual above max_rms_sigma * sigma_range_m";
+    }
+    const Eigen::Vector2d normal(std::cos(o.line(0)), std::sin(o.line(0)));
+    for (const Eigen::Vector2d* e : {&o.endpoint_a, &o.endpoint_b}) {
+      if (std::abs(normal.dot(*e) - o.line(1)) > kTolerance) {
+        return what + ": end point not on the line";
+      }
+    }
+    // The end points are the first and last beams' points projected onto
+    // the line: they lie next to what the laser measured.
+    const Eigen::Vector2d pa = TransformPoint<double>(scan.T_robot_sensor,
+                                                      scan.Point(o.first_beam));
+    const Eigen::Vector2d pb = TransformPoint<double>(scan.T_robot_sensor,
+                                                      scan.Point(o.last_beam));
+    const double near = 3.0 * options.sigma_range_m + kTolerance;
+    if (unfixed_issue_checks &&
+        ((o.endpoint_a - pa).norm() > near || (o.endpoint_b - pb).norm() > near)) {
+      return what + ": an end point is more than 3 sigma_r from its beam's point";
+    }
   }
   return "";
 }

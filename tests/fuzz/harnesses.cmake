@@ -4,5 +4,5 @@
 include_guard(GLOBAL)
 add_library(splam_fuzz_harnesses STATIC ${CMAKE_CURRENT_LIST_DIR}/harnesses.cc)
 target_link_libraries(splam_fuzz_harnesses
-  PUBLIC splam::datasets splam::solvers
+  PUBLIC splam::datasets splam::solvers splam::frontend
   PRIVATE splam_warnings)

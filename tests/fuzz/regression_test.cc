@@ -13,13 +13,16 @@
 #include <filesystem>
 #include <fstream>
 #include <iterator>
+#include <map>
 #include <sstream>
 #include <string>
 #include <vector>
 
 #include "datasets/format.h"
 #include "datasets/g2o_reader.h"
+#include "datasets/laser_log_reader.h"
 #include "datasets/victoria_park_reader.h"
+#include "datasets/world.h"
 #include "tests/fuzz/harnesses.h"
 
 namespace splam {
@@ -69,7 +72,8 @@ bool NamesFileAndLine(const std::string& message, const std::string& path) {
 
 TEST(FuzzRegressionTest, CorpusOfEveryHarnessIsPresent) {
   for (const char* harness :
-       {"g2o", "victoria_park", "format", "end_to_end", "incremental"}) {
+       {"g2o", "victoria_park", "format", "end_to_end", "incremental",
+        "laser_log", "world", "line_extraction"}) {
     EXPECT_GE(InputsUnder(kFuzzDir / "corpus" / harness).size(), 5u)
         << "seed corpus of " << harness << " is missing or tiny";
   }
@@ -92,6 +96,10 @@ TEST(FuzzRegressionTest, EveryInputPassesEveryHarness) {
     EXPECT_EQ(fuzz::CheckFormat(input, scratch.path()), "") << "format harness";
     EXPECT_EQ(fuzz::CheckEndToEnd(input), "") << "end_to_end harness";
     EXPECT_EQ(fuzz::CheckIncremental(input), "") << "incremental harness";
+    EXPECT_EQ(fuzz::CheckLaserLog(input, scratch.path()), "")
+        << "laser_log harness";
+    EXPECT_EQ(fuzz::CheckWorld(input), "") << "world harness";
+    EXPECT_EQ(fuzz::CheckLineExtraction(input), "") << "line_extraction harness";
     ++replayed;
   }
   EXPECT_GT(replayed, 0);
@@ -109,7 +117,10 @@ TEST(FuzzRegressionTest, ReadDatasetErrorsNameFileAndLine) {
 }
 
 // corpus/g2o/ seeds are judged by ParseG2o, corpus/victoria_park/ seeds by
-// ParseVictoriaPark, the others by ReadDataset (format detection first).
+// ParseVictoriaPark, corpus/laser_log/ seeds by ReadLaserLog "auto",
+// corpus/world/ seeds by ReadWorld, the others by ReadDataset (format
+// detection first). corpus/line_extraction/ seeds are binary scans, not
+// named ok_/bad_.
 TEST(FuzzRegressionTest, NamedSeedsAreReadOrRejectedAsNamed) {
   int named = 0;
   for (const fs::path& file : InputsUnder(kFuzzDir / "corpus")) {
@@ -126,6 +137,12 @@ TEST(FuzzRegressionTest, NamedSeedsAreReadOrRejectedAsNamed) {
       std::ifstream in(file, std::ios::binary);
       s = harness == "g2o" ? ParseG2o(in, file.string(), &graph)
                            : ParseVictoriaPark(in, file.string(), &graph);
+    } else if (harness == "laser_log") {
+      LaserLog log;
+      s = ReadLaserLog(file.string(), "auto", &log);
+    } else if (harness == "world") {
+      World world;
+      s = ReadWorld(file.string(), &world);
     } else {
       s = ReadDataset(file.string(), nullptr, &graph);
     }
@@ -154,6 +171,93 @@ TEST(FuzzRegressionTest, KnownIssuesStayFixed) {
     EXPECT_EQ(fuzz::CheckEndToEnd(input), "") << "end_to_end harness";
     EXPECT_EQ(fuzz::CheckIncremental(input), "") << "incremental harness";
   }
+}
+
+// The decoder of the line_extraction harness turns the encoded real and
+// synthetic scans back into scans with lines: the square room seen from its
+// centre has its four walls, the one behind cut in two by the scan's start
+// and end, and the first scans of the real logs have lines.
+TEST(FuzzRegressionTest, LineExtractionSeedsDecodeToScansWithLines) {
+  const fs::path dir = kFuzzDir / "corpus" / "line_extraction";
+  const struct {
+    const char* name;
+    int beams;
+    int min_lines, max_lines;
+  } seeds[] = {{"room_360.bin", 361, 5, 5},
+               {"room_360_sensor_offset.bin", 361, 5, 5},
+               {"room_360_decreasing.bin", 361, 5, 5},
+               {"intel_flaser1.bin", 180, 1, 20},
+               {"freiburg079_flaser1.bin", 360, 1, 40},
+               {"duke_laser1.bin", 181, 1, 20},
+               {"mines_exp1_scan1.bin", 542, 1, 40}};
+  for (const auto& seed : seeds) {
+    SCOPED_TRACE(seed.name);
+    LaserScan scan;
+    LineExtractionOptions options;
+    fuzz::DecodeLineExtractionInput(ReadBytes(dir / seed.name), &scan, &options);
+    EXPECT_EQ(scan.size(), seed.beams);
+    std::vector<LineObservation> lines;
+    ASSERT_TRUE(ExtractLines(scan, options, &lines).ok());
+    EXPECT_GE(static_cast<int>(lines.size()), seed.min_lines);
+    EXPECT_LE(static_cast<int>(lines.size()), seed.max_lines);
+  }
+}
+
+// The inputs of bugs that are reported but not fixed yet
+// (regressions/<harness>/unfixed_*, see fuzz::SetUnfixedIssueChecks) still
+// break their harness's gated check. When this fails, the bug was fixed:
+// move its check out of the gate and drop the "unfixed_" prefix.
+TEST(FuzzRegressionTest, UnfixedIssuesStillReproduce) {
+  // What each reproducer's harness must report (docs/reliability.md, "Open
+  // bugs").
+  const std::map<std::string, std::string> expected = {
+      {"unfixed_carmen_no_flaser_error_has_no_line.log",
+       "no '<source>:<line>:' prefix"},
+      {"unfixed_carmen_param_max_range_below_min.log",
+       "range limits are not 0 <= min < max"},
+      {"unfixed_duke_angle_1e17_wraps_to_minus_16.log",
+       "duke reader: record #0 (line 2): odometry angle is not in (-pi, pi]"},
+      {"unfixed_duke_negative_range.log",
+       "duke reader: record #0 (line 2): negative range"},
+      {"unfixed_mines_tick_overflow_nan_odometry.dat",
+       "mines reader: record #1 (line 2): odometry is not finite"},
+      {"unfixed_end_point_0.3m_off_its_line.bin",
+       "more than 3 sigma_r from its beam's point"},
+      {"unfixed_huge_wall_nan_line.world", "wall #0: its line is not finite"},
+      {"unfixed_missing_bounds_error_has_no_line.world",
+       "no '<source>:<line>:' prefix: fuzz-input: missing 'bounds' line"},
+      {"unfixed_start_angle_1e17_wraps_to_minus_16.world",
+       "start angle is not in (-pi, pi]"}};
+  const fuzz::ScratchFile scratch("unfixed");
+  fuzz::SetUnfixedIssueChecks(true);
+  int unfixed = 0;
+  for (const fs::path& file : InputsUnder(kFuzzDir / "regressions")) {
+    if (file.filename().string().rfind("unfixed_", 0) != 0) continue;
+    SCOPED_TRACE(file.string());
+    ++unfixed;
+    const std::string input = ReadBytes(file);
+    const std::string harness = file.parent_path().filename().string();
+    std::string failure;
+    if (harness == "laser_log") {
+      failure = fuzz::CheckLaserLog(input, scratch.path());
+    } else if (harness == "world") {
+      failure = fuzz::CheckWorld(input);
+    } else if (harness == "line_extraction") {
+      failure = fuzz::CheckLineExtraction(input);
+    } else {
+      ADD_FAILURE() << "no gated checks for harness " << harness;
+    }
+    const auto it = expected.find(file.filename().string());
+    if (it == expected.end()) {
+      ADD_FAILURE() << "add this reproducer's expected failure above";
+      continue;
+    }
+    EXPECT_NE(failure.find(it->second), std::string::npos)
+        << "fixed? see the comment of this test. Expected '" << it->second
+        << "' in: " << failure;
+  }
+  fuzz::SetUnfixedIssueChecks(false);
+  EXPECT_EQ(unfixed, static_cast<int>(expected.size()));
 }
 
 }  // namespace

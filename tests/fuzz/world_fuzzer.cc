@@ -1,0 +1,29 @@
+// libFuzzer harness: world file text through ParseWorld.
+// Invariants: tests/fuzz/harnesses.h. Run: scripts/fuzz.sh
+// (docs/reliability.md).
+#include <cstddef>
+#include <cstdint>
+#include <cstdio>
+#include <cstdlib>
+#include <string>
+#include <string_view>
+
+#include "tests/fuzz/harnesses.h"
+
+extern "C" int LLVMFuzzerInitialize(int* /*argc*/, char*** /*argv*/) {
+  splam::fuzz::QuietLogging();
+  splam::fuzz::SetKnownIssueChecksFromEnvironment();
+  splam::fuzz::SetUnfixedIssueChecksFromEnvironment();
+  return 0;
+}
+
+extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
+  const std::string_view input(reinterpret_cast<const char*>(data), size);
+  const std::string failure = splam::fuzz::CheckWorld(input);
+  if (!failure.empty()) {
+    std::fprintf(stderr, "splam fuzz invariant violated: %s\n",
+                 failure.c_str());
+    std::abort();
+  }
+  return 0;
+}
