@@ -1188,8 +1188,14 @@ std::string CheckLineExtraction(std::string_view input) {
       return what + ": covariance not symmetric";
     }
     Eigen::LLT<Eigen::Matrix2d> llt(o.covariance);
-    if (llt.info() != Eigen::Success || !Eigen::Matrix2d(llt.matrixL()).allFinite() ||
-        !(o.covariance.determinant() > 0.0)) {
+    // A line through coincident points (zero length) has an undefined
+    // direction and a numerically singular covariance (an open bug, see
+    // SetUnfixedIssueChecks).
+    const bool degenerate = !(o.length() > 1e-9 * (1.0 + o.line(1)));
+    if ((unfixed_issue_checks || !degenerate) &&
+        (llt.info() != Eigen::Success ||
+         !Eigen::Matrix2d(llt.matrixL()).allFinite() ||
+         !(o.covariance.determinant() > 0.0))) {
       return what + ": covariance not positive definite";
     }
     if (o.first_beam < 0 || o.last_beam >= n || o.first_beam > o.last_beam) {

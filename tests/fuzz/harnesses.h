@@ -147,6 +147,10 @@ void SetKnownIssueChecksFromEnvironment();
 ///     |a| >~ 1e15 its 2 pi * ceil(..) product rounds (WrapAngle(-1.157e17)
 ///     is -16), so the readers' angles are checked to be wrapped only in
 ///     inputs without a number of magnitude >= 1e15;
+///   * ExtractLines gives a positive-definite covariance: it accepts a
+///     zero-length line through coincident points (equal bearings and
+///     ranges, min_length_m = 0), whose covariance inverted from a
+///     near-singular information fails LLT;
 ///   * ExtractLines keeps every end point within 3 sigma_r of its line (the
 ///     file comment's step 4c; a line whose trim refit fails, or whose beams
 ///     are mostly left out of the fit at grazing incidence, keeps an end

@@ -221,6 +221,8 @@ TEST(FuzzRegressionTest, UnfixedIssuesStillReproduce) {
        "duke reader: record #0 (line 2): negative range"},
       {"unfixed_mines_tick_overflow_nan_odometry.dat",
        "mines reader: record #1 (line 2): odometry is not finite"},
+      {"unfixed_coincident_points_singular_covariance.bin",
+       "covariance not positive definite"},
       {"unfixed_end_point_0.3m_off_its_line.bin",
        "more than 3 sigma_r from its beam's point"},
       {"unfixed_huge_wall_nan_line.world", "wall #0: its line is not finite"},
