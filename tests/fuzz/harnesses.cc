@@ -1174,6 +1174,7 @@ std::string CheckLineExtraction(std::string_view input) {
   const int n = scan.size();
   // Slack for rounding: ranges are at most 81 m.
   constexpr double kTolerance = 1e-6;
+  std::string far_end_point;
   for (size_t i = 0; i < lines.size(); ++i) {
     const LineObservation& o = lines[i];
     const std::string what = "line #" + std::to_string(i) + " " + Describe(o);
@@ -1232,12 +1233,15 @@ std::string CheckLineExtraction(std::string_view input) {
     const Eigen::Vector2d pb = TransformPoint<double>(scan.T_robot_sensor,
                                                       scan.Point(o.last_beam));
     const double near = 3.0 * options.sigma_range_m + kTolerance;
-    if (unfixed_issue_checks &&
+    // Reported after the other checks of every line, so that it does not
+    // hide them (it is an unfixed-issue check).
+    if (unfixed_issue_checks && far_end_point.empty() &&
         ((o.endpoint_a - pa).norm() > near || (o.endpoint_b - pb).norm() > near)) {
-      return what + ": an end point is more than 3 sigma_r from its beam's point";
+      far_end_point =
+          what + ": an end point is more than 3 sigma_r from its beam's point";
     }
   }
-  return "";
+  return far_end_point;
 }
 
 }  // namespace fuzz
