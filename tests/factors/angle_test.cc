@@ -105,7 +105,9 @@ TEST(WrapAngle, JetDerivativeIsOne) {
     const Jet w = WrapAngle(x);
     EXPECT_EQ(w.v[0], 1.0) << a;
     EXPECT_EQ(w.v[1], 0.5) << a;
-    EXPECT_EQ(w.a, WrapAngle(a)) << a;
+    // The double overload wraps by std::remainder, the template by its
+    // quotient: equal up to the rounding of 2*pi*n (a few ulps of |a|).
+    EXPECT_NEAR(w.a, WrapAngle(a), 4e-16 * std::max(1.0, std::abs(a))) << a;
   }
 }
 

@@ -625,25 +625,6 @@ std::string CheckReaderError(const Status& s, const std::string& source,
 
 bool IsWrapped(double angle) { return angle > -kPi && angle <= kPi; }
 
-// True if the input has a number of magnitude >= 1e15: WrapAngle (factors/
-// angle.h) is wrong there (WrapAngle(-1.157e17) == -16, an open bug), so the
-// readers' angles are checked to be wrapped only without such numbers or
-// with the unfixed-issue checks on.
-bool HasHugeNumber(std::string_view input) {
-  size_t i = 0;
-  while (i < input.size()) {
-    while (i < input.size() && std::isspace(static_cast<unsigned char>(input[i]))) ++i;
-    size_t j = i;
-    while (j < input.size() && !std::isspace(static_cast<unsigned char>(input[j]))) ++j;
-    const char* begin = input.data() + i;
-    if (j > i && *begin == '+') ++begin;
-    double value = 0.0;
-    const auto result = std::from_chars(begin, input.data() + j, value);
-    if (result.ec == std::errc() && std::abs(value) >= 1e15) return true;
-    i = j;
-  }
-  return false;
-}
 
 bool check_wrapping = true;  // set per input by the laser log and world checks
 
@@ -812,7 +793,9 @@ bool HasIntOverflowingReadingCount(std::string_view input) {
 std::string CheckLaserLog(std::string_view input,
                           const std::string& scratch_path) {
   if (!unfixed_issue_checks && HasIntOverflowingReadingCount(input)) return "";
-  check_wrapping = unfixed_issue_checks || !HasHugeNumber(input);
+  // Angles are always checked to be wrapped: WrapAngle(double) is exact for
+  // any magnitude since bug 2 (WrapAngle(-1.157e17) was -16) was fixed.
+  check_wrapping = true;
   {
     std::ofstream out(scratch_path, std::ios::binary | std::ios::trunc);
     out.write(input.data(), static_cast<std::streamsize>(input.size()));
@@ -966,7 +949,7 @@ std::string CheckWorldData(const World& w, const std::string& source) {
     if (l(1) < 0.0) return "a wall line has d < 0";
   }
   for (size_t i = 0; i < w.walls.size(); ++i) {
-    const WallSegment& wall = w.walls[i];
+    const WorldWall& wall = w.walls[i];
     const std::string what = "wall #" + std::to_string(i);
     if (!wall.a.allFinite() || !wall.b.allFinite()) {
       return what + " is not finite";
@@ -1008,7 +991,9 @@ std::string CheckWorldData(const World& w, const std::string& source) {
 }  // namespace
 
 std::string CheckWorld(std::string_view input) {
-  check_wrapping = unfixed_issue_checks || !HasHugeNumber(input);
+  // Angles are always checked to be wrapped: WrapAngle(double) is exact for
+  // any magnitude since bug 2 (WrapAngle(-1.157e17) was -16) was fixed.
+  check_wrapping = true;
   const int lines = CountLines(input);
   World world = SentinelWorld();
   const Status s = ParseWorld(std::string(input), kSourceName, &world);

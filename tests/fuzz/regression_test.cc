@@ -215,8 +215,6 @@ TEST(FuzzRegressionTest, UnfixedIssuesStillReproduce) {
        "no '<source>:<line>:' prefix"},
       {"unfixed_carmen_param_max_range_below_min.log",
        "range limits are not 0 <= min < max"},
-      {"unfixed_duke_angle_1e17_wraps_to_minus_16.log",
-       "duke reader: record #0 (line 2): odometry angle is not in (-pi, pi]"},
       {"unfixed_duke_negative_range.log",
        "duke reader: record #0 (line 2): negative range"},
       {"unfixed_mines_tick_overflow_nan_odometry.dat",
@@ -227,9 +225,7 @@ TEST(FuzzRegressionTest, UnfixedIssuesStillReproduce) {
        "more than 3 sigma_r from its beam's point"},
       {"unfixed_huge_wall_nan_line.world", "wall #0: its line is not finite"},
       {"unfixed_missing_bounds_error_has_no_line.world",
-       "no '<source>:<line>:' prefix: fuzz-input: missing 'bounds' line"},
-      {"unfixed_start_angle_1e17_wraps_to_minus_16.world",
-       "start angle is not in (-pi, pi]"}};
+       "no '<source>:<line>:' prefix: fuzz-input: missing 'bounds' line"}};
   const fuzz::ScratchFile scratch("unfixed");
   fuzz::SetUnfixedIssueChecks(true);
   int unfixed = 0;
