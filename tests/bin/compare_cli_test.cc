@@ -13,35 +13,16 @@
 #include <sstream>
 #include <string>
 
+#include "cli_test_util.h"
+
 namespace splam {
 namespace {
 
-struct Result {
-  int exit_code = -1;
-  std::string output;
-};
+using cli_test::Result;
+using cli_test::Slurp;
+const auto RunSplam = cli_test::Run;
 
-Result RunSplam(const std::string& args) {
-  const std::string command = std::string(SPLAM_CLI) + " " + args + " 2>&1";
-  Result r;
-  FILE* pipe = popen(command.c_str(), "r");
-  if (pipe == nullptr) return r;
-  std::array<char, 4096> buffer;
-  size_t n;
-  while ((n = fread(buffer.data(), 1, buffer.size(), pipe)) > 0) {
-    r.output.append(buffer.data(), n);
-  }
-  const int status = pclose(pipe);
-  r.exit_code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
-  return r;
-}
-
-std::string Slurp(const std::filesystem::path& p) {
-  std::ifstream in(p);
-  std::stringstream ss;
-  ss << in.rdbuf();
-  return ss.str();
-}
+class CompareCliTest : public cli_test::ScratchDirTest {};
 
 // The number after "key": in a flat JSON object (NaN if absent).
 double JsonNumber(const std::string& json, const std::string& key) {
@@ -50,17 +31,6 @@ double JsonNumber(const std::string& json, const std::string& key) {
   return std::stod(json.substr(at + key.size() + 3));
 }
 
-class CompareCliTest : public ::testing::Test {
- protected:
-  void SetUp() override {
-    dir_ = std::filesystem::temp_directory_path() /
-           ("splam_compare_test_" + std::to_string(::getpid()) + "_" +
-            ::testing::UnitTest::GetInstance()->current_test_info()->name());
-    std::filesystem::remove_all(dir_);
-  }
-  void TearDown() override { std::filesystem::remove_all(dir_); }
-  std::filesystem::path dir_;
-};
 
 TEST_F(CompareCliTest, PointsPresetWritesEveryOutput) {
   const Result r = RunSplam(

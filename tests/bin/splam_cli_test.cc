@@ -9,57 +9,18 @@
 #include <string>
 #include <sys/wait.h>
 
+#include "cli_test_util.h"
+
 #include "datasets/g2o_reader.h"
 
 namespace splam {
 namespace {
 
-struct Result {
-  int exit_code = -1;
-  std::string output;  // stdout and stderr together
-};
+using cli_test::Result;
+using cli_test::Slurp;
+const auto RunSplam = cli_test::Run;
 
-Result RunSplam(const std::string& args) {
-  const std::string command = std::string(SPLAM_CLI) + " " + args + " 2>&1";
-  Result r;
-  FILE* pipe = popen(command.c_str(), "r");
-  if (pipe == nullptr) return r;
-  std::array<char, 4096> buffer;
-  size_t n;
-  while ((n = fread(buffer.data(), 1, buffer.size(), pipe)) > 0) {
-    r.output.append(buffer.data(), n);
-  }
-  const int status = pclose(pipe);
-  r.exit_code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
-  return r;
-}
-
-std::string Slurp(const std::filesystem::path& p) {
-  std::ifstream in(p);
-  std::stringstream ss;
-  ss << in.rdbuf();
-  return ss.str();
-}
-
-class SplamCliTest : public ::testing::Test {
- protected:
-  void SetUp() override {
-    dir_ = std::filesystem::temp_directory_path() /
-           ("splam_cli_test_" + std::to_string(::getpid()) + "_" +
-            ::testing::UnitTest::GetInstance()->current_test_info()->name());
-    std::filesystem::remove_all(dir_);
-    std::filesystem::create_directories(dir_);
-  }
-  void TearDown() override { std::filesystem::remove_all(dir_); }
-
-  std::string Write(const std::string& name, const std::string& text) {
-    const std::filesystem::path p = dir_ / name;
-    std::ofstream(p) << text;
-    return p.string();
-  }
-
-  std::filesystem::path dir_;
-};
+class SplamCliTest : public cli_test::ScratchDirTest {};
 
 // A square driven twice with a loop closure, odometry slightly wrong.
 const char kSquare[] =

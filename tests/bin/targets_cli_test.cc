@@ -10,40 +10,18 @@
 #include <sstream>
 #include <string>
 
+#include "cli_test_util.h"
+
 namespace {
 
-struct Result {
-  int exit_code = -1;
-  std::string output;
-};
+using splam::cli_test::Result;
+using splam::cli_test::Slurp;
 
 Result RunTargets(const std::string& args) {
-  const std::string command =
-      std::string(SPLAM_CLI) + " targets " + args + " 2>&1";
-  Result r;
-  FILE* pipe = popen(command.c_str(), "r");
-  if (pipe == nullptr) return r;
-  std::array<char, 4096> buffer;
-  size_t n;
-  while ((n = fread(buffer.data(), 1, buffer.size(), pipe)) > 0) {
-    r.output.append(buffer.data(), n);
-  }
-  const int status = pclose(pipe);
-  r.exit_code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
-  return r;
+  return splam::cli_test::Run("targets " + args);
 }
 
-class TargetsCliTest : public ::testing::Test {
- protected:
-  void SetUp() override {
-    dir_ = std::filesystem::temp_directory_path() /
-           ("splam_targets_cli_" + std::to_string(::getpid()) + "_" +
-            ::testing::UnitTest::GetInstance()->current_test_info()->name());
-    std::filesystem::remove_all(dir_);
-  }
-  void TearDown() override { std::filesystem::remove_all(dir_); }
-  std::filesystem::path dir_;
-};
+class TargetsCliTest : public splam::cli_test::ScratchDirTest {};
 
 TEST_F(TargetsCliTest, WritesSummaryTableAndPictures) {
   const Result r =
