@@ -37,7 +37,8 @@ DEFINE_int32(compare_steps, 0,
              "controls per simulated run (0: the preset's own length)");
 DEFINE_string(marg, "lag:50",
               "policy of the marginalised smoother: lag:K | every:K | "
-              "opportunistic");
+              "opportunistic[:SIGMA_M], each optionally +landmarks (also "
+              "marginalise landmarks no kept pose sees: bounded state)");
 DEFINE_string(association, "known",
               "EKF data association: known | nn (nearest neighbour, 99.99 % "
               "chi-square gate)");
@@ -88,7 +89,8 @@ Each estimator processes the input step by step; after every step its ONLINE
 estimate of the newest pose is compared with the reference:
   ekf            EKF-SLAM (solvers/ekf), per-control prediction on simulations
   smoother       incremental smoothing, nothing marginalised
-  smoother_marg  incremental smoothing with --marg (default lag:50)
+  smoother_marg  incremental smoothing with --marg (default lag:50; add
+                 +landmarks to bound the state on a growing map)
 NEES (simulation) is e^T P^-1 e of the newest pose against the truth, averaged
 over the runs per step; with N runs the two-sided 95 % bounds of that average
 are chi2(0.025, 3N)/N and chi2(0.975, 3N)/N. ANEES is the mean over all steps
@@ -470,6 +472,15 @@ int CompareCommand(int argc, char** argv) {
     s = MakeFileTrial(FLAGS_input, &trials);
   }
   if (!s.ok()) return Fail(s.message(), 1);
+  // Checked before any estimator runs (a Victoria Park run takes seconds).
+  for (const Trial& trial : trials) {
+    if (!trial.reference_is_truth && !options.run_smoother) {
+      return Fail(trial.name +
+                      ": without ground truth the reference is the full "
+                      "smoother's optimum; add smoother to --estimators",
+                  2);
+    }
+  }
   std::error_code ec;
   std::filesystem::create_directories(out_dir, ec);
   if (ec) return Fail("cannot create " + out_dir + ": " + ec.message(), 1);
@@ -498,12 +509,6 @@ int CompareCommand(int argc, char** argv) {
                       options, &traces);
     if (!s.ok()) return Fail(trial.name + ": " + s.message(), 1);
     std::vector<Eigen::Vector3d> ref = trial.reference;
-    if (!trial.reference_is_truth && !options.run_smoother) {
-      return Fail(trial.name +
-                      ": without ground truth the reference is the full "
-                      "smoother's optimum; add smoother to --estimators",
-                  2);
-    }
     if (!trial.reference_is_truth) {
       // The full smoother's final solve is the batch optimum.
       for (const EstimatorTrace& t : traces) {

@@ -2,9 +2,9 @@
 
 #include <Eigen/Eigenvalues>
 #include <algorithm>
+#include <chrono>
 #include <cmath>
 #include <cstdlib>
-#include <chrono>
 #include <numeric>
 #include <sstream>
 #include <unordered_map>
@@ -101,8 +101,8 @@ int CountComponents(const Graph& graph,
 double Percentile(std::vector<double> v, double q) {
   if (v.empty()) return 0.0;
   std::sort(v.begin(), v.end());
-  const size_t k = std::min(v.size() - 1,
-                            static_cast<size_t>(q * (v.size() - 1) + 0.5));
+  const size_t k =
+      std::min(v.size() - 1, static_cast<size_t>(q * (v.size() - 1) + 0.5));
   return v[k];
 }
 
@@ -154,7 +154,9 @@ Status Marginalise(const MarginalizationOptions& m, int k,
   }
   if (static_cast<int>(candidates.size()) <= keep) return Status::Ok();
   candidates.resize(candidates.size() - keep);
-  Status s = smoother->Marginalize(candidates);
+  Status s = smoother->Marginalize(
+      candidates, m.landmarks ? LandmarkMarginalization::kMarginaliseUnseen
+                              : LandmarkMarginalization::kKeep);
   if (!s.ok()) return s;
   summary->marginalised_poses += static_cast<int>(candidates.size());
   ++summary->marginalisations;
@@ -175,18 +177,28 @@ bool MarginalizationOptions::IsValid(std::string* error) const {
 Status ParseMarginalizationPolicy(const std::string& spec,
                                   MarginalizationOptions* options) {
   MarginalizationOptions out;
-  const size_t colon = spec.find(':');
-  const std::string name = spec.substr(0, colon);
-  const std::string arg = colon == std::string::npos ? "" : spec.substr(colon + 1);
+  static const std::string kLandmarks = "+landmarks";
+  std::string base = spec;
+  if (base.size() > kLandmarks.size() &&
+      base.compare(base.size() - kLandmarks.size(), kLandmarks.size(),
+                   kLandmarks) == 0) {
+    base.resize(base.size() - kLandmarks.size());
+    out.landmarks = true;
+  }
+  const size_t colon = base.find(':');
+  const std::string name = base.substr(0, colon);
+  const std::string arg =
+      colon == std::string::npos ? "" : base.substr(colon + 1);
   char* end = nullptr;
   const double value = arg.empty() ? 0.0 : std::strtod(arg.c_str(), &end);
-  const bool arg_ok = arg.empty() || (end != nullptr && *end == '\0' && value > 0);
+  const bool arg_ok =
+      arg.empty() || (end != nullptr && *end == '\0' && value > 0);
   const bool integer = value == std::floor(value) && value < 1e9;
   if (!arg_ok) {
     return Status::Error("marginalisation policy '" + spec +
                          "': the value after ':' must be a positive number");
   }
-  if (name == "full" && arg.empty()) {
+  if (name == "full" && arg.empty() && !out.landmarks) {
     out.policy = MarginalizationPolicy::kNone;
   } else if (name == "lag" && !arg.empty() && integer) {
     out.policy = MarginalizationPolicy::kFixedLag;
@@ -200,7 +212,8 @@ Status ParseMarginalizationPolicy(const std::string& spec,
   } else {
     return Status::Error("unknown marginalisation policy '" + spec +
                          "' (expected full, lag:K, every:K, opportunistic or "
-                         "opportunistic:SIGMA_M)");
+                         "opportunistic:SIGMA_M, the last four optionally with "
+                         "a '+landmarks' suffix)");
   }
   *options = out;
   return Status::Ok();
@@ -248,6 +261,8 @@ Status RunBatch(const Graph& graph, const RunOptions& options,
   summary->seconds = Seconds(start);
   summary->poses = smoother->num_poses();
   summary->landmarks = smoother->num_landmarks();
+  summary->marginalised_landmarks = smoother->num_marginalised_landmarks();
+  summary->restarted_landmarks = smoother->num_restarted_landmarks();
   summary->factors = smoother->num_factors();
   summary->initial_cost = solve.initial_cost;
   summary->final_cost = solve.final_cost;
@@ -309,8 +324,9 @@ Status RunIncremental(const Graph& graph, const RunOptions& options,
   // Cost of the graph's own initial guess, for the report (poses without one
   // are left out of the comparison: they are composed during the run).
   {
-    bool complete = std::all_of(graph.poses.begin(), graph.poses.end(),
-                                [](const PoseVertex& p) { return p.has_initial; });
+    bool complete =
+        std::all_of(graph.poses.begin(), graph.poses.end(),
+                    [](const PoseVertex& p) { return p.has_initial; });
     if (complete) {
       Smoother initial(options.smoother);
       if (LoadGraph(graph, &initial, nullptr).ok()) {
@@ -322,12 +338,15 @@ Status RunIncremental(const Graph& graph, const RunOptions& options,
   const auto start = std::chrono::steady_clock::now();
   for (int k = 0; k < n; ++k) {
     const PoseVertex& p = graph.poses[k];
-    Status s = smoother->AddPose(p.id, p.has_initial ? p.initial
-                                                     : Eigen::Vector3d::Zero());
+    Status s = smoother->AddPose(
+        p.id, p.has_initial ? p.initial : Eigen::Vector3d::Zero());
     if (!s.ok()) return Status::Error(graph.source + ": " + s.message());
     if (is_gauge[k]) smoother->SetPoseConstant(p.id);
     for (const Edge* e : step_edges[k]) {
-      if (IsLandmarkEdge(e->kind) && !smoother->HasLandmark(e->other)) {
+      // A landmark marginalised earlier (policy "+landmarks") starts afresh.
+      if (IsLandmarkEdge(e->kind) &&
+          (!smoother->HasLandmark(e->other) ||
+           smoother->IsLandmarkMarginalised(e->other))) {
         auto it = landmark_vertex.find(e->other);
         LandmarkVertex l;
         l.id = e->other;
@@ -337,22 +356,28 @@ Status RunIncremental(const Graph& graph, const RunOptions& options,
         // Incremental runs initialise landmarks from the current estimate.
         l.has_initial = false;
         s = AddLandmarkVertex(graph, l, smoother);
-        if (!s.ok()) return Status::Error(EdgeWhere(graph, *e) + ": " + s.message());
+        if (!s.ok())
+          return Status::Error(EdgeWhere(graph, *e) + ": " + s.message());
       }
       if (smoother->IsMarginalised(e->pose) ||
-          (e->kind == EdgeKind::kRelativePose && smoother->IsMarginalised(e->other))) {
+          (e->kind == EdgeKind::kRelativePose &&
+           smoother->IsMarginalised(e->other))) {
         ++summary->dropped_edges;  // reaches a marginalised pose
         continue;
       }
       s = smoother->AddEdge(*e);
-      if (!s.ok()) return Status::Error(EdgeWhere(graph, *e) + ": " + s.message());
+      if (!s.ok())
+        return Status::Error(EdgeWhere(graph, *e) + ": " + s.message());
     }
     const auto step_start = std::chrono::steady_clock::now();
     const UpdateSummary u = smoother->Update();
     s = Marginalise(options.marginalization, k, u, smoother, summary);
-    if (!s.ok()) return Status::Error(graph.source + ": step " + std::to_string(k) + ": " + s.message());
+    if (!s.ok())
+      return Status::Error(graph.source + ": step " + std::to_string(k) + ": " +
+                           s.message());
     summary->step_ms.push_back(1e3 * Seconds(step_start));
-    summary->iterations += std::max(0, u.window.iterations) + std::max(0, u.full.iterations);
+    summary->iterations +=
+        std::max(0, u.window.iterations) + std::max(0, u.full.iterations);
     switch (u.kind) {
       case UpdateSummary::Kind::kComposed:
         ++summary->composed_steps;
@@ -370,7 +395,8 @@ Status RunIncremental(const Graph& graph, const RunOptions& options,
   }
   summary->steps = n;
   // Landmarks that no edge observes still belong to the output (batch loads
-  // them too); they keep their initial value, or are left out if they have none.
+  // them too); they keep their initial value, or are left out if they have
+  // none.
   for (const LandmarkVertex& l : graph.landmarks) {
     if (!smoother->HasLandmark(l.id) && l.has_initial) {
       Status s = smoother->AddLandmark(l.id, l.kind, &l.initial);
@@ -390,6 +416,8 @@ Status RunIncremental(const Graph& graph, const RunOptions& options,
   summary->final_cost = smoother->Cost();
   summary->poses = smoother->num_poses();
   summary->landmarks = smoother->num_landmarks();
+  summary->marginalised_landmarks = smoother->num_marginalised_landmarks();
+  summary->restarted_landmarks = smoother->num_restarted_landmarks();
   summary->factors = smoother->num_factors();
   summary->max_step_ms =
       summary->step_ms.empty()
@@ -398,8 +426,8 @@ Status RunIncremental(const Graph& graph, const RunOptions& options,
   summary->p50_step_ms = Percentile(summary->step_ms, 0.5);
   summary->p99_step_ms = Percentile(summary->step_ms, 0.99);
   if (options.final_full_solve && !final_solve.usable) {
-    return Status::Error(graph.source + ": final solve failed: " +
-                         final_solve.message);
+    return Status::Error(graph.source +
+                         ": final solve failed: " + final_solve.message);
   }
   if (!std::isfinite(summary->final_cost)) {
     summary->converged = false;

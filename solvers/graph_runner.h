@@ -14,8 +14,8 @@ namespace splam {
 
 /// When the incremental runner marginalises old poses (thesis 5.9.1,
 /// Appendix C).
-///   kNone          full smoothing: keep everything. Exact, per-step cost grows.
-///   kFixedLag      keep the newest `lag` poses (plus the gauge anchor).
+///   kNone          full smoothing: keep everything. Exact, per-step cost
+///   grows. kFixedLag      keep the newest `lag` poses (plus the gauge anchor).
 ///                  Bounded cost; right for long runs without big loops.
 ///   kEveryK        every `every` steps marginalise all but the newest pose:
 ///                  the thesis' scheme; the most linearisation error.
@@ -31,11 +31,18 @@ struct MarginalizationOptions {
   int lag = 50;
   int every = 20;
   double max_position_sigma_m = 0.1;
+  /// Also marginalise landmarks that no kept pose observes (spelled with a
+  /// "+landmarks" suffix, e.g. "lag:50+landmarks"): the state, and so the cost
+  /// of a step, stays bounded on a map that keeps growing, at the price of
+  /// loop closures through landmarks seen again after the lag (they start
+  /// afresh). Without it the prior covers every landmark ever seen.
+  bool landmarks = false;
   bool IsValid(std::string* error) const;
 };
 
 /// Parses "full", "lag:K", "every:K", "opportunistic" or
-/// "opportunistic:SIGMA_M".
+/// "opportunistic:SIGMA_M", each but "full" optionally followed by
+/// "+landmarks".
 Status ParseMarginalizationPolicy(const std::string& spec,
                                   MarginalizationOptions* options);
 
@@ -66,8 +73,10 @@ struct RunSummary {
   int window_steps = 0;
   int full_steps = 0;
   int marginalised_poses = 0;
-  int marginalisations = 0;  ///< Marginalize() calls.
-  int dropped_edges = 0;     ///< edges to already-marginalised poses.
+  int marginalisations = 0;        ///< Marginalize() calls.
+  int marginalised_landmarks = 0;  ///< landmarks out of the state at the end.
+  int restarted_landmarks = 0;     ///< seen again after marginalisation.
+  int dropped_edges = 0;           ///< edges to already-marginalised poses.
   double max_step_ms = 0;
   double p50_step_ms = 0;
   double p99_step_ms = 0;

@@ -28,10 +28,10 @@ struct Smoother::Variable {
   double value[3] = {0.0, 0.0, 0.0};
   bool initialised = true;
   bool constant = false;
-  int order = -1;            ///< index in pose_order_ (poses only).
-  bool composed = false;     ///< warm-started by composition (poses only).
-  bool marginalised = false; ///< removed; `value` is the estimate at removal.
-  std::vector<int> factors;  ///< indices into factors_ (live factors only).
+  int order = -1;             ///< index in pose_order_ (poses only).
+  bool composed = false;      ///< warm-started by composition (poses only).
+  bool marginalised = false;  ///< removed; `value` is the estimate at removal.
+  std::vector<int> factors;   ///< indices into factors_ (live factors only).
   std::vector<LandmarkId> observed;  ///< filled at marginalisation (history).
   int size() const { return type == Type::kPose ? 3 : 2; }
 };
@@ -45,8 +45,11 @@ struct Smoother::Factor {
   FactorFamily family = FactorFamily::kOdometry;
   int dim = 0;
   Eigen::Vector3d measurement = Eigen::Vector3d::Zero();  ///< first dim used.
-  ceres::ResidualBlockId block = nullptr;  ///< in problem_.
+  ceres::ResidualBlockId block = nullptr;                 ///< in problem_.
   bool marginal_prior = false;  ///< a GaussianPriorFactor from Marginalize.
+  /// Marginalisation priors: U^T U, kept so that the next Marginalize adds
+  /// the prior as information (O(n^2)) instead of forming J^T J (O(n^3)).
+  Eigen::MatrixXd prior_information;
 };
 
 namespace {
@@ -107,8 +110,9 @@ bool SmootherOptions::IsValid(std::string* error) const {
     os << "boundary_decrease_tolerance must be >= 0; ";
   if (!(full_solve_chi2_probability > 0.0 && full_solve_chi2_probability < 1.0))
     os << "full_solve_chi2_probability must be in (0, 1); ";
-  if (!(function_tolerance >= 0.0) || !(incremental_function_tolerance >= 0.0) || !(gradient_tolerance >= 0.0) ||
-      !(parameter_tolerance >= 0.0))
+  if (!(function_tolerance >= 0.0) ||
+      !(incremental_function_tolerance >= 0.0) ||
+      !(gradient_tolerance >= 0.0) || !(parameter_tolerance >= 0.0))
     os << "tolerances must be >= 0; ";
   if (!(initial_trust_region_radius > 0.0))
     os << "initial_trust_region_radius must be > 0; ";
@@ -140,9 +144,8 @@ Status ParseFamilyLosses(const std::string& text, SmootherOptions* options) {
   size_t start = 0;
   while (start <= text.size()) {
     const size_t comma = text.find(',', start);
-    const std::string item =
-        text.substr(start, comma == std::string::npos ? std::string::npos
-                                                      : comma - start);
+    const std::string item = text.substr(
+        start, comma == std::string::npos ? std::string::npos : comma - start);
     const size_t eq = item.find('=');
     if (eq == std::string::npos) {
       return Status::Error("loss item '" + item +
@@ -213,16 +216,31 @@ Status Smoother::AddPose(PoseId id, const Eigen::Vector3d& T_w_initial) {
 
 Status Smoother::AddLandmark(LandmarkId id, LandmarkKind kind,
                              const Eigen::Vector2d* initial) {
-  if (landmarks_.count(id) != 0) {
+  const Variable::Type type = kind == LandmarkKind::kLine
+                                  ? Variable::Type::kLine
+                                  : Variable::Type::kPoint;
+  Variable* old = FindLandmark(id);
+  if (old != nullptr && !old->marginalised) {
     return Status::Error("duplicate " + IdText("landmark", id));
+  }
+  if (old != nullptr && old->type != type) {
+    return Status::Error(IdText("landmark", id) +
+                         " was marginalised as another kind of landmark; it "
+                         "cannot come back as a " +
+                         (kind == LandmarkKind::kLine ? "line" : "point"));
   }
   if (initial != nullptr && !initial->allFinite()) {
     return Status::Error(IdText("landmark", id) +
                          ": initial value is not finite");
   }
+  if (old != nullptr) {
+    // Restart (see Marginalize): a fresh variable, nothing of the old kept.
+    ++num_restarted_landmarks_;
+    --num_marginalised_landmarks_;
+    landmarks_.erase(id);
+  }
   auto v = std::make_unique<Variable>();
-  v->type = kind == LandmarkKind::kLine ? Variable::Type::kLine
-                                        : Variable::Type::kPoint;
+  v->type = type;
   v->id = id;
   v->initialised = initial != nullptr;
   if (initial != nullptr) {
@@ -245,8 +263,10 @@ Status Smoother::AddFactor(std::unique_ptr<ceres::CostFunction> cost,
                            const Eigen::Vector3d& measurement, bool robust) {
   for (const Variable* v : variables) {
     if (v->marginalised) {
-      return Status::Error(IdText("pose", v->id) +
-                           " was marginalised: new factors cannot reach it");
+      const bool pose = v->type == Variable::Type::kPose;
+      return Status::Error(IdText(pose ? "pose" : "landmark", v->id) +
+                           " was marginalised: new factors cannot reach it" +
+                           (pose ? "" : " (AddLandmark starts it afresh)"));
     }
   }
   auto f = std::make_unique<Factor>();
@@ -279,7 +299,9 @@ Status Smoother::AddRelativePose(PoseId a, PoseId b,
                          std::to_string(b) + ": unknown " +
                          IdText("pose", va == nullptr ? a : b));
   }
-  if (a == b) return Status::Error("relative pose from " + IdText("pose", a) + " to itself");
+  if (a == b)
+    return Status::Error("relative pose from " + IdText("pose", a) +
+                         " to itself");
   if (!T_ab.allFinite()) {
     return Status::Error("relative pose " + std::to_string(a) + " -> " +
                          std::to_string(b) + ": measurement is not finite");
@@ -293,21 +315,23 @@ Status Smoother::AddRelativePose(PoseId a, PoseId b,
   const bool sequential = std::abs(va->order - vb->order) == 1;
   return AddFactor(RelativePoseFactor::Create(T_ab, sqrt_information), {va, vb},
                    EdgeKind::kRelativePose,
-                   sequential ? FactorFamily::kOdometry : FactorFamily::kLoop, 3,
-                   T_ab);
+                   sequential ? FactorFamily::kOdometry : FactorFamily::kLoop,
+                   3, T_ab);
 }
 
 Status Smoother::AddPosePrior(PoseId a, const Eigen::Vector3d& T_w_a,
                               const Eigen::Matrix3d& information) {
   Variable* va = FindPose(a);
-  if (va == nullptr) return Status::Error("pose prior: unknown " + IdText("pose", a));
+  if (va == nullptr)
+    return Status::Error("pose prior: unknown " + IdText("pose", a));
   if (!T_w_a.allFinite()) {
     return Status::Error("pose prior on " + IdText("pose", a) + ": not finite");
   }
   Eigen::Matrix3d sqrt_information;
   Status s = SqrtInformationFromInformation<3>(information, &sqrt_information);
   if (!s.ok()) {
-    return Status::Error("pose prior on " + IdText("pose", a) + ": " + s.message());
+    return Status::Error("pose prior on " + IdText("pose", a) + ": " +
+                         s.message());
   }
   has_prior_ = true;
   return AddFactor(PosePriorFactor::Create(T_w_a, sqrt_information), {va},
@@ -324,9 +348,11 @@ Status CheckObservation(const char* what, int64_t pose, int64_t landmark,
                         Eigen::Matrix<double, N, N>* sqrt_information) {
   std::ostringstream prefix;
   prefix << what << " " << pose << " -> " << landmark << ": ";
-  if (!pose_ok) return Status::Error(prefix.str() + "unknown " + IdText("pose", pose));
+  if (!pose_ok)
+    return Status::Error(prefix.str() + "unknown " + IdText("pose", pose));
   if (!landmark_ok) {
-    return Status::Error(prefix.str() + "unknown " + IdText("landmark", landmark));
+    return Status::Error(prefix.str() + "unknown " +
+                         IdText("landmark", landmark));
   }
   if (!kind_ok) {
     return Status::Error(prefix.str() + "landmark is of the wrong kind");
@@ -352,7 +378,8 @@ Status Smoother::AddPointObservation(PoseId a, LandmarkId l,
       information, &u);
   if (!s.ok()) return s;
   return AddFactor(PointFactor::Create(p_a, u), {va, vl}, EdgeKind::kPoint,
-                   FactorFamily::kLandmark, 2, Eigen::Vector3d(p_a(0), p_a(1), 0.0));
+                   FactorFamily::kLandmark, 2,
+                   Eigen::Vector3d(p_a(0), p_a(1), 0.0));
 }
 
 Status Smoother::AddRangeBearing(PoseId a, LandmarkId l, double range_m,
@@ -366,9 +393,9 @@ Status Smoother::AddRangeBearing(PoseId a, LandmarkId l, double range_m,
       vl != nullptr && vl->type == Variable::Type::kPoint,
       std::isfinite(range_m) && std::isfinite(bearing_rad), information, &u);
   if (!s.ok()) return s;
-  return AddFactor(RangeBearingFactor::Create(range_m, bearing_rad, u), {va, vl},
-                   EdgeKind::kRangeBearing, FactorFamily::kLandmark, 2,
-                   Eigen::Vector3d(range_m, bearing_rad, 0.0));
+  return AddFactor(RangeBearingFactor::Create(range_m, bearing_rad, u),
+                   {va, vl}, EdgeKind::kRangeBearing, FactorFamily::kLandmark,
+                   2, Eigen::Vector3d(range_m, bearing_rad, 0.0));
 }
 
 Status Smoother::AddBearing(PoseId a, LandmarkId l, double bearing_rad,
@@ -378,10 +405,10 @@ Status Smoother::AddBearing(PoseId a, LandmarkId l, double bearing_rad,
   Eigen::Matrix<double, 1, 1> info;
   info(0, 0) = information;
   Eigen::Matrix<double, 1, 1> u = Eigen::Matrix<double, 1, 1>::Zero();
-  Status s = CheckObservation<1>(
-      "bearing", a, l, va != nullptr, vl != nullptr,
-      vl != nullptr && vl->type == Variable::Type::kPoint,
-      std::isfinite(bearing_rad), info, &u);
+  Status s =
+      CheckObservation<1>("bearing", a, l, va != nullptr, vl != nullptr,
+                          vl != nullptr && vl->type == Variable::Type::kPoint,
+                          std::isfinite(bearing_rad), info, &u);
   if (!s.ok()) return s;
   return AddFactor(BearingFactor::Create(bearing_rad, u(0, 0)), {va, vl},
                    EdgeKind::kBearing, FactorFamily::kLandmark, 1,
@@ -428,7 +455,8 @@ Status Smoother::AddEdge(const Edge& e) {
 
 Status Smoother::SetPoseConstant(PoseId id) {
   Variable* v = FindPose(id);
-  if (v == nullptr) return Status::Error("SetPoseConstant: unknown " + IdText("pose", id));
+  if (v == nullptr)
+    return Status::Error("SetPoseConstant: unknown " + IdText("pose", id));
   v->constant = true;
   problem_->SetParameterBlockConstant(v->value);
   gauge_fixed_ = true;
@@ -515,7 +543,8 @@ bool Smoother::TryCompose() {
     Variable* a = f->variables[0];
     Variable* b = f->variables[1];
     if (target_is_b) {
-      const Eigen::Vector3d T_w_b = Compose<double>(Eigen::Vector3d(a->value), T_ab);
+      const Eigen::Vector3d T_w_b =
+          Compose<double>(Eigen::Vector3d(a->value), T_ab);
       std::copy(T_w_b.data(), T_w_b.data() + 3, b->value);
     } else {
       const Eigen::Vector3d T_w_a =
@@ -568,7 +597,8 @@ std::vector<FactorWeight> Smoother::RelativePoseWeights(
     FactorFamily family) const {
   std::vector<FactorWeight> weights;
   for (const auto& f : factors_) {
-    if (f == nullptr || f->kind != EdgeKind::kRelativePose || f->family != family)
+    if (f == nullptr || f->kind != EdgeKind::kRelativePose ||
+        f->family != family)
       continue;
     std::vector<const double*> blocks;
     for (const Variable* v : f->variables) blocks.push_back(v->value);
@@ -633,8 +663,8 @@ SolveSummary Smoother::SolveWindow(int radius, int max_iterations,
   auto seed = [&](Variable* v) {
     if (distance.emplace(v, 0).second) frontier.push_back(v);
   };
-  const int first = std::max(
-      0, std::min(n - options_.window_poses, static_cast<int>(first_new_pose_)));
+  const int first = std::max(0, std::min(n - options_.window_poses,
+                                         static_cast<int>(first_new_pose_)));
   for (int i = first; i < n; ++i) {
     if (!pose_order_[i]->marginalised) seed(pose_order_[i]);
   }
@@ -730,8 +760,9 @@ SolveSummary Smoother::SolveWindow(int radius, int max_iterations,
     local.AddResidualBlock(f.cost.get(), f.loss.get(), blocks);
   }
   ceres::Solver::Options o;
-  o.linear_solver_type = tangent <= kDenseWindowTangent ? ceres::DENSE_NORMAL_CHOLESKY
-                                        : ceres::SPARSE_NORMAL_CHOLESKY;
+  o.linear_solver_type = tangent <= kDenseWindowTangent
+                             ? ceres::DENSE_NORMAL_CHOLESKY
+                             : ceres::SPARSE_NORMAL_CHOLESKY;
   o.max_num_iterations = max_iterations;
   o.initial_trust_region_radius = options_.initial_trust_region_radius;
   o.function_tolerance = options_.incremental_function_tolerance;
@@ -778,13 +809,35 @@ bool Smoother::Linearise(const Factor& f, Eigen::VectorXd* residual,
   return residual->allFinite();
 }
 
+bool Smoother::PriorGradient(const Factor& f, Eigen::VectorXd* gradient,
+                             std::vector<int>* offsets) const {
+  const auto& prior = static_cast<const GaussianPriorFactor&>(*f.cost);
+  const Eigen::VectorXd& x0 = prior.linearisation_point();
+  Eigen::VectorXd delta(x0.size());
+  offsets->clear();
+  int o = 0;
+  for (size_t i = 0; i < f.variables.size(); ++i) {
+    const PriorBlock& pb = prior.blocks()[i];
+    offsets->push_back(o);
+    for (int k = 0; k < pb.size; ++k)
+      delta(o + k) = f.variables[i]->value[k] - x0(o + k);
+    if (pb.angle_index >= 0)
+      delta(o + pb.angle_index) = WrapAngle(delta(o + pb.angle_index));
+    o += pb.size;
+  }
+  if (!delta.allFinite()) return false;
+  *gradient = f.prior_information * delta;
+  return true;
+}
+
 // The cost decrease that freeing the window's boundary would promise: for each
 // variable held constant next to the window, one Gauss-Newton step on it alone
 // (with every factor it has) predicts 1/2 g^T H^-1 g. A window that absorbed
 // new information by bending against its fixed boundary leaves large forces
 // there; a window at the optimum leaves (almost) none.
-double Smoother::BoundaryDecrease(const std::vector<int>& window_factors,
-                                  const std::unordered_set<Variable*>& active) const {
+double Smoother::BoundaryDecrease(
+    const std::vector<int>& window_factors,
+    const std::unordered_set<Variable*>& active) const {
   std::unordered_set<Variable*> boundary;
   for (int fi : window_factors) {
     for (Variable* v : factors_[fi]->variables) {
@@ -792,12 +845,31 @@ double Smoother::BoundaryDecrease(const std::vector<int>& window_factors,
     }
   }
   double decrease = 0.0;
+  // A marginalisation prior reaches every boundary variable it covers: its
+  // gradient is computed once, and its Hessian block read from U^T U.
+  std::unordered_map<int, std::pair<Eigen::VectorXd, std::vector<int>>>
+      prior_gradients;
   for (Variable* b : boundary) {
     const int k = b->size();
     Eigen::Matrix3d h = Eigen::Matrix3d::Zero();
     Eigen::Vector3d g = Eigen::Vector3d::Zero();
     for (int fi : b->factors) {
       const Factor& f = *factors_[fi];
+      if (f.marginal_prior && f.prior_information.size() > 0) {
+        auto it = prior_gradients.find(fi);
+        if (it == prior_gradients.end()) {
+          std::pair<Eigen::VectorXd, std::vector<int>> entry;
+          if (!PriorGradient(f, &entry.first, &entry.second)) continue;
+          it = prior_gradients.emplace(fi, std::move(entry)).first;
+        }
+        for (size_t i = 0; i < f.variables.size(); ++i) {
+          if (f.variables[i] != b) continue;
+          const int at = it->second.second[i];
+          g.head(k) += it->second.first.segment(at, k);
+          h.topLeftCorner(k, k) += f.prior_information.block(at, at, k, k);
+        }
+        continue;
+      }
       Eigen::VectorXd r;
       std::vector<Eigen::MatrixXd> jac;
       if (!Linearise(f, &r, &jac)) continue;
@@ -864,7 +936,8 @@ UpdateSummary Smoother::Update() {
       // A window that already holds everything its seeds can reach (another
       // component is elsewhere) cannot grow: solve the full problem.
       if (w.exhausted || radius > num_poses()) break;
-      radius = radius == 0 ? options_.window_poses : radius * options_.window_growth;
+      radius =
+          radius == 0 ? options_.window_poses : radius * options_.window_growth;
       iterations = options_.max_iterations;
     }
     if (out.kind == UpdateSummary::Kind::kFull) {
@@ -913,7 +986,8 @@ Status Smoother::MarginalCovariance(const std::vector<PoseId>& poses,
   std::vector<Variable*> vars;
   for (PoseId id : poses) {
     Variable* v = FindPose(id);
-    if (v == nullptr) return Status::Error("MarginalCovariance: unknown " + IdText("pose", id));
+    if (v == nullptr)
+      return Status::Error("MarginalCovariance: unknown " + IdText("pose", id));
     if (v->marginalised) {
       return Status::Error("MarginalCovariance: " + IdText("pose", id) +
                            " was marginalised");
@@ -923,7 +997,12 @@ Status Smoother::MarginalCovariance(const std::vector<PoseId>& poses,
   for (LandmarkId id : landmarks) {
     Variable* v = FindLandmark(id);
     if (v == nullptr) {
-      return Status::Error("MarginalCovariance: unknown " + IdText("landmark", id));
+      return Status::Error("MarginalCovariance: unknown " +
+                           IdText("landmark", id));
+    }
+    if (v->marginalised) {
+      return Status::Error("MarginalCovariance: " + IdText("landmark", id) +
+                           " was marginalised");
     }
     vars.push_back(v);
   }
@@ -947,9 +1026,11 @@ Status Smoother::MarginalCovariance(const std::vector<PoseId>& poses,
     int total = 0;
     for (const Variable* v : vars) {
       if (!v->constant && v->factors.empty()) {
-        return Status::Error("MarginalCovariance: " +
-                             IdText(v->type == Variable::Type::kPose ? "pose" : "landmark", v->id) +
-                             " has no factors: its covariance is unbounded");
+        return Status::Error(
+            "MarginalCovariance: " +
+            IdText(v->type == Variable::Type::kPose ? "pose" : "landmark",
+                   v->id) +
+            " has no factors: its covariance is unbounded");
       }
       auto it = column_of.find(v->value);
       for (int i = 0; i < v->size(); ++i) {
@@ -1000,10 +1081,12 @@ Status Smoother::MarginalCovariance(const std::vector<PoseId>& poses,
     }
     Eigen::MatrixXd dense = Eigen::MatrixXd::Zero(j.num_rows, j.num_cols);
     for (int r = 0; r < j.num_rows; ++r) {
-      for (int k = j.rows[r]; k < j.rows[r + 1]; ++k) dense(r, j.cols[k]) = j.values[k];
+      for (int k = j.rows[r]; k < j.rows[r + 1]; ++k)
+        dense(r, j.cols[k]) = j.values[k];
     }
     const Eigen::VectorXd lambda =
-        Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd>(dense.transpose() * dense)
+        Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd>(dense.transpose() *
+                                                       dense)
             .eigenvalues();
     if (lambda.size() > 0 && !(lambda.minCoeff() > 1e-12 * lambda.maxCoeff())) {
       return Status::Error(
@@ -1042,10 +1125,10 @@ Status Smoother::MarginalCovariance(const std::vector<PoseId>& poses,
       Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>
           block(vars[i]->size(), vars[j]->size());
       cov.GetCovarianceBlock(vars[i]->value, vars[j]->value, block.data());
-      covariance->block(offset[i], offset[j], vars[i]->size(), vars[j]->size()) =
-          block;
-      covariance->block(offset[j], offset[i], vars[j]->size(), vars[i]->size()) =
-          block.transpose();
+      covariance->block(offset[i], offset[j], vars[i]->size(),
+                        vars[j]->size()) = block;
+      covariance->block(offset[j], offset[i], vars[j]->size(),
+                        vars[i]->size()) = block.transpose();
     }
   }
   return Status::Ok();
@@ -1059,7 +1142,8 @@ namespace splam {
 // poses at the current estimate, take the Schur complement onto their Markov
 // blanket, and keep it as one GaussianPriorFactor with a fixed linearisation
 // point.
-Status Smoother::Marginalize(const std::vector<PoseId>& ids) {
+Status Smoother::Marginalize(const std::vector<PoseId>& ids,
+                             LandmarkMarginalization landmarks) {
   if (ids.empty()) return Status::Ok();
   if (first_new_factor_ != factors_.size() ||
       first_new_pose_ != pose_order_.size()) {
@@ -1072,7 +1156,8 @@ Status Smoother::Marginalize(const std::vector<PoseId>& ids) {
   std::unordered_set<Variable*> m_set;
   for (PoseId id : ids) {
     Variable* v = FindPose(id);
-    if (v == nullptr) return Status::Error("Marginalize: unknown " + IdText("pose", id));
+    if (v == nullptr)
+      return Status::Error("Marginalize: unknown " + IdText("pose", id));
     if (v->marginalised) {
       return Status::Error("Marginalize: " + IdText("pose", id) +
                            " is already marginalised");
@@ -1085,8 +1170,54 @@ Status Smoother::Marginalize(const std::vector<PoseId>& ids) {
     if (m_set.insert(v).second) m_vars.push_back(v);
   }
   if (static_cast<int>(m_vars.size()) >= num_active_poses()) {
-    return Status::Error("Marginalize: cannot marginalise every remaining pose");
+    return Status::Error(
+        "Marginalize: cannot marginalise every remaining pose");
   }
+  const size_t num_pose_vars = m_vars.size();
+  if (landmarks == LandmarkMarginalization::kMarginaliseUnseen) {
+    // Landmarks next to M whose every factor is a marginalisation prior or
+    // reaches a pose of M: no kept pose sees them.
+    std::unordered_set<Variable*> checked;
+    for (size_t i = 0; i < num_pose_vars; ++i) {
+      for (int fi : m_vars[i]->factors) {
+        for (Variable* l : factors_[fi]->variables) {
+          if (l->type == Variable::Type::kPose || l->constant ||
+              !checked.insert(l).second) {
+            continue;
+          }
+          const bool unseen =
+              std::all_of(l->factors.begin(), l->factors.end(), [&](int lfi) {
+                const Factor& lf = *factors_[lfi];
+                if (lf.marginal_prior) return true;
+                return std::any_of(
+                    lf.variables.begin(), lf.variables.end(),
+                    [&](Variable* u) { return m_set.count(u) != 0; });
+              });
+          if (unseen) m_vars.push_back(l);
+        }
+      }
+    }
+    for (size_t i = num_pose_vars; i < m_vars.size(); ++i)
+      m_set.insert(m_vars[i]);
+  }
+  // Two tries at most: with the unseen landmarks, then (if M is not
+  // determined with them) with the poses alone.
+  for (;;) {
+    bool undetermined = false;
+    Status st =
+        MarginalizeVariables(m_vars, m_set, num_pose_vars, &undetermined);
+    if (st.ok() || !undetermined || m_vars.size() == num_pose_vars) return st;
+    for (size_t i = num_pose_vars; i < m_vars.size(); ++i)
+      m_set.erase(m_vars[i]);
+    m_vars.resize(num_pose_vars);
+  }
+}
+
+Status Smoother::MarginalizeVariables(
+    const std::vector<Variable*>& m_vars,
+    const std::unordered_set<Variable*>& m_set, size_t num_pose_vars,
+    bool* undetermined) {
+  *undetermined = false;
   // Factors touching M, and the Markov blanket B (free variables only: a
   // constant neighbour just contributes through its fixed value).
   std::vector<int> f_m;
@@ -1120,11 +1251,37 @@ Status Smoother::Marginalize(const std::vector<PoseId>& ids) {
   Eigen::VectorXd g = Eigen::VectorXd::Zero(n);
   for (int fi : f_m) {
     const Factor& f = *factors_[fi];
+    if (f.marginal_prior && f.prior_information.size() > 0) {
+      // r = U (x (-) x0) with an identity Minus Jacobian (ambient
+      // coordinates): J^T J = U^T U and J^T r = U^T U (x (-) x0).
+      Eigen::VectorXd grad;
+      std::vector<int> at;
+      if (!PriorGradient(f, &grad, &at)) {
+        return Status::Error(
+            "Marginalize: the marginalisation prior does not "
+            "evaluate to a finite residual at the current estimate");
+      }
+      for (size_t i = 0; i < f.variables.size(); ++i) {
+        auto oi = offset.find(f.variables[i]);
+        if (oi == offset.end()) continue;
+        const int si = f.variables[i]->size();
+        g.segment(oi->second, si) += grad.segment(at[i], si);
+        for (size_t j = 0; j < f.variables.size(); ++j) {
+          auto oj = offset.find(f.variables[j]);
+          if (oj == offset.end()) continue;
+          h.block(oi->second, oj->second, si, f.variables[j]->size()) +=
+              f.prior_information.block(at[i], at[j], si,
+                                        f.variables[j]->size());
+        }
+      }
+      continue;
+    }
     Eigen::VectorXd r;
     std::vector<Eigen::MatrixXd> jac;
     if (!Linearise(f, &r, &jac)) {
-      return Status::Error("Marginalize: a factor of the poses does not evaluate "
-                           "to a finite residual at the current estimate");
+      return Status::Error(
+          "Marginalize: a factor of the poses does not evaluate "
+          "to a finite residual at the current estimate");
     }
     for (size_t i = 0; i < f.variables.size(); ++i) {
       auto oi = offset.find(f.variables[i]);
@@ -1142,12 +1299,13 @@ Status Smoother::Marginalize(const std::vector<PoseId>& ids) {
   const Eigen::MatrixXd h_mm = h.topLeftCorner(n_m, n_m);
   Eigen::LLT<Eigen::MatrixXd> llt(h_mm);
   if (llt.info() != Eigen::Success) {
+    *undetermined = true;
     return Status::Error(
         "Marginalize: the poses are not determined by their factors (their "
         "information block is singular)");
   }
-  std::vector<PoseHistory> history(m_vars.size());
-  for (size_t i = 0; i < m_vars.size(); ++i) {
+  std::vector<PoseHistory> history(num_pose_vars);
+  for (size_t i = 0; i < num_pose_vars; ++i) {
     Variable* v = m_vars[i];
     for (int fi : v->factors) {
       const Factor& f = *factors_[fi];
@@ -1157,48 +1315,70 @@ Status Smoother::Marginalize(const std::vector<PoseId>& ids) {
     }
   }
   std::unique_ptr<GaussianPriorFactor> prior;
+  Eigen::MatrixXd prior_information;
   if (n_b > 0) {
     const Eigen::MatrixXd h_bm = h.bottomLeftCorner(n_b, n_m);
     const Eigen::MatrixXd h_bb = h.bottomRightCorner(n_b, n_b);
     Eigen::MatrixXd h_schur = h_bb - h_bm * llt.solve(h_bm.transpose());
     h_schur = 0.5 * (h_schur + h_schur.transpose()).eval();
-    const Eigen::VectorXd g_schur =
-        g.tail(n_b) - h_bm * llt.solve(g.head(n_m));
-    // Keep the informative directions only (a blanket without the anchor
-    // carries relative information: a gauge null space).
-    Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> eig(h_schur);
-    const Eigen::VectorXd& lambda = eig.eigenvalues();
-    const double lambda_max = lambda.maxCoeff();
-    std::vector<int> keep;
-    for (int i = 0; i < n_b; ++i) {
-      if (lambda(i) > 1e-10 * std::max(lambda_max, 1e-300)) keep.push_back(i);
+    const Eigen::VectorXd g_schur = g.tail(n_b) - h_bm * llt.solve(g.head(n_m));
+    // Square root of the Schur complement. Cholesky when it is well
+    // conditioned (n^3/3; U = L^T, everything kept). Otherwise (a blanket
+    // without the anchor carries only relative information: a gauge null
+    // space) an eigendecomposition keeps the informative directions only.
+    Eigen::MatrixXd u;
+    Eigen::VectorXd delta;  // Gauss-Newton minimiser: the prior's mean - x.
+    Eigen::MatrixXd information;
+    Eigen::LLT<Eigen::MatrixXd> schur_llt(h_schur);
+    bool cholesky = schur_llt.info() == Eigen::Success;
+    if (cholesky) {
+      const Eigen::VectorXd pivots = schur_llt.matrixLLT().diagonal();
+      const double p_min = pivots.cwiseAbs2().minCoeff();
+      const double p_max = pivots.cwiseAbs2().maxCoeff();
+      cholesky = p_min > 1e-10 * p_max;
     }
-    if (!keep.empty()) {
-      Eigen::MatrixXd u(keep.size(), n_b);
-      Eigen::VectorXd delta = Eigen::VectorXd::Zero(n_b);
+    if (cholesky) {
+      u = schur_llt.matrixU();
+      delta = -schur_llt.solve(g_schur);
+      information = std::move(h_schur);
+    } else {
+      Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> eig(h_schur);
+      const Eigen::VectorXd& lambda = eig.eigenvalues();
+      const double lambda_max = lambda.maxCoeff();
+      std::vector<int> keep;
+      for (int i = 0; i < n_b; ++i) {
+        if (lambda(i) > 1e-10 * std::max(lambda_max, 1e-300)) keep.push_back(i);
+      }
+      u.resize(keep.size(), n_b);
+      delta = Eigen::VectorXd::Zero(n_b);
       for (size_t k = 0; k < keep.size(); ++k) {
         const Eigen::VectorXd vk = eig.eigenvectors().col(keep[k]);
         u.row(k) = std::sqrt(lambda(keep[k])) * vk.transpose();
-        // Gauss-Newton minimiser of the linearised cost: the prior's mean.
         delta -= vk * (vk.dot(g_schur) / lambda(keep[k]));
       }
+      if (!keep.empty()) information = u.transpose() * u;
+    }
+    if (u.rows() > 0) {
       std::vector<PriorBlock> blocks;
       Eigen::VectorXd x0(n_b);
       int o = 0;
       for (Variable* v : b_vars) {
         PriorBlock pb;
         pb.size = v->size();
-        pb.angle_index = v->type == Variable::Type::kPose ? 2
+        pb.angle_index = v->type == Variable::Type::kPose   ? 2
                          : v->type == Variable::Type::kLine ? 0
-                                                             : -1;
+                                                            : -1;
         blocks.push_back(pb);
-        for (int i = 0; i < v->size(); ++i) x0(o + i) = v->value[i] + delta(o + i);
-        if (pb.angle_index >= 0) x0(o + pb.angle_index) = WrapAngle(x0(o + pb.angle_index));
+        for (int i = 0; i < v->size(); ++i)
+          x0(o + i) = v->value[i] + delta(o + i);
+        if (pb.angle_index >= 0)
+          x0(o + pb.angle_index) = WrapAngle(x0(o + pb.angle_index));
         o += v->size();
       }
       Status st;
       prior = GaussianPriorFactor::Create(blocks, x0, u, &st);
       if (!st.ok()) return Status::Error("Marginalize: " + st.message());
+      prior_information = std::move(information);
     }
   }
   // Commit: remove M's factors and parameter blocks, add the prior.
@@ -1220,6 +1400,10 @@ Status Smoother::Marginalize(const std::vector<PoseId>& ids) {
     Variable* v = m_vars[i];
     problem_->RemoveParameterBlock(v->value);
     v->marginalised = true;
+    if (i >= num_pose_vars) {
+      ++num_marginalised_landmarks_;
+      continue;
+    }
     active_orders_.erase(v->order);
     v->observed = std::move(history[i].observed_landmarks);
     ++num_marginalised_;
@@ -1230,6 +1414,7 @@ Status Smoother::Marginalize(const std::vector<PoseId>& ids) {
               FactorFamily::kPrior, dim, Eigen::Vector3d::Zero(),
               /*robust=*/false);
     factors_.back()->marginal_prior = true;
+    factors_.back()->prior_information = std::move(prior_information);
   }
   // The prior carries no new information: nothing for the next Update().
   first_new_factor_ = factors_.size();
@@ -1241,10 +1426,16 @@ bool Smoother::IsMarginalised(PoseId id) const {
   return v != nullptr && v->marginalised;
 }
 
+bool Smoother::IsLandmarkMarginalised(LandmarkId id) const {
+  const Variable* v = FindLandmark(id);
+  return v != nullptr && v->marginalised;
+}
+
 bool Smoother::History(PoseId id, PoseHistory* history) const {
   const Variable* v = FindPose(id);
   if (v == nullptr || !v->marginalised) return false;
-  history->T_w_at_removal = Eigen::Vector3d(v->value[0], v->value[1], v->value[2]);
+  history->T_w_at_removal =
+      Eigen::Vector3d(v->value[0], v->value[1], v->value[2]);
   history->observed_landmarks = v->observed;
   return true;
 }

@@ -62,7 +62,11 @@ namespace splam {
 ///   kCeresSparseQr   ceres::Covariance with SPARSE_QR.
 ///   kCeresDenseSvd   ceres::Covariance with DENSE_SVD (small problems only;
 ///                    reports rank deficiency most reliably).
-enum class CovarianceBackend { kCholmodColumns, kCeresSparseQr, kCeresDenseSvd };
+enum class CovarianceBackend {
+  kCholmodColumns,
+  kCeresSparseQr,
+  kCeresDenseSvd
+};
 
 /// Factor families, for per-family robust losses and reporting. A relative
 /// pose between poses adjacent in insertion order is odometry, any other is a
@@ -121,7 +125,8 @@ struct SolveSummary {
   bool usable = false;     ///< the solver returned a usable estimate.
   bool converged = false;  ///< a convergence tolerance was met.
   std::string message;     ///< Ceres' termination message.
-  double initial_cost = 0.0;  ///< 1/2 sum ||whitened r||^2 of the solved problem.
+  double initial_cost =
+      0.0;  ///< 1/2 sum ||whitened r||^2 of the solved problem.
   double final_cost = 0.0;
   int iterations = 0;
   double seconds = 0.0;
@@ -131,13 +136,13 @@ struct UpdateSummary {
   enum class Kind { kNothing, kComposed, kWindow, kFull };
   Kind kind = Kind::kNothing;
   int new_factors = 0;
-  int window_poses = 0;  ///< free poses in the accepted window solve.
-  int escalations = 0;   ///< windows rejected (grown) before acceptance.
-  double cost_rise = 0;  ///< cost rise of the last window tried.
-  double rise_bound = 0; ///< its chi-square bound.
+  int window_poses = 0;   ///< free poses in the accepted window solve.
+  int escalations = 0;    ///< windows rejected (grown) before acceptance.
+  double cost_rise = 0;   ///< cost rise of the last window tried.
+  double rise_bound = 0;  ///< its chi-square bound.
   double boundary_decrease = 0;  ///< predicted gain of freeing its boundary.
-  SolveSummary window;   ///< valid for kWindow and kFull.
-  SolveSummary full;     ///< valid for kFull.
+  SolveSummary window;           ///< valid for kWindow and kFull.
+  SolveSummary full;             ///< valid for kFull.
   double milliseconds = 0.0;
 };
 
@@ -152,6 +157,13 @@ struct FactorWeight {
   FactorFamily family = FactorFamily::kOdometry;
   double chi2 = 0.0;
   double weight = 1.0;
+};
+
+/// What Smoother::Marginalize does with landmarks that only the removed poses
+/// observe.
+enum class LandmarkMarginalization {
+  kKeep,               ///< keep every landmark (the prior grows with the map).
+  kMarginaliseUnseen,  ///< remove them with the poses (bounded state).
 };
 
 /// What stays readable of a marginalised pose.
@@ -171,7 +183,9 @@ class Smoother {
   Status AddPose(PoseId id, const Eigen::Vector3d& T_w_initial);
   /// Adds a landmark. With `initial == nullptr` it is initialised from its
   /// first observation (using that pose's current estimate) at the next
-  /// Update() or Solve().
+  /// Update() or Solve(). Errors: duplicate id (unless that landmark was
+  /// marginalised: then it starts afresh, see Marginalize; its kind must not
+  /// change), NaN/Inf.
   Status AddLandmark(LandmarkId id, LandmarkKind kind,
                      const Eigen::Vector2d* initial = nullptr);
 
@@ -181,8 +195,7 @@ class Smoother {
                          const Eigen::Matrix3d& information);
   Status AddPosePrior(PoseId a, const Eigen::Vector3d& T_w_a,
                       const Eigen::Matrix3d& information);
-  Status AddPointObservation(PoseId a, LandmarkId l,
-                             const Eigen::Vector2d& p_a,
+  Status AddPointObservation(PoseId a, LandmarkId l, const Eigen::Vector2d& p_a,
                              const Eigen::Matrix2d& information);
   Status AddRangeBearing(PoseId a, LandmarkId l, double range_m,
                          double bearing_rad,
@@ -203,8 +216,23 @@ class Smoother {
   /// remaining pose, poses their factors do not determine. On error nothing
   /// changes. Removed poses stay readable: Pose(id) is the estimate at
   /// removal, History(id) also lists the landmarks they observed.
-  Status Marginalize(const std::vector<PoseId>& poses);
+  ///
+  /// With `landmarks == kMarginaliseUnseen`, landmarks that no remaining pose
+  /// observes (every factor of theirs is the old prior or reaches a removed
+  /// pose) are removed in the same Schur complement, so that the prior covers
+  /// only what the kept poses see and the cost of a step stays bounded however
+  /// large the map grows (a fixed-lag smoother over poses and landmarks). A
+  /// removed landmark keeps its estimate at removal; AddLandmark on its id
+  /// starts it afresh (no correlation with the old one kept: the smoother then
+  /// does not close that loop, which loses information but never double
+  /// counts it). If the poses and those landmarks together are not
+  /// determined, only the poses are removed.
+  Status Marginalize(
+      const std::vector<PoseId>& poses,
+      LandmarkMarginalization landmarks = LandmarkMarginalization::kKeep);
   bool IsMarginalised(PoseId id) const;
+  /// True for a landmark removed by Marginalize (and not added again since).
+  bool IsLandmarkMarginalised(LandmarkId id) const;
   bool History(PoseId id, PoseHistory* history) const;
   /// Poses still in the problem, oldest first.
   std::vector<PoseId> ActivePoses() const;
@@ -237,15 +265,20 @@ class Smoother {
 
   /// Joint marginal covariance of the given poses and landmarks, in that
   /// order (3 rows per pose, 2 per landmark), over the whole problem
-  /// (marginalisation priors included). Constant poses have zero covariance. Errors: unknown ids, rank deficiency (gauge not fixed).
+  /// (marginalisation priors included). Constant poses have zero covariance.
+  /// Errors: unknown ids, rank deficiency (gauge not fixed).
   Status MarginalCovariance(
-      const std::vector<PoseId>& poses, const std::vector<LandmarkId>& landmarks,
-      Eigen::MatrixXd* covariance,
+      const std::vector<PoseId>& poses,
+      const std::vector<LandmarkId>& landmarks, Eigen::MatrixXd* covariance,
       CovarianceBackend backend = CovarianceBackend::kCholmodColumns);
 
   int num_poses() const { return static_cast<int>(pose_order_.size()); }
   int num_active_poses() const { return num_poses() - num_marginalised_; }
+  /// Every landmark ever added (marginalised ones included).
   int num_landmarks() const { return static_cast<int>(landmarks_.size()); }
+  int num_marginalised_landmarks() const { return num_marginalised_landmarks_; }
+  /// AddLandmark calls that started a marginalised landmark afresh.
+  int num_restarted_landmarks() const { return num_restarted_landmarks_; }
   /// Live factors (marginalised ones are gone, their priors count).
   int num_factors() const {
     return static_cast<int>(factors_.size()) - num_removed_factors_;
@@ -280,12 +313,23 @@ class Smoother {
     double boundary_decrease = 0.0;
     std::vector<Saved> saved;  ///< values before the solve, for roll-back.
   };
-  SolveSummary SolveWindow(int radius, int max_iterations, WindowResult* result);
+  SolveSummary SolveWindow(int radius, int max_iterations,
+                           WindowResult* result);
   bool Linearise(const Factor& f, Eigen::VectorXd* residual,
                  std::vector<Eigen::MatrixXd>* jacobians) const;
   double BoundaryDecrease(const std::vector<int>& window_factors,
                           const std::unordered_set<Variable*>& active) const;
   double FactorCost(const Factor& factor) const;
+  /// A marginalisation prior's J^T r = U^T U (x (-) x0) at the current
+  /// estimate, and each variable's offset in it. False if not finite.
+  bool PriorGradient(const Factor& f, Eigen::VectorXd* gradient,
+                     std::vector<int>* offsets) const;
+  /// Marginalize's Schur complement and commit: m_vars = the poses (first
+  /// num_pose_vars) then the landmarks to remove. `undetermined`: M's
+  /// information block is singular (nothing changed).
+  Status MarginalizeVariables(const std::vector<Variable*>& m_vars,
+                              const std::unordered_set<Variable*>& m_set,
+                              size_t num_pose_vars, bool* undetermined);
 
   SmootherOptions options_;
   Se2Manifold se2_manifold_;
@@ -294,7 +338,7 @@ class Smoother {
   std::unordered_map<PoseId, std::unique_ptr<Variable>> poses_;
   std::unordered_map<LandmarkId, std::unique_ptr<Variable>> landmarks_;
   std::vector<Variable*> pose_order_;  ///< every pose ever added, in order.
-  std::set<int> active_orders_;        ///< orders of the poses not marginalised.
+  std::set<int> active_orders_;  ///< orders of the poses not marginalised.
   std::vector<std::unique_ptr<Factor>> factors_;
   size_t first_new_factor_ = 0;  ///< factors_[first_new_factor_..] are new.
   size_t first_new_pose_ = 0;    ///< pose_order_[first_new_pose_..] are new.
@@ -303,6 +347,8 @@ class Smoother {
   int num_full_solves_ = 0;
   int num_marginalised_ = 0;
   int num_removed_factors_ = 0;
+  int num_marginalised_landmarks_ = 0;
+  int num_restarted_landmarks_ = 0;
 };
 
 }  // namespace splam

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <set>
 
 #include "solvers/graph_runner.h"
 #include "solvers/smoother.h"
@@ -33,8 +34,9 @@ TEST(MarginalizationTest, ExactAtTheLinearisationPoint) {
   std::vector<LandmarkId> kept_landmarks;
   for (const LandmarkVertex& l : sim.graph.landmarks) {
     const bool observed = std::any_of(
-        sim.graph.edges.begin(), sim.graph.edges.end(),
-        [&](const Edge& e) { return IsLandmarkEdge(e.kind) && e.other == l.id; });
+        sim.graph.edges.begin(), sim.graph.edges.end(), [&](const Edge& e) {
+          return IsLandmarkEdge(e.kind) && e.other == l.id;
+        });
     if (observed) kept_landmarks.push_back(l.id);
   }
   ASSERT_GE(kept_landmarks.size(), 5u);
@@ -58,7 +60,8 @@ TEST(MarginalizationTest, ExactAtTheLinearisationPoint) {
   const Eigen::MatrixXd cov_after = Covariance(&s, kept_poses, kept_landmarks);
   ASSERT_EQ(cov_after.rows(), cov_before.rows());
   EXPECT_LT((cov_after - cov_before).norm(), 1e-6 * cov_before.norm())
-      << "before\n" << cov_before.topLeftCorner(3, 3) << "\nafter\n"
+      << "before\n"
+      << cov_before.topLeftCorner(3, 3) << "\nafter\n"
       << cov_after.topLeftCorner(3, 3);
   // The prior keeps the marginalised part's cost structure: the minimum of
   // the reduced problem differs from the full one only by the constant
@@ -102,6 +105,181 @@ TEST(MarginalizationTest, FixedLagStaysCloseToFullSmoothing) {
   }
 }
 
+// Poses in the middle of a chain: their Markov blanket (the two neighbours)
+// gets only relative information, a rank-deficient Schur complement (the
+// gauge null space), which must be kept as its informative directions only;
+// a second removal then folds that prior into the next one.
+TEST(MarginalizationTest, RelativeOnlyBlanketIsExact) {
+  Simulated sim = Simulate(80, 0, 0, 3);
+  Smoother s;
+  RunSummary run;
+  ASSERT_TRUE(RunBatch(sim.graph, RunOptions(), &s, &run).ok());
+  const std::vector<PoseId> kept = {10, 50, 79};
+  const Eigen::MatrixXd cov_before = Covariance(&s, kept, {});
+  const Estimate before = s.GetEstimate();
+  std::vector<PoseId> middle;
+  for (PoseId id = 20; id < 40; ++id) middle.push_back(id);
+  ASSERT_TRUE(s.Marginalize(middle).ok());
+  ASSERT_TRUE(s.Marginalize({40, 41}).ok());  // reaches the first prior
+  ASSERT_TRUE(s.Solve().usable);
+  for (PoseId id : {0, 10, 19, 42, 50, 79}) {
+    EXPECT_LT((s.Pose(id) - before.poses.at(id)).norm(), 1e-6) << id;
+  }
+  const Eigen::MatrixXd cov_after = Covariance(&s, kept, {});
+  EXPECT_LT((cov_after - cov_before).norm(), 1e-6 * cov_before.norm());
+}
+
+// Landmarks seen only by the poses being removed go with them (policy
+// kMarginaliseUnseen); the others stay. At the linearisation point the
+// Schur complement is still exact for everything kept.
+TEST(MarginalizationTest, UnseenLandmarksGoWithThePosesExactly) {
+  Simulated sim = Simulate(120, 2, 10, 21);
+  Smoother s;
+  RunSummary run;
+  ASSERT_TRUE(RunBatch(sim.graph, RunOptions(), &s, &run).ok());
+  std::vector<PoseId> remove;
+  for (PoseId id = 1; id < 50; ++id) remove.push_back(id);
+  // Which landmarks only poses < 50 observe, from the graph itself.
+  std::set<LandmarkId> seen_early, seen_late;
+  for (const Edge& e : sim.graph.edges) {
+    if (!IsLandmarkEdge(e.kind)) continue;
+    (e.pose < 50 ? seen_early : seen_late).insert(e.other);
+  }
+  std::vector<LandmarkId> expect_removed,
+      kept_landmarks(seen_late.begin(), seen_late.end());
+  for (LandmarkId id : seen_early) {
+    if (seen_late.count(id) == 0) expect_removed.push_back(id);
+  }
+  ASSERT_GE(expect_removed.size(), 1u) << "the test world must have one";
+  ASSERT_GE(kept_landmarks.size(), 3u);
+  const std::vector<PoseId> kept_poses = {60, 90, 119};
+  const Estimate before = s.GetEstimate();
+  const Eigen::MatrixXd cov_before = Covariance(&s, kept_poses, kept_landmarks);
+
+  ASSERT_TRUE(
+      s.Marginalize(remove, LandmarkMarginalization::kMarginaliseUnseen).ok());
+  EXPECT_EQ(s.num_marginalised_landmarks(),
+            static_cast<int>(expect_removed.size()));
+  for (LandmarkId id : expect_removed) {
+    EXPECT_TRUE(s.IsLandmarkMarginalised(id)) << id;
+    // Still readable: the estimate at removal.
+    EXPECT_EQ(s.Landmark(id), before.landmarks.at(id));
+  }
+  for (LandmarkId id : kept_landmarks)
+    EXPECT_FALSE(s.IsLandmarkMarginalised(id)) << id;
+  ASSERT_TRUE(s.Solve().usable);
+  for (PoseId id = 50; id < 120; ++id) {
+    EXPECT_LT((s.Pose(id) - before.poses.at(id)).norm(), 1e-6) << id;
+  }
+  for (LandmarkId id : kept_landmarks) {
+    EXPECT_LT((s.Landmark(id) - before.landmarks.at(id)).norm(), 1e-6) << id;
+  }
+  const Eigen::MatrixXd cov_after = Covariance(&s, kept_poses, kept_landmarks);
+  EXPECT_LT((cov_after - cov_before).norm(), 1e-6 * cov_before.norm());
+}
+
+// A marginalised landmark: no new factor reaches it and no covariance is
+// given for it, until AddLandmark starts it afresh (same kind only).
+TEST(MarginalizationTest, MarginalisedLandmarkIsRefusedUntilRestarted) {
+  Simulated sim = Simulate(120, 2, 10, 21);
+  Smoother s;
+  RunSummary run;
+  ASSERT_TRUE(RunBatch(sim.graph, RunOptions(), &s, &run).ok());
+  std::vector<PoseId> remove;
+  for (PoseId id = 1; id < 110; ++id) remove.push_back(id);
+  ASSERT_TRUE(
+      s.Marginalize(remove, LandmarkMarginalization::kMarginaliseUnseen).ok());
+  LandmarkId gone = -1;
+  for (const LandmarkVertex& l : sim.graph.landmarks) {
+    if (s.IsLandmarkMarginalised(l.id)) gone = l.id;
+  }
+  ASSERT_GE(gone, 0) << "no landmark was marginalised";
+  const Eigen::Matrix2d info = Eigen::Matrix2d::Identity() * 100.0;
+  Status st = s.AddPointObservation(119, gone, Eigen::Vector2d(1, 0), info);
+  EXPECT_FALSE(st.ok());
+  EXPECT_NE(st.message().find("landmark " + std::to_string(gone)),
+            std::string::npos)
+      << st.message();
+  EXPECT_NE(st.message().find("marginalised"), std::string::npos)
+      << st.message();
+  Eigen::MatrixXd cov;
+  st = s.MarginalCovariance({119}, {gone}, &cov);
+  EXPECT_FALSE(st.ok());
+  EXPECT_NE(st.message().find("marginalised"), std::string::npos)
+      << st.message();
+  st = s.AddLandmark(gone, LandmarkKind::kLine);
+  EXPECT_FALSE(st.ok());
+  EXPECT_NE(st.message().find("another kind"), std::string::npos)
+      << st.message();
+  EXPECT_TRUE(s.IsLandmarkMarginalised(gone));
+
+  const int marginalised = s.num_marginalised_landmarks();
+  ASSERT_TRUE(s.AddLandmark(gone, LandmarkKind::kPoint).ok());
+  EXPECT_FALSE(s.IsLandmarkMarginalised(gone));
+  EXPECT_EQ(s.num_restarted_landmarks(), 1);
+  EXPECT_EQ(s.num_marginalised_landmarks(), marginalised - 1);
+  ASSERT_TRUE(
+      s.AddPointObservation(119, gone, Eigen::Vector2d(1, 0), info).ok());
+  ASSERT_TRUE(
+      s.AddPointObservation(118, gone, Eigen::Vector2d(1.5, 0.2), info).ok());
+  ASSERT_TRUE(s.Solve().usable);
+  // Fresh: initialised from the new observations, not the old value.
+  const Eigen::Vector2d expected =
+      TransformPoint<double>(s.Pose(119), Eigen::Vector2d(1, 0));
+  EXPECT_LT((s.Landmark(gone) - expected).norm(), 0.6);
+  EXPECT_TRUE(s.MarginalCovariance({119}, {gone}, &cov).ok());
+  // A live landmark is still a duplicate.
+  EXPECT_FALSE(s.AddLandmark(gone, LandmarkKind::kPoint).ok());
+}
+
+// With "+landmarks" a fixed lag bounds the whole state, not only the poses:
+// what stays is what the kept poses see (and the prior over them).
+TEST(MarginalizationTest, FixedLagWithLandmarksBoundsTheState) {
+  Simulated sim = Simulate(400, 0, 60, 8);
+  RunOptions lag;
+  ASSERT_TRUE(
+      ParseMarginalizationPolicy("lag:20+landmarks", &lag.marginalization)
+          .ok());
+  EXPECT_TRUE(lag.marginalization.landmarks);
+  lag.final_full_solve = false;
+  Smoother s;
+  RunSummary r;
+  ASSERT_TRUE(RunIncremental(sim.graph, lag, &s, &r).ok());
+  EXPECT_GT(r.marginalised_landmarks, 0);
+  EXPECT_GT(r.restarted_landmarks, 0) << "the walk revisits its landmarks";
+  std::set<LandmarkId> seen_by_active;
+  const std::vector<PoseId> active = s.ActivePoses();
+  const std::set<PoseId> active_set(active.begin(), active.end());
+  for (const Edge& e : sim.graph.edges) {
+    if (IsLandmarkEdge(e.kind) && active_set.count(e.pose))
+      seen_by_active.insert(e.other);
+  }
+  for (const LandmarkVertex& l : sim.graph.landmarks) {
+    if (!s.HasLandmark(l.id)) continue;
+    if (seen_by_active.count(l.id) == 0) {
+      EXPECT_TRUE(s.IsLandmarkMarginalised(l.id)) << l.id;
+    }
+  }
+  // Consistent with full smoothing of everything to within its uncertainty
+  // (less information, never overconfident by much).
+  Smoother full;
+  RunSummary rf;
+  ASSERT_TRUE(RunIncremental(sim.graph, RunOptions(), &full, &rf).ok());
+  const Eigen::MatrixXd cov_full = Covariance(&full, {399}, {});
+  const Eigen::MatrixXd cov_lag = Covariance(&s, {399}, {});
+  EXPECT_GE(cov_lag.trace(), 0.95 * cov_full.trace());
+  Eigen::Vector3d d = s.Pose(399) - sim.truth[399];
+  d(2) = WrapAngle(d(2));
+  EXPECT_LT(std::sqrt(d.dot(cov_lag.inverse() * d)),
+            std::sqrt(16.27))  // chi2(3) 99.9 %
+      << d.transpose();
+
+  MarginalizationOptions bad;
+  EXPECT_FALSE(ParseMarginalizationPolicy("full+landmarks", &bad).ok());
+  EXPECT_FALSE(ParseMarginalizationPolicy("+landmarks", &bad).ok());
+  EXPECT_FALSE(ParseMarginalizationPolicy("lag:+landmarks", &bad).ok());
+}
+
 // A loop closure to a pose that was already marginalised cannot be used: the
 // runner drops it and counts it; the smoother refuses it with an error.
 TEST(MarginalizationTest, EdgesToMarginalisedPosesAreDroppedAndCounted) {
@@ -116,7 +294,8 @@ TEST(MarginalizationTest, EdgesToMarginalisedPosesAreDroppedAndCounted) {
   Status st = marg.AddRelativePose(3, 199, Eigen::Vector3d(1, 0, 0),
                                    Eigen::Matrix3d::Identity());
   EXPECT_FALSE(st.ok());
-  EXPECT_NE(st.message().find("marginalised"), std::string::npos) << st.message();
+  EXPECT_NE(st.message().find("marginalised"), std::string::npos)
+      << st.message();
 }
 
 TEST(MarginalizationTest, BadRequestsAreClearErrorsAndChangeNothing) {
@@ -128,10 +307,12 @@ TEST(MarginalizationTest, BadRequestsAreClearErrorsAndChangeNothing) {
   const int factors = s.num_factors();
   Status st = s.Marginalize({1, 2, 777});
   EXPECT_FALSE(st.ok());
-  EXPECT_NE(st.message().find("unknown pose 777"), std::string::npos) << st.message();
+  EXPECT_NE(st.message().find("unknown pose 777"), std::string::npos)
+      << st.message();
   st = s.Marginalize({0});
   EXPECT_FALSE(st.ok());
-  EXPECT_NE(st.message().find("gauge anchor"), std::string::npos) << st.message();
+  EXPECT_NE(st.message().find("gauge anchor"), std::string::npos)
+      << st.message();
   std::vector<PoseId> all;
   for (PoseId id = 1; id < 30; ++id) all.push_back(id);
   all.push_back(0);
@@ -198,8 +379,8 @@ TEST(CovarianceBackendTest, BackendsAgree) {
   s.Solve();
   std::vector<LandmarkId> observed;
   for (const Edge& e : sim.graph.edges) {
-    if (IsLandmarkEdge(e.kind) &&
-        std::find(observed.begin(), observed.end(), e.other) == observed.end()) {
+    if (IsLandmarkEdge(e.kind) && std::find(observed.begin(), observed.end(),
+                                            e.other) == observed.end()) {
       observed.push_back(e.other);
     }
   }
@@ -207,11 +388,14 @@ TEST(CovarianceBackendTest, BackendsAgree) {
   const std::vector<PoseId> poses = {10, 39};
   Eigen::MatrixXd cholmod, qr, svd;
   ASSERT_TRUE(s.MarginalCovariance(poses, observed, &cholmod,
-                                   CovarianceBackend::kCholmodColumns).ok());
+                                   CovarianceBackend::kCholmodColumns)
+                  .ok());
   ASSERT_TRUE(s.MarginalCovariance(poses, observed, &qr,
-                                   CovarianceBackend::kCeresSparseQr).ok());
+                                   CovarianceBackend::kCeresSparseQr)
+                  .ok());
   ASSERT_TRUE(s.MarginalCovariance(poses, observed, &svd,
-                                   CovarianceBackend::kCeresDenseSvd).ok());
+                                   CovarianceBackend::kCeresDenseSvd)
+                  .ok());
   EXPECT_LT((cholmod - qr).norm(), 1e-8 * qr.norm());
   EXPECT_LT((cholmod - svd).norm(), 1e-8 * svd.norm());
   Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> eig(cholmod);
