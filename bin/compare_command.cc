@@ -134,6 +134,7 @@ struct Aggregate {
   double nees_total = 0, pos_sq_total = 0, head_sq_total = 0;
   long nees_samples = 0, samples = 0, nees_failures = 0;
   double seconds = 0;
+  long marginalised_landmarks = 0, restarted_landmarks = 0;  // over runs
   EstimatorTrace first;  // trial 0's trace (for pictures)
   bool has_first = false;
 
@@ -152,6 +153,8 @@ void Accumulate(const Trial& trial, const std::vector<Eigen::Vector3d>& ref,
   const size_t n = t.pose.size();
   a->Grow(n);
   a->seconds += t.seconds;
+  a->marginalised_landmarks += t.marginalised_landmarks;
+  a->restarted_landmarks += t.restarted_landmarks;
   for (size_t k = 0; k < n; ++k) {
     a->ms_sum[k] += t.step_ms[k];
     a->all_ms.push_back(t.step_ms[k]);
@@ -602,6 +605,11 @@ int CompareCommand(int argc, char** argv) {
     json.Set(a.name + "_p99_ms", p99);
     json.Set(a.name + "_seconds", a.seconds);
     json.Set(a.name + "_nees_failures", static_cast<int>(a.nees_failures));
+    if (a.name != "ekf") {
+      json.Set(a.name + "_marginalised_landmarks",
+               static_cast<int>(a.marginalised_landmarks));
+      json.Set(a.name + "_restarted_landmarks", static_cast<int>(a.restarted_landmarks));
+    }
     char anees_text[32] = "-";
     if (a.nees_samples > 0) std::snprintf(anees_text, 32, "%.3f", anees);
     std::printf("| %s | %s | %s | %.4f | %.5f | %.3f | %.3f | %.2f |\n",
@@ -611,6 +619,14 @@ int CompareCommand(int argc, char** argv) {
                                                   : "no",
                 rmse, rmse_h, ms_mean, p99, a.seconds);
     WriteCsv(out_dir + "/" + a.name + ".csv", a, ref0);
+  }
+  for (const Aggregate& a : aggs) {
+    if (a.marginalised_landmarks + a.restarted_landmarks == 0) continue;
+    std::printf(
+        "%s: a marginalised landmark was seen again and started afresh %ld "
+        "times (no loop closure through it); %ld landmarks out of the state at "
+        "the end (over all runs)\n",
+        a.name.c_str(), a.restarted_landmarks, a.marginalised_landmarks);
   }
   if (per_run_rows.size() > 1 && per_run_rows.size() <= 10) {
     std::printf("\nper run: ANEES / position RMSE [m]\n| run |");

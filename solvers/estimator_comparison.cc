@@ -76,6 +76,8 @@ Status RunSmootherTrace(const Graph& graph, const ComparisonOptions& options,
   if (!s.ok()) return Status::Error(trace->name + ": " + s.message());
   trace->step_ms = summary.step_ms;
   trace->seconds = summary.seconds;
+  trace->marginalised_landmarks = summary.marginalised_landmarks;
+  trace->restarted_landmarks = summary.restarted_landmarks;
   trace->final_estimate = smoother.GetEstimate();
   return Status::Ok();
 }

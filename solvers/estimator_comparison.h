@@ -60,6 +60,10 @@ struct EstimatorTrace {
   std::map<LandmarkId, Eigen::Matrix2d> landmark_covariances;  ///< EKF only.
   double seconds = 0.0;
   int covariance_failures = 0;
+  /// Smoothers: landmarks out of the state at the end, and observations of a
+  /// marginalised landmark that started it afresh (policy "+landmarks").
+  int marginalised_landmarks = 0;
+  int restarted_landmarks = 0;
 };
 
 /// Runs the estimators selected in `options`; traces in the order ekf,

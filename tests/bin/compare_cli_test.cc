@@ -63,6 +63,23 @@ TEST_F(CompareCliTest, PointsPresetWritesEveryOutput) {
   EXPECT_EQ(std::count(csv.begin(), csv.end(), '\n'), 62);
 }
 
+// "+landmarks": landmarks leave the state with the poses and start afresh when
+// seen again; the summary counts both, and the estimator stays consistent.
+TEST_F(CompareCliTest, MarginalisingLandmarksIsCountedAndConsistent) {
+  const Result r = RunSplam(
+      "compare --preset points --runs 3 --seed 2 --compare_steps 600 "
+      "--estimators smoother_marg --marg lag:10+landmarks --out " +
+      dir_.string());
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  EXPECT_NE(r.output.find("started afresh"), std::string::npos) << r.output;
+  const std::string json = Slurp(dir_ / "summary.json");
+  EXPECT_GT(JsonNumber(json, "smoother_marg_restarted_landmarks"), 0.0) << json;
+  EXPECT_GT(JsonNumber(json, "smoother_marg_marginalised_landmarks"), 0.0) << json;
+  const double anees = JsonNumber(json, "smoother_marg_anees");
+  EXPECT_GT(anees, JsonNumber(json, "anees_low")) << json;
+  EXPECT_LT(anees, JsonNumber(json, "anees_high")) << json;
+}
+
 TEST_F(CompareCliTest, ThesisLinesPresetRuns) {
   const Result r =
       RunSplam("compare --preset thesis-lines --runs 2 --out " + dir_.string());
