@@ -104,8 +104,10 @@ writes:
   DIR/time.svg          milliseconds per step
   DIR/map.svg           run 0: reference and online trajectories, landmarks
   DIR/summary.json      E_anees, E_rmse_m, E_rmse_heading_rad, E_ms_per_step,
-                        E_p99_ms for E in ekf, smoother, smoother_marg;
-                        anees_low, anees_high, runs, steps, peak_rss_mb
+                        E_p99_ms, E_peak_memory_mb (resident memory above the
+                        process' at the estimator's start, largest over runs)
+                        for E in ekf, smoother, smoother_marg; anees_low,
+                        anees_high, runs, steps, peak_rss_mb (the process)
 )";
 
 int Fail(const std::string& message, int code) {
@@ -135,7 +137,8 @@ struct Aggregate {
   long nees_samples = 0, samples = 0, nees_failures = 0;
   double seconds = 0;
   long marginalised_landmarks = 0, restarted_landmarks = 0;  // over runs
-  EstimatorTrace first;  // trial 0's trace (for pictures)
+  double peak_memory_mb = 0;  // the largest over runs (NaN: not measurable)
+  EstimatorTrace first;       // trial 0's trace (for pictures)
   bool has_first = false;
 
   void Grow(size_t n) {
@@ -155,6 +158,9 @@ void Accumulate(const Trial& trial, const std::vector<Eigen::Vector3d>& ref,
   a->seconds += t.seconds;
   a->marginalised_landmarks += t.marginalised_landmarks;
   a->restarted_landmarks += t.restarted_landmarks;
+  a->peak_memory_mb = std::isnan(t.peak_memory_mb)
+                          ? t.peak_memory_mb
+                          : std::max(a->peak_memory_mb, t.peak_memory_mb);
   for (size_t k = 0; k < n; ++k) {
     a->ms_sum[k] += t.step_ms[k];
     a->all_ms.push_back(t.step_ms[k]);
@@ -605,10 +611,12 @@ int CompareCommand(int argc, char** argv) {
     json.Set(a.name + "_p99_ms", p99);
     json.Set(a.name + "_seconds", a.seconds);
     json.Set(a.name + "_nees_failures", static_cast<int>(a.nees_failures));
+    json.Set(a.name + "_peak_memory_mb", a.peak_memory_mb);
     if (a.name != "ekf") {
       json.Set(a.name + "_marginalised_landmarks",
                static_cast<int>(a.marginalised_landmarks));
-      json.Set(a.name + "_restarted_landmarks", static_cast<int>(a.restarted_landmarks));
+      json.Set(a.name + "_restarted_landmarks",
+               static_cast<int>(a.restarted_landmarks));
     }
     char anees_text[32] = "-";
     if (a.nees_samples > 0) std::snprintf(anees_text, 32, "%.3f", anees);
@@ -620,6 +628,10 @@ int CompareCommand(int argc, char** argv) {
                 rmse, rmse_h, ms_mean, p99, a.seconds);
     WriteCsv(out_dir + "/" + a.name + ".csv", a, ref0);
   }
+  std::printf("peak memory above the process' at each estimator's start [MB]:");
+  for (const Aggregate& a : aggs)
+    std::printf(" %s %.1f", a.name.c_str(), a.peak_memory_mb);
+  std::printf("\n");
   for (const Aggregate& a : aggs) {
     if (a.marginalised_landmarks + a.restarted_landmarks == 0) continue;
     std::printf(

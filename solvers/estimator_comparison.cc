@@ -1,9 +1,16 @@
 #include "solvers/estimator_comparison.h"
 
+#include <malloc.h>
+
 #include <Eigen/Cholesky>
+#include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <cstdlib>
+#include <fstream>
+#include <functional>
 #include <limits>
+#include <string>
 
 #include "factors/angle.h"
 #include "factors/chi_square.h"
@@ -45,6 +52,40 @@ Status RunEkfTrace(
     trace->landmark_covariances[id] = ekf.FeatureCovariance(id);
   }
   return Status::Ok();
+}
+
+// Peak memory of one estimator: the process' resident set when it starts
+// (after returning freed heap to the kernel), then the high-water mark VmHWM,
+// reset by writing "5" to /proc/self/clear_refs (Linux >= 4.0).
+struct MemoryMark {
+  double start_mb = 0.0;
+  bool reset = false;
+};
+
+double StatusFieldMb(const std::string& key) {
+  std::ifstream in("/proc/self/status");
+  std::string line;
+  while (std::getline(in, line)) {
+    if (line.rfind(key, 0) == 0)
+      return std::atof(line.c_str() + key.size()) / 1024.0;
+  }
+  return std::numeric_limits<double>::quiet_NaN();
+}
+
+MemoryMark StartMemoryMark() {
+  MemoryMark mark;
+  malloc_trim(0);
+  mark.start_mb = StatusFieldMb("VmRSS:");
+  std::ofstream clear("/proc/self/clear_refs");
+  clear << "5";
+  clear.flush();
+  mark.reset = clear.good() && std::isfinite(mark.start_mb);
+  return mark;
+}
+
+double PeakMemoryAboveMb(const MemoryMark& mark) {
+  if (!mark.reset) return std::numeric_limits<double>::quiet_NaN();
+  return std::max(0.0, StatusFieldMb("VmHWM:") - mark.start_mb);
 }
 
 Status RunSmootherTrace(const Graph& graph, const ComparisonOptions& options,
@@ -99,19 +140,29 @@ Status RunComparison(
     return Status::Error(error);
   }
   std::vector<EstimatorTrace> out;
-  if (options.run_ekf) {
+  auto measured = [&](const std::function<Status(EstimatorTrace*)>& run) {
     out.emplace_back();
-    Status s = RunEkfTrace(graph, controls_per_pose, options, &out.back());
+    const MemoryMark mark = StartMemoryMark();
+    Status s = run(&out.back());
+    out.back().peak_memory_mb = PeakMemoryAboveMb(mark);
+    return s;
+  };
+  if (options.run_ekf) {
+    Status s = measured([&](EstimatorTrace* t) {
+      return RunEkfTrace(graph, controls_per_pose, options, t);
+    });
     if (!s.ok()) return s;
   }
   if (options.run_smoother) {
-    out.emplace_back();
-    Status s = RunSmootherTrace(graph, options, false, &out.back());
+    Status s = measured([&](EstimatorTrace* t) {
+      return RunSmootherTrace(graph, options, false, t);
+    });
     if (!s.ok()) return s;
   }
   if (options.run_smoother_marg) {
-    out.emplace_back();
-    Status s = RunSmootherTrace(graph, options, true, &out.back());
+    Status s = measured([&](EstimatorTrace* t) {
+      return RunSmootherTrace(graph, options, true, t);
+    });
     if (!s.ok()) return s;
   }
   *traces = std::move(out);

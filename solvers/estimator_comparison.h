@@ -64,6 +64,10 @@ struct EstimatorTrace {
   /// marginalised landmark that started it afresh (policy "+landmarks").
   int marginalised_landmarks = 0;
   int restarted_landmarks = 0;
+  /// Peak resident memory while this estimator ran, above the process' RSS
+  /// when it started (Linux: VmHWM reset through /proc/self/clear_refs after
+  /// malloc_trim). NaN where the kernel does not allow the reset.
+  double peak_memory_mb = 0.0;
 };
 
 /// Runs the estimators selected in `options`; traces in the order ekf,

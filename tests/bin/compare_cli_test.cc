@@ -31,7 +31,6 @@ double JsonNumber(const std::string& json, const std::string& key) {
   return std::stod(json.substr(at + key.size() + 3));
 }
 
-
 TEST_F(CompareCliTest, PointsPresetWritesEveryOutput) {
   const Result r = RunSplam(
       "compare --preset points --runs 3 --seed 2 "
@@ -57,6 +56,10 @@ TEST_F(CompareCliTest, PointsPresetWritesEveryOutput) {
     EXPECT_GT(rmse, 0.0) << name;
     EXPECT_LT(rmse, 0.5) << name;
     EXPECT_GT(JsonNumber(json, name + "_ms_per_step"), 0.0) << name;
+    // Measured per estimator (Linux); a few MB at most on this short run.
+    const double memory = JsonNumber(json, name + "_peak_memory_mb");
+    EXPECT_GE(memory, 0.0) << name;
+    EXPECT_LT(memory, JsonNumber(json, "peak_rss_mb")) << name;
   }
   // 61 steps (a pose every 5 controls, plus the start) + header.
   const std::string csv = Slurp(dir_ / "ekf.csv");
@@ -74,7 +77,8 @@ TEST_F(CompareCliTest, MarginalisingLandmarksIsCountedAndConsistent) {
   EXPECT_NE(r.output.find("started afresh"), std::string::npos) << r.output;
   const std::string json = Slurp(dir_ / "summary.json");
   EXPECT_GT(JsonNumber(json, "smoother_marg_restarted_landmarks"), 0.0) << json;
-  EXPECT_GT(JsonNumber(json, "smoother_marg_marginalised_landmarks"), 0.0) << json;
+  EXPECT_GT(JsonNumber(json, "smoother_marg_marginalised_landmarks"), 0.0)
+      << json;
   const double anees = JsonNumber(json, "smoother_marg_anees");
   EXPECT_GT(anees, JsonNumber(json, "anees_low")) << json;
   EXPECT_LT(anees, JsonNumber(json, "anees_high")) << json;
