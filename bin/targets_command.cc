@@ -22,7 +22,7 @@ DECLARE_string(out);     // defined with `splam solve`
 DECLARE_int32(seed);     // defined with `splam consistency`
 DECLARE_int32(steps);    // defined with `splam consistency` (default 30 here)
 DECLARE_bool(progress);  // defined with `splam solve`
-DEFINE_string(scenario, "2d", "2d (thesis 3.8.1)");
+DEFINE_string(scenario, "2d", "2d (thesis 3.8.1) | uav (thesis 3.8.2)");
 DEFINE_string(planner, "eets",
               "comma-separated planners: eets | eets+refine | decentralised | "
               "fixed, each optionally :N for N_omega (eets:9)");
@@ -30,9 +30,12 @@ DEFINE_int32(horizon, 3, "planning horizon D");
 DEFINE_int32(options, 3, "control options N_omega per robot");
 DEFINE_int32(trials, 10, "trials (trial k uses world and noise seed seed + k)");
 DEFINE_int32(robots, 2, "robots");
-DEFINE_int32(targets, 2, "targets");
+DEFINE_int32(targets, 2, "targets (default 3 with --scenario uav)");
 DEFINE_string(objective, "min_eig", "min_eig | trace | logdet");
 DEFINE_int32(threads, 2, "EETS threads");
+DEFINE_int32(max_doublings, -1,
+             "how often EETS may double the hold when nothing gains "
+             "(Fig 3-3); -1: 1 for 2d, 3 for uav (hold up to 8 s)");
 DEFINE_bool(clustered_start, false,
             "robots after the first start 1.5 m beside it, same heading");
 DEFINE_string(compare, "",
@@ -47,15 +50,23 @@ constexpr char kHelp[] =
     R"(splam targets - plan robot paths that localise bearing-only targets
 
 usage:
-  splam targets --out DIR [--scenario 2d] [--planner eets[,eets+refine,...]]
+  splam targets --out DIR [--scenario 2d|uav] [--planner eets[,eets+refine,...]]
                 [--horizon 3] [--options 3] [--steps 30] [--trials 10]
                 [--seed 1] [--robots 2] [--targets 2] [--objective min_eig]
 
-Each trial is a world of thesis section 3.8.1 (datasets/target_scenario.h):
-robots at 2 m/s, |omega| <= pi/6, bearing sensor +-pi/2 / 20 m / 0.03 rad,
-no-go radius 2 m around the estimated targets, prior 4 m x 1.5 m (1 sigma).
+Each trial is a random world (datasets/target_scenario.h) of thesis section
+  2d   3.8.1: robots at 2 m/s, |omega| <= pi/6, bearing sensor +-pi/2 / 20 m /
+       0.03 rad, no-go radius 2 m around the estimated targets, prior
+       4 m x 1.5 m (1 sigma), 30 m x 30 m;
+  uav  3.8.2: UAVs at 200 m, 250 m, ... altitude, 30 m/s, the control is the
+       bank angle (|bank| <= pi/6, yaw rate -g tan(bank)/v), downward camera
+       +-pi/12 whose footprint shifts with roll, azimuth + elevation with
+       sigma = pi/36, 3 targets on the ground estimated in 3D (prior
+       30 x 15 m horizontal, 15 m vertical, 1 sigma), no-go radius = 95 %
+       ellipse major semi-axis + 30 m (shrinks as the targets become certain),
+       1 km x 1 km.
 At every step the planner picks controls from the EIF belief, the first is
-applied (10 sub-steps), bearings of the true targets are fused by the EIF.
+applied (10 sub-steps), measurements of the true targets are fused by the EIF.
 Planner names may carry :N to override --options (eets:9).
 --compare runs more planners on exactly the beliefs the first planner sees
 (they do not move the robots) and tabulates their predicted information
@@ -93,7 +104,47 @@ std::string Key(const std::string& label) {
   return k;
 }
 
-Status WriteTrialSvg(const std::string& path, const TargetScenario2d& scenario,
+// What a trial picture shows of its world (horizontal plane).
+struct TrialScene {
+  std::vector<Eigen::Vector2d> truth, prior_means;
+  std::vector<Eigen::Matrix2d> prior_covariances;
+  /// > 0: a fixed no-go radius drawn around the true targets (2D); else the
+  /// planner's zones around the estimates at the first and last plan (UAV).
+  double fixed_nogo_radius_m = 0.0;
+  std::string robot_word = "robot";
+};
+
+TrialScene SceneOf(const TargetScenario2d& s) {
+  TrialScene scene;
+  scene.truth = s.targets;
+  scene.prior_means = s.prior_means;
+  scene.prior_covariances = s.prior_covariances;
+  scene.fixed_nogo_radius_m = s.nogo_radius_m;
+  return scene;
+}
+
+TrialScene SceneOf(const TargetScenarioUav& s) {
+  TrialScene scene;
+  for (size_t j = 0; j < s.targets.size(); ++j) {
+    scene.truth.push_back(s.targets[j].head<2>());
+    scene.prior_means.push_back(s.prior_means[j].head<2>());
+    scene.prior_covariances.push_back(
+        s.prior_covariances[j].topLeftCorner<2, 2>());
+  }
+  scene.robot_word = "UAV";
+  return scene;
+}
+
+std::vector<Eigen::Vector2d> Ring(const Eigen::Vector2d& c, double radius) {
+  std::vector<Eigen::Vector2d> ring;
+  for (int k = 0; k <= 72; ++k) {
+    const double a = 2 * kPi * k / 72;
+    ring.push_back(c + radius * Eigen::Vector2d(std::cos(a), std::sin(a)));
+  }
+  return ring;
+}
+
+Status WriteTrialSvg(const std::string& path, const TrialScene& scene,
                      const std::vector<PlannerColumn>& columns, int trial) {
   double min_x = 1e300, min_y = 1e300, max_x = -1e300, max_y = -1e300;
   auto grow = [&](const Eigen::Vector2d& p) {
@@ -102,21 +153,31 @@ Status WriteTrialSvg(const std::string& path, const TargetScenario2d& scenario,
     max_x = std::max(max_x, p.x());
     max_y = std::max(max_y, p.y());
   };
-  for (const auto& t : scenario.targets) grow(t);
+  for (const auto& t : scene.truth) grow(t);
   for (const auto& c : columns) {
     for (const auto& traj : c.trials[trial].trajectories) {
       for (const auto& p : traj) grow(p.head<2>());
     }
   }
-  SvgCanvas svg(min_x - 3, min_y - 3, max_x + 3, max_y + 3, 900);
+  const double margin = 0.05 * std::max(max_x - min_x, max_y - min_y) + 1.0;
+  SvgCanvas svg(min_x - margin, min_y - margin, max_x + margin,
+                max_y + margin, 900);
   const double ui = svg.ui_scale();
   const char* colours[] = {"#1f77b4", "#d62728", "#2ca02c",
                            "#9467bd", "#ff7f0e", "#8c564b"};
+  const bool fixed_zones = scene.fixed_nogo_radius_m > 0.0;
   std::vector<LegendEntry> legend;
-  for (size_t j = 0; j < scenario.targets.size(); ++j) {
-    svg.CovarianceEllipse(scenario.prior_means[j],
-                          scenario.prior_covariances[j], 2.4477, "#999",
-                          1.0 * ui, 0.8);
+  for (size_t j = 0; j < scene.truth.size(); ++j) {
+    svg.CovarianceEllipse(scene.prior_means[j], scene.prior_covariances[j],
+                          2.4477, "#999", 1.0 * ui, 0.8);
+  }
+  if (!fixed_zones && !columns.empty()) {
+    // The zones of the first plan (around the prior means).
+    const TargetMissionResult& r = columns.front().trials[trial];
+    for (size_t j = 0; j < r.first_nogo_radii.size(); ++j) {
+      svg.Polyline(Ring(scene.prior_means[j], r.first_nogo_radii[j]), "#2a2",
+                   1.0 * ui, 0.6, true);
+    }
   }
   for (size_t c = 0; c < columns.size(); ++c) {
     const TargetMissionResult& r = columns[c].trials[trial];
@@ -128,30 +189,42 @@ Status WriteTrialSvg(const std::string& path, const TargetScenario2d& scenario,
       svg.Circle(pts.front(), 4 * ui, colour);
     }
     for (size_t j = 0; j < r.final_means.size(); ++j) {
-      svg.CovarianceEllipse(r.final_means[j], r.final_information[j].inverse(),
-                            2.4477, colour, 1.2 * ui);
-      svg.Circle(r.final_means[j], 2 * ui, colour);
+      const Eigen::Vector2d mean = r.final_means[j].head<2>();
+      const Eigen::MatrixXd cov = r.final_information[j].inverse();
+      svg.CovarianceEllipse(mean, cov.topLeftCorner<2, 2>(), 2.4477, colour,
+                            1.2 * ui);
+      svg.Circle(mean, 2 * ui, colour);
+      if (!fixed_zones && j < r.last_nogo_radii.size()) {
+        svg.Polyline(Ring(mean, r.last_nogo_radii[j]), "#2a2", 1.2 * ui, 0.9);
+      }
     }
     legend.push_back({colour, columns[c].label, LegendSymbol::kLine});
   }
-  for (const auto& t : scenario.targets) {
-    // No-go zone around the truth (the planner uses the estimate's).
-    std::vector<Eigen::Vector2d> ring;
-    for (int k = 0; k <= 48; ++k) {
-      const double a = 2 * kPi * k / 48;
-      ring.push_back(t + scenario.nogo_radius_m *
-                             Eigen::Vector2d(std::cos(a), std::sin(a)));
+  for (const auto& t : scene.truth) {
+    // Fixed zones are drawn around the truth (the planner uses the estimate's).
+    if (fixed_zones) {
+      svg.Polyline(Ring(t, scene.fixed_nogo_radius_m), "#2a2", 1.2 * ui, 0.9);
     }
-    svg.Polyline(ring, "#2a2", 1.2 * ui, 0.9);
     svg.Circle(t, 3.5 * ui, "#000");
   }
   legend.push_back({"#000", "true target", LegendSymbol::kDot});
-  legend.push_back({"#2a2", "no-go zone (2 m)", LegendSymbol::kLine});
+  if (fixed_zones) {
+    char buf[64];
+    std::snprintf(buf, sizeof buf, "no-go zone (%g m)",
+                  scene.fixed_nogo_radius_m);
+    legend.push_back({"#2a2", buf, LegendSymbol::kLine});
+  } else {
+    legend.push_back(
+        {"#2a2", "no-go zone: first plan (dashed), last", LegendSymbol::kLine});
+  }
   legend.push_back({"#999", "prior 95 %", LegendSymbol::kEllipse});
   svg.SetTitle("trial " + std::to_string(trial) + ": " +
-                   std::to_string(scenario.robot_start.size()) + " robots, " +
-                   std::to_string(scenario.targets.size()) + " targets",
-               "solid robot 1, dashed robot 2; ellipses: final 95 %");
+                   std::to_string(columns.front().trials[trial]
+                                      .trajectories.size()) +
+                   " " + scene.robot_word + "s, " +
+                   std::to_string(scene.truth.size()) + " targets",
+               "top view; solid " + scene.robot_word + " 1, dashed " +
+                   scene.robot_word + " 2; ellipses: final 95 % (horizontal)");
   svg.SetLegend(legend);
   svg.EnableScaleBar();
   return svg.Write(path);
@@ -171,16 +244,22 @@ int TargetsCommand(int argc, char** argv) {
   if (argc > 1)
     return Fail(std::string("unexpected argument '") + argv[1] + "'", 2);
   if (FLAGS_out.empty()) return Fail("--out is required (see --help)", 2);
-  if (FLAGS_scenario != "2d") {
-    return Fail("--scenario " + FLAGS_scenario +
-                    ": only 2d is implemented (the UAV scenario is not)",
-                2);
+  const bool uav = FLAGS_scenario == "uav";
+  if (FLAGS_scenario != "2d" && !uav) {
+    return Fail("--scenario " + FLAGS_scenario + ": expected 2d or uav", 2);
   }
   const int steps = gflags::GetCommandLineFlagInfoOrDie("steps").is_default
                         ? 30
                         : FLAGS_steps;
-  if (steps < 1 || FLAGS_trials < 1 || FLAGS_robots < 1 || FLAGS_targets < 1 ||
-      FLAGS_targets > BearingTargetModel::kMaxTargets) {
+  const int num_targets =
+      uav && gflags::GetCommandLineFlagInfoOrDie("targets").is_default
+          ? 3
+          : FLAGS_targets;
+  if (FLAGS_clustered_start && uav) {
+    return Fail("--clustered_start is for --scenario 2d", 2);
+  }
+  if (steps < 1 || FLAGS_trials < 1 || FLAGS_robots < 1 || num_targets < 1 ||
+      num_targets > BearingTargetModel::kMaxTargets) {
     return Fail("--steps, --trials, --robots >= 1 and --targets in [1, 16]", 2);
   }
   TargetPlanningSetup base;
@@ -188,10 +267,12 @@ int TargetsCommand(int argc, char** argv) {
   if (!s.ok()) return Fail("--objective: " + s.message(), 2);
   base.eets.horizon = FLAGS_horizon;
   base.eets.num_threads = FLAGS_threads;
+  base.eets.max_doublings =
+      FLAGS_max_doublings >= 0 ? FLAGS_max_doublings : (uav ? 3 : 1);
   base.eets.seed = static_cast<uint64_t>(FLAGS_seed);
   std::string error;
   if (!base.eets.IsValid(&error))
-    return Fail("--horizon/--threads: " + error, 2);
+    return Fail("--horizon/--threads/--max_doublings: " + error, 2);
   auto parse = [&](const std::string& flag, const std::string& list,
                    std::vector<PlannerColumn>* out) -> Status {
     std::stringstream ss(list);
@@ -236,12 +317,23 @@ int TargetsCommand(int argc, char** argv) {
 
   TargetScenario2dOptions world;
   world.robots = FLAGS_robots;
-  world.targets = FLAGS_targets;
+  world.targets = num_targets;
   world.clustered_start = FLAGS_clustered_start;
+  TargetScenarioUavOptions uav_world;
+  uav_world.robots = FLAGS_robots;
+  uav_world.targets = num_targets;
   std::vector<TargetScenario2d> scenarios;
+  std::vector<TargetScenarioUav> uav_scenarios;
+  std::vector<TrialScene> scenes;
   for (int k = 0; k < FLAGS_trials; ++k) {
-    scenarios.push_back(
-        MakeTargetScenario2d(world, static_cast<uint64_t>(FLAGS_seed + k)));
+    const uint64_t seed = static_cast<uint64_t>(FLAGS_seed + k);
+    if (uav) {
+      uav_scenarios.push_back(MakeTargetScenarioUav(uav_world, seed));
+      scenes.push_back(SceneOf(uav_scenarios.back()));
+    } else {
+      scenarios.push_back(MakeTargetScenario2d(world, seed));
+      scenes.push_back(SceneOf(scenarios.back()));
+    }
   }
   const int total = FLAGS_trials * static_cast<int>(columns.size());
   int done = 0;
@@ -267,7 +359,8 @@ int TargetsCommand(int argc, char** argv) {
         };
       }
       TargetMissionResult r;
-      s = RunTargetMission(scenarios[k], options, &r);
+      s = uav ? RunTargetMission(uav_scenarios[k], options, &r)
+              : RunTargetMission(scenarios[k], options, &r);
       if (!s.ok()) {
         return Fail(
             c.label + " trial " + std::to_string(k) + ": " + s.message(), 1);
@@ -283,16 +376,17 @@ int TargetsCommand(int argc, char** argv) {
   json.Set("trials", FLAGS_trials);
   json.Set("steps", steps);
   json.Set("horizon", FLAGS_horizon);
+  json.Set("max_doublings", base.eets.max_doublings);
   json.Set("options", FLAGS_options);
   json.Set("seed", FLAGS_seed);
   json.Set("robots", FLAGS_robots);
-  json.Set("targets", FLAGS_targets);
+  json.Set("targets", num_targets);
   json.Set("objective", FLAGS_objective);
   json.Set("planners", FLAGS_planner);
   std::ostringstream table;
   table << "min_j min eig(I_j) after " << steps
         << " steps (ms per plan), D = " << FLAGS_horizon << ", " << FLAGS_robots
-        << " robots, " << FLAGS_targets << " targets\n";
+        << (uav ? " UAVs, " : " robots, ") << num_targets << " targets\n";
   table << "trial";
   for (const auto& c : columns) {
     char buf[64];
@@ -461,7 +555,7 @@ int TargetsCommand(int argc, char** argv) {
   if (!s.ok()) return Fail(s.message(), 1);
   for (int k = 0; k < FLAGS_trials; ++k) {
     s = WriteTrialSvg(FLAGS_out + "/trial_" + std::to_string(k) + ".svg",
-                      scenarios[k], columns, k);
+                      scenes[k], columns, k);
     if (!s.ok()) return Fail(s.message(), 1);
   }
   std::cerr << "wrote " << FLAGS_out

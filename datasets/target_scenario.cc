@@ -1,48 +1,69 @@
 #include "datasets/target_scenario.h"
 
+#include <algorithm>
 #include <cmath>
 
 #include "factors/bearing_factor.h"
+#include "factors/chi_square.h"
 #include "factors/se2.h"
+#include "factors/uav_camera.h"
 
 namespace splam {
 
-TargetScenario2d MakeTargetScenario2d(const TargetScenario2dOptions& options,
-                                      uint64_t seed) {
-  std::mt19937_64 rng(seed);
-  std::uniform_real_distribution<double> unit(0.0, 1.0);
-  std::normal_distribution<double> n01(0.0, 1.0);
-  const double a = options.area_m;
-  TargetScenario2d s;
-  while (static_cast<int>(s.targets.size()) < options.targets) {
+namespace {
+
+using Uniform = std::uniform_real_distribution<double>;
+using Normal = std::normal_distribution<double>;
+
+// `count` targets uniform in the central half of [0, a]^2, pairwise at least
+// `min_separation` apart.
+std::vector<Eigen::Vector2d> DrawTargets(int count, double a,
+                                         double min_separation, Uniform& unit,
+                                         std::mt19937_64& rng) {
+  std::vector<Eigen::Vector2d> targets;
+  while (static_cast<int>(targets.size()) < count) {
     const Eigen::Vector2d t(a * (0.25 + 0.5 * unit(rng)),
                             a * (0.25 + 0.5 * unit(rng)));
     bool ok = true;
-    for (const Eigen::Vector2d& o : s.targets) ok &= (o - t).norm() >= 6.0;
-    if (ok) s.targets.push_back(t);
+    for (const Eigen::Vector2d& o : targets) {
+      ok &= (o - t).norm() >= min_separation;
+    }
+    if (ok) targets.push_back(t);
   }
-  for (const Eigen::Vector2d& t : s.targets) {
-    const Eigen::Matrix2d R = Rotation2(kPi * unit(rng));
-    const Eigen::Vector2d sd(options.prior_sigma_major_m,
-                             options.prior_sigma_minor_m);
-    const Eigen::Matrix2d cov =
-        R * sd.cwiseProduct(sd).asDiagonal() * R.transpose();
-    s.prior_covariances.push_back(cov);
-    s.prior_means.push_back(
-        t + R * sd.cwiseProduct(Eigen::Vector2d(n01(rng), n01(rng))));
-  }
+  return targets;
+}
+
+// A horizontal prior: axes (major, minor) at a random orientation, the mean
+// drawn from it around the truth.
+void DrawHorizontalPrior(const Eigen::Vector2d& truth, double major,
+                         double minor, Uniform& unit, Normal& n01,
+                         std::mt19937_64& rng, Eigen::Vector2d* mean,
+                         Eigen::Matrix2d* covariance) {
+  const Eigen::Matrix2d R = Rotation2(kPi * unit(rng));
+  const Eigen::Vector2d sd(major, minor);
+  *covariance = R * sd.cwiseProduct(sd).asDiagonal() * R.transpose();
+  *mean = truth + R * sd.cwiseProduct(Eigen::Vector2d(n01(rng), n01(rng)));
+}
+
+// `count` start poses on a border strip [0, depth] wide of [0, a]^2, at least
+// `min_distance` from every target, heading roughly at the centre. With
+// `clustered`, every pose after the first is `spacing` * k to its left.
+std::vector<Eigen::Vector3d> DrawBorderStarts(
+    int count, double a, double depth_max, double min_distance,
+    const std::vector<Eigen::Vector2d>& targets, bool clustered,
+    double spacing, Uniform& unit, std::mt19937_64& rng) {
+  std::vector<Eigen::Vector3d> starts;
   const Eigen::Vector2d centre(a / 2, a / 2);
-  while (static_cast<int>(s.robot_start.size()) < options.robots) {
-    if (options.clustered_start && !s.robot_start.empty()) {
-      const Eigen::Vector3d& first = s.robot_start.front();
-      const double k = static_cast<double>(s.robot_start.size());
-      s.robot_start.emplace_back(first.x() - 1.5 * k * std::sin(first.z()),
-                                 first.y() + 1.5 * k * std::cos(first.z()),
-                                 first.z());
+  while (static_cast<int>(starts.size()) < count) {
+    if (clustered && !starts.empty()) {
+      const Eigen::Vector3d& first = starts.front();
+      const double k = static_cast<double>(starts.size());
+      starts.emplace_back(first.x() - spacing * k * std::sin(first.z()),
+                          first.y() + spacing * k * std::cos(first.z()),
+                          first.z());
       continue;
     }
-    // A point on a border strip 0..3 m wide.
-    const double along = a * unit(rng), depth = 3.0 * unit(rng);
+    const double along = a * unit(rng), depth = depth_max * unit(rng);
     Eigen::Vector2d p;
     switch (static_cast<int>(4 * unit(rng))) {
       case 0:
@@ -59,14 +80,95 @@ TargetScenario2d MakeTargetScenario2d(const TargetScenario2dOptions& options,
         break;
     }
     bool ok = true;
-    for (const Eigen::Vector2d& t : s.targets) ok &= (p - t).norm() >= 8.0;
+    for (const Eigen::Vector2d& t : targets) {
+      ok &= (p - t).norm() >= min_distance;
+    }
     if (!ok) continue;
     const Eigen::Vector2d in = centre - p;
     const double heading =
         WrapAngle(std::atan2(in.y(), in.x()) + 0.8 * (unit(rng) - 0.5));
-    s.robot_start.emplace_back(p.x(), p.y(), heading);
+    starts.emplace_back(p.x(), p.y(), heading);
+  }
+  return starts;
+}
+
+}  // namespace
+
+TargetScenario2d MakeTargetScenario2d(const TargetScenario2dOptions& options,
+                                      uint64_t seed) {
+  std::mt19937_64 rng(seed);
+  Uniform unit(0.0, 1.0);
+  Normal n01(0.0, 1.0);
+  TargetScenario2d s;
+  s.targets = DrawTargets(options.targets, options.area_m, 6.0, unit, rng);
+  for (const Eigen::Vector2d& t : s.targets) {
+    Eigen::Vector2d mean;
+    Eigen::Matrix2d cov;
+    DrawHorizontalPrior(t, options.prior_sigma_major_m,
+                        options.prior_sigma_minor_m, unit, n01, rng, &mean,
+                        &cov);
+    s.prior_means.push_back(mean);
+    s.prior_covariances.push_back(cov);
+  }
+  s.robot_start =
+      DrawBorderStarts(options.robots, options.area_m, 3.0, 8.0, s.targets,
+                       options.clustered_start, 1.5, unit, rng);
+  return s;
+}
+
+double TargetScenarioUav::NoGoRadius(const Eigen::Matrix3d& covariance) const {
+  const Eigen::Matrix2d h = covariance.topLeftCorner<2, 2>();
+  const double half_diff = 0.5 * (h(0, 0) - h(1, 1));
+  const double max_eig = 0.5 * (h(0, 0) + h(1, 1)) +
+                         std::sqrt(half_diff * half_diff + h(0, 1) * h(0, 1));
+  return std::sqrt(ChiSquareQuantile(0.95, 2.0) * std::max(0.0, max_eig)) +
+         safety_distance_m;
+}
+
+TargetScenarioUav MakeTargetScenarioUav(const TargetScenarioUavOptions& options,
+                                        uint64_t seed) {
+  std::mt19937_64 rng(seed);
+  Uniform unit(0.0, 1.0);
+  Normal n01(0.0, 1.0);
+  TargetScenarioUav s;
+  const std::vector<Eigen::Vector2d> ground =
+      DrawTargets(options.targets, options.area_m,
+                  options.min_target_separation_m, unit, rng);
+  const double sv = options.prior_sigma_vertical_m;
+  for (const Eigen::Vector2d& t : ground) {
+    Eigen::Vector2d mean;
+    Eigen::Matrix2d cov;
+    DrawHorizontalPrior(t, options.prior_sigma_major_m,
+                        options.prior_sigma_minor_m, unit, n01, rng, &mean,
+                        &cov);
+    s.targets.emplace_back(t.x(), t.y(), 0.0);
+    s.prior_means.emplace_back(mean.x(), mean.y(), sv * n01(rng));
+    Eigen::Matrix3d cov3 = Eigen::Matrix3d::Zero();
+    cov3.topLeftCorner<2, 2>() = cov;
+    cov3(2, 2) = sv * sv;
+    s.prior_covariances.push_back(cov3);
+  }
+  s.robot_start =
+      DrawBorderStarts(options.robots, options.area_m, 100.0, 250.0, ground,
+                       false, 0.0, unit, rng);
+  for (int k = 0; k < options.robots; ++k) {
+    s.altitudes_m.push_back(options.first_altitude_m + 50.0 * k);
   }
   return s;
+}
+
+bool SimulateUavCamera(const Eigen::Matrix<double, 6, 1>& uav,
+                       const Eigen::Vector3d& target,
+                       double fov_half_angle_rad, double sigma_rad,
+                       std::mt19937_64* rng, Eigen::Vector2d* z) {
+  if (!UavCameraSees(uav, target, fov_half_angle_rad)) return false;
+  if ((target.head<2>() - uav.head<2>()).norm() < 1e-6) return false;
+  std::normal_distribution<double> noise(0.0, sigma_rad);
+  const Eigen::Vector2d h = ObserveUavCamera<double>(uav, target);
+  const double n0 = noise(*rng);
+  const double n1 = noise(*rng);
+  *z << WrapAngle(h(0) + n0), h(1) + n1;
+  return true;
 }
 
 bool SimulateBearing(const Eigen::Vector3d& pose, const Eigen::Vector2d& target,

@@ -51,6 +51,58 @@ struct TargetScenario2dOptions {
 TargetScenario2d MakeTargetScenario2d(const TargetScenario2dOptions& options,
                                       uint64_t seed);
 
+/// The UAV world of thesis 3.8.2: UAVs at constant altitude and speed with a
+/// downward camera (factors/uav_camera.h), targets on the ground estimated in
+/// 3D, no-go zone around each target estimate = the major semi-axis of its
+/// horizontal 95 % ellipse + a safety distance (it shrinks as the target
+/// becomes certain).
+struct TargetScenarioUav {
+  std::vector<Eigen::Vector3d> robot_start;  ///< (x, y, yaw) [m, rad]
+  std::vector<double> altitudes_m;           ///< per UAV (200, 250, ...)
+  double speed_mps = 30.0;
+  double max_bank_rad = kPi / 6.0;
+  double pitch_rad = 0.0;
+  double dt_s = 1.0;
+  int substeps = 10;
+  double fov_half_angle_rad = kPi / 12.0;
+  double bearing_sigma_rad = kPi / 36.0;  ///< azimuth and elevation
+  double safety_distance_m = 30.0;
+  std::vector<Eigen::Vector3d> targets;  ///< z = 0 (the ground)
+  std::vector<Eigen::Vector3d> prior_means;
+  std::vector<Eigen::Matrix3d> prior_covariances;
+
+  /// No-go radius around an estimate with covariance `covariance` (3x3):
+  /// sqrt(chi2_2(0.95) lambda_max(horizontal block)) + safety distance.
+  double NoGoRadius(const Eigen::Matrix3d& covariance) const;
+};
+
+struct TargetScenarioUavOptions {
+  int robots = 2;
+  int targets = 3;
+  double area_m = 800.0;  ///< targets in the central half of [0, area]^2
+  double min_target_separation_m = 150.0;
+  /// Prior 1-sigma [m]: horizontal axes (random orientation), vertical.
+  double prior_sigma_major_m = 30.0;
+  double prior_sigma_minor_m = 15.0;
+  double prior_sigma_vertical_m = 15.0;
+  double first_altitude_m = 200.0;  ///< UAV k flies 50 k m higher
+};
+
+/// A random 3.8.2 world: targets on the ground in the central half of the
+/// area, UAVs within 100 m of its border heading roughly inwards (>= 300 m
+/// from every target), prior means drawn from the prior. Deterministic in
+/// `seed`.
+TargetScenarioUav MakeTargetScenarioUav(const TargetScenarioUavOptions& options,
+                                        uint64_t seed);
+
+/// A camera measurement (azimuth, elevation) of `target` from the UAV state
+/// (x, y, z, roll, pitch, yaw) with N(0, sigma^2) noise on both, or false if
+/// the target is outside the footprint (eq. 3.35-3.36).
+bool SimulateUavCamera(const Eigen::Matrix<double, 6, 1>& uav,
+                       const Eigen::Vector3d& target,
+                       double fov_half_angle_rad, double sigma_rad,
+                       std::mt19937_64* rng, Eigen::Vector2d* z);
+
 /// A bearing from `pose` to `target` with N(0, sigma^2) noise, or false if
 /// the target is out of range or outside the field of view.
 bool SimulateBearing(const Eigen::Vector3d& pose, const Eigen::Vector2d& target,

@@ -71,6 +71,11 @@ struct EetsOptions {
   int horizon = 3;        ///< D: tree depth in held controls.
   int max_doublings = 1;  ///< how often the hold may double (1 -> hold 2).
   double min_gain = 0.0;  ///< a leaf "gains" iff Gain > min_gain.
+  /// Among leaves of exactly equal value, prefer the one that gains most
+  /// (else the earliest). A min-over-targets objective is flat while its
+  /// worst target is out of reach of every branch; this keeps the others'
+  /// information from being thrown away then.
+  bool break_ties_by_gain = false;
   int num_threads = 2;
   /// Threads are used only when the joint tree has at least this many leaves
   /// per thread (starting a thread costs ~20 us).
@@ -162,6 +167,14 @@ AgentTree<Model> BuildAgentTree(const Model& model, int agent, int depth,
   return tree;
 }
 
+// Whether a leaf (value, gain) beats the best so far; later leaves win only
+// strictly, so the earliest wins exact ties.
+inline bool BetterLeaf(bool break_ties_by_gain, double value, double gain,
+                       double best_value, double best_gain) {
+  return value > best_value ||
+         (break_ties_by_gain && value == best_value && gain > best_gain);
+}
+
 // Depth-first search of the joint tree below one range of first-level
 // branches, with per-depth buffers.
 template <class Model>
@@ -171,10 +184,11 @@ class JointSearch {
   using JointNode = typename Model::JointNode;
 
   JointSearch(const Model& model, const std::vector<AgentTree<Model>>& trees,
-              int depth)
+              int depth, bool break_ties_by_gain = false)
       : model_(model),
         trees_(trees),
         depth_(depth),
+        break_ties_by_gain_(break_ties_by_gain),
         agents_(static_cast<int>(trees.size())),
         buffers_(depth + 1),
         agent_index_((depth + 1) * trees.size(), 0),
@@ -204,6 +218,7 @@ class JointSearch {
   int64_t pruned = 0;
   double best_value = -std::numeric_limits<double>::infinity();
   double best_gain = -std::numeric_limits<double>::infinity();
+  double best_leaf_gain = -std::numeric_limits<double>::infinity();
   std::vector<int64_t> best_path;
 
  private:
@@ -229,9 +244,13 @@ class JointSearch {
       ++leaves;
       if (first_leaf_.empty()) first_leaf_ = path_;
       const double value = model_.Value(buffers_[d + 1]);
-      best_gain = std::max(best_gain, model_.Gain(buffers_[d + 1]));
-      if (value > best_value) {  // strict: the earliest leaf wins ties
+      const double gain = model_.Gain(buffers_[d + 1]);
+      best_gain = std::max(best_gain, gain);
+      // Strict: the earliest leaf wins ties (unless one gains more).
+      if (BetterLeaf(break_ties_by_gain_, value, gain, best_value,
+                     best_leaf_gain)) {
         best_value = value;
+        best_leaf_gain = gain;
         best_path = path_;
       }
       return;
@@ -242,6 +261,7 @@ class JointSearch {
   const Model& model_;
   const std::vector<AgentTree<Model>>& trees_;
   int depth_;
+  bool break_ties_by_gain_;
   int agents_;
   int64_t joint_options_ = 1;
   std::vector<JointNode> buffers_;
@@ -255,6 +275,7 @@ struct AttemptResult {
   int64_t leaves = 0;
   double best_value = -std::numeric_limits<double>::infinity();
   double best_gain = -std::numeric_limits<double>::infinity();
+  double best_leaf_gain = -std::numeric_limits<double>::infinity();
   std::vector<int64_t> best_path;
   std::vector<char> first_level_has_leaf;
   /// Per first-level branch, its first feasible leaf (empty if none).
@@ -286,7 +307,9 @@ AttemptResult SharedAttempt(const Model& model, const EetsOptions& options,
   result.first_leaf.assign(first, {});
   std::vector<JointSearch<Model>> searches;
   searches.reserve(threads);
-  for (int t = 0; t < threads; ++t) searches.emplace_back(model, trees, depth);
+  for (int t = 0; t < threads; ++t) {
+    searches.emplace_back(model, trees, depth, options.break_ties_by_gain);
+  }
   std::vector<std::thread> workers;
   for (int t = 0; t < threads; ++t) {
     const int64_t begin = first * t / threads;
@@ -307,8 +330,10 @@ AttemptResult SharedAttempt(const Model& model, const EetsOptions& options,
     summary->pruned += s.pruned;
     result.leaves += s.leaves;
     result.best_gain = std::max(result.best_gain, s.best_gain);
-    if (s.best_value > result.best_value) {
+    if (BetterLeaf(options.break_ties_by_gain, s.best_value, s.best_leaf_gain,
+                   result.best_value, result.best_leaf_gain)) {
       result.best_value = s.best_value;
+      result.best_leaf_gain = s.best_leaf_gain;
       result.best_path = s.best_path;
     }
   }
@@ -371,9 +396,12 @@ AttemptResult NaiveAttempt(const Model& model, const EetsOptions& options,
       result.first_leaf[path[0]] = path;
     result.first_level_has_leaf[path[0]] = 1;
     const double value = model.Value(joint);
-    result.best_gain = std::max(result.best_gain, model.Gain(joint));
-    if (value > result.best_value) {
+    const double gain = model.Gain(joint);
+    result.best_gain = std::max(result.best_gain, gain);
+    if (BetterLeaf(options.break_ties_by_gain, value, gain, result.best_value,
+                   result.best_leaf_gain)) {
       result.best_value = value;
+      result.best_leaf_gain = gain;
       result.best_path = path;
     }
   }

@@ -1,7 +1,7 @@
 // Continuous refinement of an EETS plan (thesis 3.7.2). The thesis used
 // Matlab's SQP; here L-BFGS on a ceres::GradientProblem. Bounds
-// |omega| <= omega_max are kept by the reparameterisation
-// omega = omega_max * tanh(s); the no-go constraint enters as a quadratic
+// |u| <= u_max (turn rate, or bank angle for UAVs) are kept by the
+// reparameterisation u = u_max * tanh(s); the no-go constraint enters as a quadratic
 // penalty on the clearance, and the min over targets as a soft-min. The
 // result is accepted only if the exact (hard-min, hard-constraint) objective
 // improves, so refinement never makes a plan worse or infeasible.
@@ -37,9 +37,13 @@ class RefineCost : public ceres::FirstOrderFunction {
     const int n = NumParameters();
     const int agents = model_.num_agents();
     const int targets = model_.num_targets();
-    std::vector<Jet> info(3 * targets);
+    const int dim = model_.target_dim();
+    const int packed = PackedSize(dim);
+    std::vector<Jet> info(packed * targets);
     for (int j = 0; j < targets; ++j) {
-      for (int k = 0; k < 3; ++k) info[3 * j + k] = Jet(model_.prior()(k, j));
+      for (int k = 0; k < packed; ++k) {
+        info[packed * j + k] = Jet(model_.prior()(k, j));
+      }
     }
     std::vector<Vector3<Jet>> poses(agents);
     for (int a = 0; a < agents; ++a) {
@@ -50,10 +54,9 @@ class RefineCost : public ceres::FirstOrderFunction {
       for (int a = 0; a < agents; ++a) {
         const int i = step * agents + a;
         const Jet s_i(s[i], i);
-        const Jet omega =
-            Jet(model_.robots()[a].max_turn_rate_radps) * tanh(s_i);
+        const Jet u = Jet(model_.robots()[a].MaxControl()) * tanh(s_i);
         Jet clearance(std::numeric_limits<double>::infinity());
-        PredictBearingStep<Jet>(model_.robots()[a], omega, model_.targets(),
+        PredictBearingStep<Jet>(model_.robots()[a], u, model_.targets(),
                                 model_.zones(), &poses[a], info.data(), &gained,
                                 &clearance);
         if (clearance.a < 0.0) penalty += clearance * clearance;
@@ -65,8 +68,8 @@ class RefineCost : public ceres::FirstOrderFunction {
       std::vector<Jet> eig(targets);
       double m = std::numeric_limits<double>::infinity();
       for (int j = 0; j < targets; ++j) {
-        eig[j] = SymmetricMinEigenvalue2(info[3 * j], info[3 * j + 1],
-                                         info[3 * j + 2]);
+        eig[j] = BearingTargetObjective(ObjectiveKind::kMinEigenvalue,
+                                        info.data() + packed * j, 1, dim);
         m = std::min(m, eig[j].a);
       }
       Jet sum(0.0);
@@ -75,7 +78,8 @@ class RefineCost : public ceres::FirstOrderFunction {
       }
       value = Jet(m) - Jet(temperature_) * log(sum);
     } else {
-      value = BearingTargetObjective(model_.objective(), info.data(), targets);
+      value = BearingTargetObjective(model_.objective(), info.data(), targets,
+                                     dim);
     }
     const Jet total = -value + Jet(penalty_) * penalty;
     if (!std::isfinite(total.a)) return false;
@@ -95,16 +99,16 @@ class RefineCost : public ceres::FirstOrderFunction {
 
 }  // namespace
 
-double RefineTurnRates(const BearingTargetModel& model,
+double RefineControls(const BearingTargetModel& model,
                        const RefineOptions& options,
-                       std::vector<std::vector<double>>* turn_rates,
+                       std::vector<std::vector<double>>* controls,
                        int* iterations) {
   if (iterations != nullptr) *iterations = 0;
   BearingTargetModel::JointNode node;
-  const double start_value = SimulateTurnRates(model, *turn_rates, &node)
+  const double start_value = SimulateControls(model, *controls, &node)
                                  ? model.Value(node)
                                  : -std::numeric_limits<double>::infinity();
-  const int steps = static_cast<int>(turn_rates->size());
+  const int steps = static_cast<int>(controls->size());
   const int agents = model.num_agents();
   if (steps * agents > kMaxParameters || steps == 0 ||
       !std::isfinite(start_value) || options.max_iterations == 0) {
@@ -113,9 +117,9 @@ double RefineTurnRates(const BearingTargetModel& model,
   std::vector<double> s(steps * agents);
   for (int step = 0; step < steps; ++step) {
     for (int a = 0; a < agents; ++a) {
-      const double max = model.robots()[a].max_turn_rate_radps;
+      const double max = model.robots()[a].MaxControl();
       const double u =
-          max > 0.0 ? std::clamp((*turn_rates)[step][a] / max, -0.98, 0.98)
+          max > 0.0 ? std::clamp((*controls)[step][a] / max, -0.98, 0.98)
                     : 0.0;
       s[step * agents + a] = std::atanh(u);
     }
@@ -136,14 +140,14 @@ double RefineTurnRates(const BearingTargetModel& model,
   std::vector<std::vector<double>> refined(steps, std::vector<double>(agents));
   for (int step = 0; step < steps; ++step) {
     for (int a = 0; a < agents; ++a) {
-      refined[step][a] = model.robots()[a].max_turn_rate_radps *
+      refined[step][a] = model.robots()[a].MaxControl() *
                          std::tanh(s[step * agents + a]);
     }
   }
-  if (!SimulateTurnRates(model, refined, &node)) return start_value;
+  if (!SimulateControls(model, refined, &node)) return start_value;
   const double value = model.Value(node);
   if (!(value > start_value)) return start_value;
-  *turn_rates = refined;
+  *controls = refined;
   return value;
 }
 

@@ -6,6 +6,7 @@
 #include <utility>
 
 #include "factors/motion_model.h"
+#include "factors/uav_camera.h"
 #include "solvers/eif.h"
 
 namespace splam {
@@ -26,9 +27,87 @@ TargetPlanningSetup SetupForScenario(const TargetScenario2d& scenario,
   return base;
 }
 
-Status RunTargetMission(const TargetScenario2d& scenario,
-                        const TargetMissionOptions& options,
-                        TargetMissionResult* result) {
+TargetPlanningSetup SetupForScenario(const TargetScenarioUav& scenario,
+                                     int num_options,
+                                     TargetPlanningSetup base) {
+  BearingRobotSpec spec;
+  spec.kind = TargetRobotKind::kUav;
+  spec.speed_mps = scenario.speed_mps;
+  spec.max_bank_rad = scenario.max_bank_rad;
+  spec.pitch_rad = scenario.pitch_rad;
+  spec.dt_s = scenario.dt_s;
+  spec.substeps = scenario.substeps;
+  spec.fov_half_angle_rad = scenario.fov_half_angle_rad;
+  spec.bearing_sigma_rad = scenario.bearing_sigma_rad;
+  spec.num_options = num_options;
+  // Three targets far apart and a 54-67 m footprint: the min over targets
+  // is often flat over the whole tree (eets.h break_ties_by_gain).
+  base.eets.break_ties_by_gain = true;
+  base.robots.clear();
+  for (size_t a = 0; a < scenario.robot_start.size(); ++a) {
+    spec.altitude_m =
+        a < scenario.altitudes_m.size() ? scenario.altitudes_m[a] : 0.0;
+    base.robots.push_back(spec);
+  }
+  return base;
+}
+
+namespace {
+
+// What the two scenarios do differently; the mission loop is shared.
+struct GroundMission {
+  using Scenario = TargetScenario2d;
+  using Eif = TargetEif;
+  using Observation = BearingObservation;
+  static double NoGoRadius(const Scenario& s, const Eif&, int) {
+    return s.nogo_radius_m;
+  }
+  static double TrueNoGoRadius(const Scenario& s) { return s.nogo_radius_m; }
+  static bool Observe(const Scenario& s, int /*robot*/,
+                      const Eigen::Vector3d& pose, double /*control*/, int j,
+                      std::mt19937_64* rng, Observation* o) {
+    double z;
+    if (!SimulateBearing(pose, s.targets[j], s.fov_half_angle_rad,
+                         s.max_range_m, s.bearing_sigma_rad, rng, &z)) {
+      return false;
+    }
+    *o = {j, pose, z, s.bearing_sigma_rad};
+    return true;
+  }
+};
+
+struct UavMission {
+  using Scenario = TargetScenarioUav;
+  using Eif = UavTargetEif;
+  using Observation = CameraObservation;
+  static double NoGoRadius(const Scenario& s, const Eif& eif, int j) {
+    return s.NoGoRadius(eif.Covariance(j));
+  }
+  static double TrueNoGoRadius(const Scenario& s) {
+    return s.safety_distance_m;
+  }
+  static bool Observe(const Scenario& s, int robot, const Eigen::Vector3d& pose,
+                      double bank, int j, std::mt19937_64* rng,
+                      Observation* o) {
+    const Vector6<double> uav =
+        UavState<double>(pose, s.altitudes_m[robot], bank, s.pitch_rad);
+    Eigen::Vector2d z;
+    if (!SimulateUavCamera(uav, s.targets[j], s.fov_half_angle_rad,
+                           s.bearing_sigma_rad, rng, &z)) {
+      return false;
+    }
+    o->target = j;
+    o->sensor_state = uav;
+    o->z = z;
+    o->sigma_rad = s.bearing_sigma_rad;
+    return true;
+  }
+};
+
+template <class Mission>
+Status RunMission(const typename Mission::Scenario& scenario,
+                  const TargetMissionOptions& options,
+                  TargetMissionResult* result) {
   const TargetPlanningSetup setup =
       SetupForScenario(scenario, options.num_options, options.setup);
   std::string error;
@@ -47,7 +126,7 @@ Status RunTargetMission(const TargetScenario2d& scenario,
     status = TargetPlanners().Create(name, shadow_setup, &shadows.back());
     if (!status.ok()) return status;
   }
-  TargetEif eif;
+  typename Mission::Eif eif;
   for (size_t j = 0; j < scenario.targets.size(); ++j) {
     int id;
     status = eif.AddTarget(scenario.prior_means[j],
@@ -81,7 +160,14 @@ Status RunTargetMission(const TargetScenario2d& scenario,
     for (int j = 0; j < eif.num_targets(); ++j) {
       belief.feature_means.push_back(eif.mean(j));
       belief.feature_information.push_back(eif.information(j));
-      constraints.no_go.push_back({eif.mean(j), scenario.nogo_radius_m});
+      constraints.no_go.push_back({eif.mean(j).template head<2>(),
+                                   Mission::NoGoRadius(scenario, eif, j)});
+    }
+    if (step == 0 || step + 1 == options.steps) {
+      std::vector<double>& radii =
+          step == 0 ? r.first_nogo_radii : r.last_nogo_radii;
+      radii.clear();
+      for (const NoGoZone& z : constraints.no_go) radii.push_back(z.radius_m);
     }
     PlanResult plan;
     status = planner->Plan(belief, constraints, &plan);
@@ -110,9 +196,10 @@ Status RunTargetMission(const TargetScenario2d& scenario,
           (plan.summary.best_value - plan.summary.eets_value) /
           std::max(std::abs(plan.summary.eets_value), 1e-12);
     }
-    std::vector<BearingObservation> observations;
+    std::vector<typename Mission::Observation> observations;
     for (size_t a = 0; a < poses.size(); ++a) {
-      const double omega = plan.controls[a](1);
+      const double control = plan.controls[a](1);
+      const double omega = setup.robots[a].TurnRate(control);
       for (int s = 0; s < scenario.substeps; ++s) {
         const Eigen::Vector3d previous = poses[a];
         poses[a] =
@@ -124,19 +211,18 @@ Status RunTargetMission(const TargetScenario2d& scenario,
           const double d_prev = (previous.head<2>() - z.center_m).norm();
           if (d < z.radius_m && d < d_prev) ++r.nogo_violations;
         }
-        for (const Eigen::Vector2d& t : scenario.targets) {
-          if ((poses[a].head<2>() - t).norm() < scenario.nogo_radius_m) {
+        for (const auto& t : scenario.targets) {
+          if ((poses[a].head<2>() - t.template head<2>()).norm() <
+              Mission::TrueNoGoRadius(scenario)) {
             ++r.true_nogo_violations;
           }
         }
       }
       for (size_t j = 0; j < scenario.targets.size(); ++j) {
-        double z;
-        if (SimulateBearing(poses[a], scenario.targets[j],
-                            scenario.fov_half_angle_rad, scenario.max_range_m,
-                            scenario.bearing_sigma_rad, &rng, &z)) {
-          observations.push_back(
-              {static_cast<int>(j), poses[a], z, scenario.bearing_sigma_rad});
+        typename Mission::Observation o;
+        if (Mission::Observe(scenario, static_cast<int>(a), poses[a], control,
+                             static_cast<int>(j), &rng, &o)) {
+          observations.push_back(o);
         }
       }
     }
@@ -152,11 +238,31 @@ Status RunTargetMission(const TargetScenario2d& scenario,
   for (int j = 0; j < eif.num_targets(); ++j) {
     r.final_means.push_back(eif.mean(j));
     r.final_information.push_back(eif.information(j));
-    const Eigen::Vector2d e = eif.mean(j) - scenario.targets[j];
+    const typename Mission::Eif::Vector e = eif.mean(j) - scenario.targets[j];
     r.final_nees += e.dot(eif.information(j) * e);
   }
   *result = std::move(r);
   return Status::Ok();
+}
+
+}  // namespace
+
+Status RunTargetMission(const TargetScenario2d& scenario,
+                        const TargetMissionOptions& options,
+                        TargetMissionResult* result) {
+  return RunMission<GroundMission>(scenario, options, result);
+}
+
+Status RunTargetMission(const TargetScenarioUav& scenario,
+                        const TargetMissionOptions& options,
+                        TargetMissionResult* result) {
+  if (scenario.altitudes_m.size() != scenario.robot_start.size()) {
+    return Status::Error("UAV scenario: " +
+                         std::to_string(scenario.altitudes_m.size()) +
+                         " altitudes for " +
+                         std::to_string(scenario.robot_start.size()) + " UAVs");
+  }
+  return RunMission<UavMission>(scenario, options, result);
 }
 
 }  // namespace splam

@@ -1,7 +1,8 @@
 // Receding-horizon (MPC) target localisation mission: at every step the
 // planner chooses controls from the EIF's belief, the first control is
-// applied to every robot, the simulated bearings of the true targets are
-// fused by the EIF (solvers/eif.h). Library target splam::planning_mission
+// applied to every robot, the simulated bearings (2D scenario) or camera
+// measurements (UAV scenario) of the true targets are fused by the EIF
+// (solvers/eif.h). Library target splam::planning_mission
 // (it joins planning, solvers and datasets; the planner itself needs only
 // factors).
 #pragma once
@@ -35,12 +36,17 @@ struct TargetMissionOptions {
 struct TargetMissionResult {
   /// Per robot, every executed sub-step pose (x, y, theta).
   std::vector<std::vector<Eigen::Vector3d>> trajectories;
-  std::vector<Eigen::Vector2d> final_means;
-  std::vector<Eigen::Matrix2d> final_information;
+  /// Per target, 2D (ground robots) or 3D (UAVs).
+  std::vector<Eigen::VectorXd> final_means;
+  std::vector<Eigen::MatrixXd> final_information;
+  /// No-go radius per target at the first and the last plan (they differ
+  /// when the zone depends on the uncertainty, as in the UAV scenario).
+  std::vector<double> first_nogo_radii;
+  std::vector<double> last_nogo_radii;
   /// min_j min eig(I_j) after each step (index 0 = the prior).
   std::vector<double> info_per_step;
   double final_info = 0.0;
-  /// Sum over targets of the final NEES e^T I e (chi2 with 2 J dof).
+  /// Sum over targets of the final NEES e^T I e (chi2 with dim J dof).
   double final_nees = 0.0;
   int plans = 0;
   double total_plan_ms = 0.0;
@@ -50,7 +56,7 @@ struct TargetMissionResult {
   /// (should be 0 unless no feasible control existed).
   int nogo_violations = 0;
   /// Executed sub-steps within the no-go radius of a TRUE target (the
-  /// planner only knows the estimate).
+  /// planner only knows the estimate); UAVs: within the safety distance.
   int true_nogo_violations = 0;
   int stops[4] = {0, 0, 0, 0};  ///< count per StopReason
   /// Sum over plans of the driving planner's predicted objective after its
@@ -70,9 +76,19 @@ struct TargetMissionResult {
 Status RunTargetMission(const TargetScenario2d& scenario,
                         const TargetMissionOptions& options,
                         TargetMissionResult* result);
+/// The UAV scenario (3.8.2): the no-go zones are recomputed from the EIF's
+/// covariance before every plan (TargetScenarioUav::NoGoRadius).
+Status RunTargetMission(const TargetScenarioUav& scenario,
+                        const TargetMissionOptions& options,
+                        TargetMissionResult* result);
 
-/// The planning setup for a scenario's robots (N_omega options each).
+/// The planning setup for a scenario's robots (N_omega options each). The
+/// UAV one also breaks ties of the objective by the information gained
+/// (EetsOptions::break_ties_by_gain).
 TargetPlanningSetup SetupForScenario(const TargetScenario2d& scenario,
+                                     int num_options,
+                                     TargetPlanningSetup base = {});
+TargetPlanningSetup SetupForScenario(const TargetScenarioUav& scenario,
                                      int num_options,
                                      TargetPlanningSetup base = {});
 

@@ -24,6 +24,13 @@ bool BearingRobotSpec::IsValid(std::string* error) const {
     *error = "range must be > 0";
   } else if (!positive(bearing_sigma_rad)) {
     *error = "bearing sigma must be > 0";
+  } else if (kind == TargetRobotKind::kUav &&
+             !(positive(speed_mps) && positive(altitude_m) &&
+               std::isfinite(max_bank_rad) && max_bank_rad >= 0.0 &&
+               max_bank_rad < kPi / 2 && std::abs(pitch_rad) < kPi / 2)) {
+    *error =
+        "UAV: speed and altitude must be > 0, bank in [0, pi/2), |pitch| < "
+        "pi/2";
   } else if (num_options < 1 || num_options > 1024) {
     *error = "number of control options must be in [1, 1024]";
   } else {
@@ -34,28 +41,43 @@ bool BearingRobotSpec::IsValid(std::string* error) const {
 
 BearingTargetModel::BearingTargetModel(
     std::vector<BearingRobotSpec> robots, std::vector<Eigen::Vector3d> poses,
-    std::vector<Eigen::Vector2d> target_means,
-    const std::vector<Eigen::Matrix2d>& target_information,
+    const std::vector<Eigen::VectorXd>& target_means,
+    const std::vector<Eigen::MatrixXd>& target_information,
     std::vector<NoGoZone> zones, ObjectiveKind objective)
     : robots_(std::move(robots)),
       poses_(std::move(poses)),
-      targets_(std::move(target_means)),
       zones_(std::move(zones)),
       objective_(objective) {
   CHECK_EQ(robots_.size(), poses_.size());
-  CHECK_EQ(targets_.size(), target_information.size());
-  CHECK_LE(static_cast<int>(targets_.size()), kMaxTargets);
-  prior_.resize(3, targets_.size());
-  for (size_t j = 0; j < targets_.size(); ++j) {
-    prior_.col(j) << target_information[j](0, 0), target_information[j](0, 1),
-        target_information[j](1, 1);
+  CHECK(!robots_.empty());
+  CHECK_EQ(target_means.size(), target_information.size());
+  CHECK_LE(static_cast<int>(target_means.size()), kMaxTargets);
+  target_dim_ = robots_.front().TargetDim();
+  for (const BearingRobotSpec& r : robots_) {
+    CHECK_EQ(r.TargetDim(), target_dim_);
+  }
+  const int n = PackedSize(target_dim_);
+  prior_.resize(n, target_means.size());
+  for (size_t j = 0; j < target_means.size(); ++j) {
+    CHECK_EQ(target_means[j].size(), target_dim_);
+    CHECK_EQ(target_information[j].rows(), target_dim_);
+    CHECK_EQ(target_information[j].cols(), target_dim_);
+    Eigen::Vector3d t = Eigen::Vector3d::Zero();
+    t.head(target_dim_) = target_means[j];
+    targets_.push_back(t);
+    for (int r = 0; r < target_dim_; ++r) {
+      for (int c = r; c < target_dim_; ++c) {
+        prior_(PackedIndex(target_dim_, r, c), j) = target_information[j](r, c);
+      }
+    }
   }
 }
+
 
 BearingTargetModel::AgentNode BearingTargetModel::RootAgent(int agent) const {
   AgentNode node;
   node.pose = poses_[agent];
-  node.info.setZero(3, num_targets());
+  node.info.setZero(PackedSize(target_dim_), num_targets());
   return node;
 }
 
@@ -69,12 +91,13 @@ bool BearingTargetModel::PredictAgent(int agent, const AgentNode& parent,
                                       int option, int hold,
                                       AgentNode* child) const {
   const BearingRobotSpec& spec = robots_[agent];
-  const double omega = spec.TurnRate(option);
+  const double control = spec.Control(option);
   child->pose = parent.pose;
-  child->info.setZero(3, num_targets());
+  child->info.setZero(PackedSize(target_dim_), num_targets());
   child->gained = 0.0;
   for (int s = 0; s < hold; ++s) {
-    if (!PredictBearingStep<double>(spec, omega, targets_, zones_, &child->pose,
+    if (!PredictBearingStep<double>(spec, control, targets_, zones_,
+                                    &child->pose,
                                     child->info.data(), &child->gained)) {
       return false;
     }
@@ -118,18 +141,18 @@ bool SimulateOptions(const BearingTargetModel& model,
   return true;
 }
 
-bool SimulateTurnRates(const BearingTargetModel& model,
-                       const std::vector<std::vector<double>>& turn_rates,
+bool SimulateControls(const BearingTargetModel& model,
+                       const std::vector<std::vector<double>>& controls,
                        BearingTargetModel::JointNode* final_node) {
   BearingTargetModel::JointNode joint = model.RootJoint();
   std::vector<Eigen::Vector3d> poses = model.poses();
-  for (const std::vector<double>& step : turn_rates) {
+  for (const std::vector<double>& step : controls) {
     CHECK_EQ(static_cast<int>(step.size()), model.num_agents());
     for (int a = 0; a < model.num_agents(); ++a) {
       const BearingRobotSpec& spec = model.robots()[a];
-      const double omega = std::clamp(step[a], -spec.max_turn_rate_radps,
-                                      spec.max_turn_rate_radps);
-      if (!PredictBearingStep<double>(spec, omega, model.targets(),
+      const double u =
+          std::clamp(step[a], -spec.MaxControl(), spec.MaxControl());
+      if (!PredictBearingStep<double>(spec, u, model.targets(),
                                       model.zones(), &poses[a],
                                       joint.info.data(), &joint.gained)) {
         return false;
@@ -199,30 +222,34 @@ Status MakeBearingTargetModel(const TargetPlanningSetup& setup,
     robots.push_back(setup.robots[a]);
     poses.push_back(belief.agent_states[a]);
   }
-  std::vector<Eigen::Vector2d> means;
-  std::vector<Eigen::Matrix2d> information;
-  for (size_t j = 0; j < belief.feature_means.size(); ++j) {
-    if (belief.feature_means[j].size() != 2) {
-      return Status::Error("target " + std::to_string(j) +
-                           ": mean must be 2D (x, y)");
+  const int dim = setup.robots.front().TargetDim();
+  for (size_t a = 1; a < setup.robots.size(); ++a) {
+    if (setup.robots[a].TargetDim() != dim) {
+      return Status::Error("robots 0 and " + std::to_string(a) +
+                           " see targets of different dimensions");
     }
-    means.push_back(belief.feature_means[j]);
-    information.push_back(belief.feature_information[j]);
+  }
+  for (size_t j = 0; j < belief.feature_means.size(); ++j) {
+    if (belief.feature_means[j].size() != dim) {
+      return Status::Error("target " + std::to_string(j) + ": mean must be " +
+                           (dim == 2 ? "2D (x, y)" : "3D (x, y, z)"));
+    }
   }
   *model = std::make_unique<BearingTargetModel>(
-      std::move(robots), std::move(poses), std::move(means), information,
-      constraints.no_go, setup.objective);
+      std::move(robots), std::move(poses), belief.feature_means,
+      belief.feature_information, constraints.no_go, setup.objective);
   return Status::Ok();
 }
 
 namespace {
 
-// Fills controls and the unit-step sequence from per-agent turn rates.
-void FillResult(const std::vector<std::vector<double>>& turn_rates,
+// Fills controls and the unit-step sequence from per-agent controls (turn
+// rates or bank angles): (v, u) per agent.
+void FillResult(const std::vector<std::vector<double>>& sequence,
                 const std::vector<BearingRobotSpec>& robots,
                 PlanResult* result) {
   result->sequence.clear();
-  for (const std::vector<double>& step : turn_rates) {
+  for (const std::vector<double>& step : sequence) {
     std::vector<Eigen::VectorXd> controls;
     for (size_t a = 0; a < step.size(); ++a) {
       controls.push_back(Eigen::Vector2d(robots[a].speed_mps, step[a]));
@@ -232,14 +259,14 @@ void FillResult(const std::vector<std::vector<double>>& turn_rates,
   result->controls = result->sequence.front();
 }
 
-std::vector<std::vector<double>> ToTurnRates(
+std::vector<std::vector<double>> ToControls(
     const BearingTargetModel& model, const std::vector<std::vector<int>>& opts,
     int hold) {
   std::vector<std::vector<double>> rates;
   for (const std::vector<int>& step : opts) {
     std::vector<double> r;
     for (int a = 0; a < model.num_agents(); ++a) {
-      r.push_back(model.robots()[a].TurnRate(step[a]));
+      r.push_back(model.robots()[a].Control(step[a]));
     }
     for (int h = 0; h < hold; ++h) rates.push_back(r);
   }
@@ -264,12 +291,12 @@ class EetsTargetPlanner : public Planner {
     options.seed = setup_.eets.seed + calls_++;
     const EetsResult eets = RunEets(*model, options);
     std::vector<std::vector<double>> rates =
-        ToTurnRates(*model, eets.options, eets.summary.hold_steps);
+        ToControls(*model, eets.options, eets.summary.hold_steps);
     result->summary = eets.summary;
     result->summary.eets_value = eets.summary.best_value;
     if (refine_ && eets.summary.stop_reason == StopReason::kSearched) {
       const auto start = std::chrono::steady_clock::now();
-      const double refined = RefineTurnRates(*model, setup_.refine, &rates);
+      const double refined = RefineControls(*model, setup_.refine, &rates);
       result->summary.refined = refined > eets.summary.best_value;
       result->summary.best_value = refined;
       result->summary.plan_ms += std::chrono::duration<double, std::milli>(
@@ -314,7 +341,7 @@ class DecentralisedTargetPlanner : public Planner {
       options.seed = setup_.eets.seed + calls_ * agents + a;
       const EetsResult r = RunEets(*own, options);
       const std::vector<std::vector<double>> own_rates =
-          ToTurnRates(*own, r.options, r.summary.hold_steps);
+          ToControls(*own, r.options, r.summary.hold_steps);
       // Plans of different lengths (one robot doubled its horizon) are
       // compared over the common prefix, which is feasible for both.
       if (a == 0) {
@@ -341,7 +368,7 @@ class DecentralisedTargetPlanner : public Planner {
     // As RunEets: without a feasible plan (or gain) the value is the root's.
     summary.best_value =
         summary.stop_reason != StopReason::kNoFeasibleControl &&
-                SimulateTurnRates(*joint, rates, &end)
+                SimulateControls(*joint, rates, &end)
             ? joint->Value(end)
             : summary.root_value;
     summary.best_gain = end.gained;
@@ -372,13 +399,13 @@ class FixedTargetPlanner : public Planner {
       const int k = setup_.fixed_option < 0
                         ? r.num_options - 1
                         : std::min(setup_.fixed_option, r.num_options - 1);
-      step.push_back(r.TurnRate(k));
+      step.push_back(r.Control(k));
     }
     const std::vector<std::vector<double>> rates(setup_.eets.horizon, step);
     PlanSummary summary;
     summary.root_value = model->Value(model->RootJoint());
     BearingTargetModel::JointNode end;
-    summary.best_value = SimulateTurnRates(*model, rates, &end)
+    summary.best_value = SimulateControls(*model, rates, &end)
                              ? model->Value(end)
                              : -std::numeric_limits<double>::infinity();
     result->summary = summary;

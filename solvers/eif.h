@@ -4,9 +4,12 @@
 // At each time step every robot's bearings are fused at once:
 //   I_j    <- I_j + sum_n H_jn^T R_n^-1 H_jn
 //   lambda <- lambda + I_j^-1 sum_n H_jn^T R_n^-1 wrap(z_jn - h(x_n, lambda))
-// with H_jn = d h / d lambda at (x_n, lambda before the update), h the one
-// bearing model factors/bearing_factor.h ObserveBearing (its Jacobian is
-// taken by autodiff). There is no prediction: targets do not move.
+// with H_jn = d h / d lambda at (x_n, lambda before the update). There is no
+// prediction: targets do not move. One filter, two measurement models:
+//   TargetEif     2D targets, one bearing (factors/bearing_factor.h
+//                 ObserveBearing, eq. 3.28; Jacobian by autodiff);
+//   UavTargetEif  3D targets, azimuth + elevation of a UAV's downward camera
+//                 (factors/uav_camera.h ObserveUavCamera, eq. 3.35-3.36).
 #pragma once
 
 #include <Eigen/Core>
@@ -17,6 +20,8 @@
 namespace splam {
 
 struct BearingObservation {
+  static constexpr int kTargetDim = 2;
+  static constexpr int kMeasurementDim = 1;
   int target = -1;
   Eigen::Vector3d sensor_pose =
       Eigen::Vector3d::Zero();  ///< T_w_s (x, y, theta)
@@ -24,31 +29,61 @@ struct BearingObservation {
   double sigma_rad = 0.0;
 };
 
-class TargetEif {
+/// A UAV camera measurement (eq. 3.35): azimuth and elevation, both with
+/// standard deviation sigma_rad.
+struct CameraObservation {
+  static constexpr int kTargetDim = 3;
+  static constexpr int kMeasurementDim = 2;
+  int target = -1;
+  /// (x, y, z, roll, pitch, yaw) [m, rad], factors/uav_camera.h.
+  Eigen::Matrix<double, 6, 1> sensor_state =
+      Eigen::Matrix<double, 6, 1>::Zero();
+  Eigen::Vector2d z = Eigen::Vector2d::Zero();  ///< (azimuth, elevation)
+  double sigma_rad = 0.0;
+};
+
+/// The filter over targets of `Observation::kTargetDim` dimensions.
+template <class Observation>
+class TargetEifT {
  public:
-  /// Adds a target with a prior (mean [m], information [1/m^2], 2x2 SPD).
-  Status AddTarget(const Eigen::Vector2d& mean,
-                   const Eigen::Matrix2d& information, int* id);
+  static constexpr int kDim = Observation::kTargetDim;
+  using Vector = Eigen::Matrix<double, kDim, 1>;
+  using Matrix = Eigen::Matrix<double, kDim, kDim>;
+
+  /// Adds a target with a prior (mean [m], information [1/m^2], SPD).
+  Status AddTarget(const Vector& mean, const Matrix& information, int* id);
 
   /// One time step (eq. 3.12). All observations are validated first (known
-  /// target, finite values, sigma > 0, sensor not on the target); on error
-  /// the estimate is unchanged.
-  Status Update(const std::vector<BearingObservation>& observations);
+  /// target, finite values, sigma > 0, a finite Jacobian: not at the
+  /// model's singularity); on error the estimate is unchanged.
+  Status Update(const std::vector<Observation>& observations);
 
   int num_targets() const { return static_cast<int>(means_.size()); }
-  const Eigen::Vector2d& mean(int j) const { return means_[j]; }
-  const Eigen::Matrix2d& information(int j) const { return information_[j]; }
-  Eigen::Matrix2d Covariance(int j) const;
+  const Vector& mean(int j) const { return means_[j]; }
+  const Matrix& information(int j) const { return information_[j]; }
+  Matrix Covariance(int j) const;
 
  private:
-  std::vector<Eigen::Vector2d> means_;
-  std::vector<Eigen::Matrix2d> information_;
+  std::vector<Vector> means_;
+  std::vector<Matrix> information_;
 };
+
+using TargetEif = TargetEifT<BearingObservation>;
+using UavTargetEif = TargetEifT<CameraObservation>;
+
+extern template class TargetEifT<BearingObservation>;
+extern template class TargetEifT<CameraObservation>;
 
 /// d h / d target and the innovation wrap(z - h) of one bearing at `target`.
 void BearingJacobianAndInnovation(const BearingObservation& observation,
                                   const Eigen::Vector2d& target,
                                   Eigen::Matrix<double, 1, 2>* H,
                                   double* innovation);
+
+/// The same for a camera measurement (analytic Jacobian of eq. 3.35).
+void CameraJacobianAndInnovation(const CameraObservation& observation,
+                                 const Eigen::Vector3d& target,
+                                 Eigen::Matrix<double, 2, 3>* H,
+                                 Eigen::Vector2d* innovation);
 
 }  // namespace splam

@@ -46,6 +46,32 @@ TEST_F(TargetsCliTest, WritesSummaryTableAndPictures) {
   }
 }
 
+TEST_F(TargetsCliTest, UavScenarioRunsEndToEnd) {
+  const Result r = RunTargets(
+      "--out " + dir_.string() +
+      " --scenario uav --planner eets,eets+refine,decentralised,fixed "
+      "--horizon 2 --trials 1 --steps 6 --seed 2");
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  const std::string json = Slurp(dir_ / "summary.json");
+  for (const char* key :
+       {"\"scenario\": \"uav\"", "\"targets\": 3", "\"mean_info\"",
+        "\"mean_ms_per_plan\"", "\"mean_predictions_per_plan\"",
+        "\"nogo_violations\"", "\"mean_info_eets_refine\"",
+        "\"mean_info_fixed\""}) {
+    EXPECT_NE(json.find(key), std::string::npos) << key << " in " << json;
+  }
+  EXPECT_NE(r.output.find("2 UAVs, 3 targets"), std::string::npos) << r.output;
+  const std::string svg = Slurp(dir_ / "trial_0.svg");
+  EXPECT_NE(svg.find("2 UAVs, 3 targets"), std::string::npos);
+  EXPECT_NE(svg.find("no-go zone: first plan"), std::string::npos);
+  EXPECT_TRUE(std::filesystem::exists(dir_ / "info.svg"));
+  const Result bad =
+      RunTargets("--out " + dir_.string() + " --scenario 3d --trials 1");
+  EXPECT_EQ(bad.exit_code, 2);
+  EXPECT_NE(bad.output.find("expected 2d or uav"), std::string::npos)
+      << bad.output;
+}
+
 TEST_F(TargetsCliTest, BadFlagsAreClearErrors) {
   Result r = RunTargets("--out " + dir_.string() + " --planner sqp");
   EXPECT_EQ(r.exit_code, 2);

@@ -60,5 +60,63 @@ TEST(TargetMissionTest, BadOptionsAreErrors) {
   EXPECT_FALSE(RunTargetMission(world, options, &r).ok());
 }
 
+// The UAV world of 3.8.2: the shrinking no-go zones are never entered by
+// plan, information grows, MPC beats the fixed bank, and the 3D EIF's final
+// NEES over seeded trials is consistent with chi2(3 J).
+TEST(TargetMissionTest, UavScenarioLocalisesTargetsConsistently) {
+  const int trials = 10, steps = 40;
+  double eets_info = 0, fixed_info = 0, nees_sum = 0;
+  int zones_shrank = 0;
+  for (int k = 0; k < trials; ++k) {
+    const TargetScenarioUav world = MakeTargetScenarioUav({}, 40 + k);
+    ASSERT_EQ(world.targets.size(), 3u);
+    ASSERT_EQ(world.altitudes_m, (std::vector<double>{200.0, 250.0}));
+    for (const char* planner : {"eets", "fixed"}) {
+      TargetMissionOptions options;
+      options.planner = planner;
+      options.steps = steps;
+      options.setup.eets.horizon = 2;
+      options.setup.eets.max_doublings = 3;
+      options.seed = 900 + k;
+      TargetMissionResult r;
+      const Status s = RunTargetMission(world, options, &r);
+      ASSERT_TRUE(s.ok()) << s.message();
+      ASSERT_EQ(r.final_means.size(), 3u);
+      ASSERT_EQ(r.final_means[0].size(), 3);
+      if (std::string(planner) == "eets") {
+        EXPECT_EQ(r.nogo_violations, 0) << "trial " << k;
+        EXPECT_GT(r.final_info, 2.0 * r.info_per_step.front()) << k;
+        eets_info += r.final_info;
+        nees_sum += r.final_nees;
+        bool shrank = true;
+        for (size_t j = 0; j < 3; ++j) {
+          shrank &= r.last_nogo_radii[j] < r.first_nogo_radii[j];
+          EXPECT_GE(r.last_nogo_radii[j], world.safety_distance_m);
+        }
+        zones_shrank += shrank;
+      } else {
+        fixed_info += r.final_info;
+      }
+    }
+  }
+  EXPECT_GT(eets_info, 1.5 * fixed_info);
+  EXPECT_GE(zones_shrank, trials - 1);
+  // Sum over trials of the NEES of 3 targets in 3D: chi2(9 trials) if
+  // consistent; two-sided 99 % bounds.
+  EXPECT_GT(nees_sum, ChiSquareQuantile(0.005, 9.0 * trials));
+  EXPECT_LT(nees_sum, ChiSquareQuantile(0.995, 9.0 * trials))
+      << "ANEES per target " << nees_sum / (3.0 * trials);
+}
+
+TEST(TargetMissionTest, UavScenarioNeedsOneAltitudePerUav) {
+  TargetScenarioUav world = MakeTargetScenarioUav({}, 1);
+  world.altitudes_m.pop_back();
+  TargetMissionOptions options;
+  TargetMissionResult r;
+  const Status s = RunTargetMission(world, options, &r);
+  EXPECT_FALSE(s.ok());
+  EXPECT_NE(s.message().find("altitudes"), std::string::npos) << s.message();
+}
+
 }  // namespace
 }  // namespace splam

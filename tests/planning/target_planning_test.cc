@@ -82,7 +82,7 @@ TEST(TargetPlanningTest, PredictedInformationIsHtH) {
   BearingRobotSpec spec;
   double info[3] = {0, 0, 0}, gained = 0;
   Eigen::Vector3d pose(0, 0, 0);
-  ASSERT_TRUE(PredictBearingStep<double>(spec, 0.0, {Eigen::Vector2d(12, 5)},
+  ASSERT_TRUE(PredictBearingStep<double>(spec, 0.0, {Eigen::Vector3d(12, 5, 0)},
                                          {}, &pose, info, &gained));
   EXPECT_NEAR(pose(0), 2.0, 1e-12);
   const double dx = 10, dy = 5, r2 = dx * dx + dy * dy;
@@ -95,7 +95,7 @@ TEST(TargetPlanningTest, PredictedInformationIsHtH) {
   double none[3] = {0, 0, 0};
   pose = Eigen::Vector3d(0, 0, 0);
   ASSERT_TRUE(PredictBearingStep<double>(
-      spec, 0.0, {Eigen::Vector2d(-5, 1), Eigen::Vector2d(40, 0)}, {}, &pose,
+      spec, 0.0, {Eigen::Vector3d(-5, 1, 0), Eigen::Vector3d(40, 0, 0)}, {}, &pose,
       none, &gained));
   EXPECT_EQ(none[0], 0.0);
 }
@@ -191,7 +191,7 @@ TEST(TargetPlanningTest, CentralisedBeatsDecentralisedAndRefinementNeverLoses) {
       }
     }
     BearingTargetModel::JointNode end;
-    ASSERT_TRUE(SimulateTurnRates(*model, rates, &end));
+    ASSERT_TRUE(SimulateControls(*model, rates, &end));
     EXPECT_NEAR(model->Value(end), r.summary.best_value,
                 1e-9 * std::abs(r.summary.best_value));
     if (r.summary.best_value > e.summary.best_value * (1 + 1e-6)) {
@@ -199,6 +199,188 @@ TEST(TargetPlanningTest, CentralisedBeatsDecentralisedAndRefinementNeverLoses) {
     }
   }
   EXPECT_GE(refined_better, 1) << "refinement never improved on EETS";
+}
+
+// ---- UAV model (thesis 3.8.2) ----
+
+BearingRobotSpec UavSpec(double altitude, int options = 3) {
+  BearingRobotSpec spec;
+  spec.kind = TargetRobotKind::kUav;
+  spec.speed_mps = 30.0;
+  spec.max_bank_rad = kPi / 6;
+  spec.altitude_m = altitude;
+  spec.fov_half_angle_rad = kPi / 12;
+  spec.bearing_sigma_rad = kPi / 36;
+  spec.num_options = options;
+  return spec;
+}
+
+TEST(UavTargetPlanningTest, PredictedInformationIsHtHOfTheCameraModel) {
+  using Jet = ceres::Jet<double, 3>;
+  const BearingRobotSpec spec = UavSpec(200.0);
+  // Bank right: after one step the camera faces left of the track; put the
+  // target in the middle of the footprint (slightly off its centre).
+  const double bank = spec.Control(2);
+  EXPECT_NEAR(bank, kPi / 6, 1e-15);
+  Eigen::Vector3d end(0, 0, 0.4);
+  for (int s = 0; s < spec.substeps; ++s) {
+    end = UnicycleStep<double>(end, spec.speed_mps, spec.TurnRate(bank),
+                               spec.dt_s / spec.substeps);
+  }
+  const Vector6<double> uav =
+      UavState<double>(end, spec.altitude_m, bank, spec.pitch_rad);
+  const Eigen::Vector2d c = CameraFootprintCentre<double>(uav, 1.5);
+  const Eigen::Vector3d target(c.x() + 20, c.y() - 10, 1.5);
+  std::vector<double> info(6, 0.0);
+  double gained = 0;
+  Eigen::Vector3d pose(0, 0, 0.4);
+  ASSERT_TRUE(PredictBearingStep<double>(spec, bank, {target}, {}, &pose,
+                                         info.data(), &gained));
+  EXPECT_NEAR((pose - end).norm(), 0.0, 1e-9);
+  const Vector3<Jet> t(Jet(target(0), 0), Jet(target(1), 1),
+                       Jet(target(2), 2));
+  const Vector2<Jet> h = ObserveUavCamera<Jet>(uav.cast<Jet>(), t);
+  Eigen::Matrix<double, 2, 3> H;
+  H.row(0) = h(0).v.transpose();
+  H.row(1) = h(1).v.transpose();
+  const Eigen::Matrix3d expected =
+      H.transpose() * H / (spec.bearing_sigma_rad * spec.bearing_sigma_rad);
+  for (int r = 0; r < 3; ++r) {
+    for (int col = r; col < 3; ++col) {
+      EXPECT_NEAR(info[PackedIndex(3, r, col)], expected(r, col),
+                  1e-9 * expected.norm());
+    }
+  }
+  EXPECT_NEAR(gained, expected.trace(), 1e-9 * expected.trace());
+  // Level flight does not see it; nothing is added.
+  std::vector<double> none(6, 0.0);
+  pose = Eigen::Vector3d(0, 0, 0.4);
+  ASSERT_TRUE(PredictBearingStep<double>(spec, 0.0, {target}, {}, &pose,
+                                         none.data(), &gained));
+  for (double v : none) EXPECT_EQ(v, 0.0);
+}
+
+TEST(UavTargetPlanningTest, ObjectivesOn3x3InformationMatchEigen) {
+  using Jet = ceres::Jet<double, 6>;
+  std::mt19937_64 rng(9);
+  std::uniform_real_distribution<double> u(-1, 1);
+  for (int i = 0; i < 100; ++i) {
+    std::vector<Eigen::MatrixXd> blocks;
+    std::vector<double> packed;
+    for (int j = 0; j < 3; ++j) {
+      Eigen::Matrix3d A = Eigen::Matrix3d::NullaryExpr([&] { return u(rng); });
+      Eigen::Matrix3d m = A * A.transpose() + 0.01 * Eigen::Matrix3d::Identity();
+      if (i % 10 == 0) m = 0.3 * Eigen::Matrix3d::Identity();  // repeated
+      if (i % 10 == 1) m = Eigen::Vector3d(2.0, 0.1, 0.1).asDiagonal();
+      blocks.push_back(m);
+      for (int r = 0; r < 3; ++r) {
+        for (int c = r; c < 3; ++c) packed.push_back(m(r, c));
+      }
+    }
+    const double scale = 1 + blocks[0].norm();
+    for (ObjectiveKind kind : {ObjectiveKind::kMinEigenvalue,
+                               ObjectiveKind::kTrace, ObjectiveKind::kLogDet}) {
+      const double expected = EvaluateObjective(kind, blocks);
+      EXPECT_NEAR(BearingTargetObjective(kind, packed.data(), 3, 3), expected,
+                  1e-9 * (scale + std::abs(expected)))
+          << i << " " << ObjectiveName(kind);
+    }
+    // The gradient of the closed-form min eigenvalue (refinement uses it):
+    // v v^T for the eigenvector v, off-diagonal entries counted twice.
+    if (i % 10 > 1) {
+      Jet m[6];
+      for (int k = 0; k < 6; ++k) m[k] = Jet(packed[k], k);
+      const Jet e = SymmetricMinEigenvalue3(m);
+      const Eigen::Matrix3d m0 = blocks[0];
+      Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> es(m0);
+      const Eigen::Vector3d v = es.eigenvectors().col(0);
+      for (int r = 0, k = 0; r < 3; ++r) {
+        for (int c = r; c < 3; ++c, ++k) {
+          const double expected = (r == c ? 1.0 : 2.0) * v(r) * v(c);
+          EXPECT_NEAR(e.v(k), expected, 1e-6) << i << " " << r << c;
+        }
+      }
+    }
+  }
+}
+
+TEST(UavTargetPlanningTest, NoGoPruningNeverYieldsAnInfeasibleControl) {
+  std::mt19937_64 rng(21);
+  std::uniform_real_distribution<double> u(-1, 1);
+  int checked = 0, searched = 0;
+  for (int trial = 0; trial < 24; ++trial) {
+    TargetPlanningSetup setup;
+    setup.robots = {UavSpec(200.0), UavSpec(250.0)};
+    setup.eets.horizon = 1 + trial % 3;
+    Belief belief;
+    PlanningConstraints zones;
+    for (int j = 0; j < 3; ++j) {
+      const Eigen::Vector3d t(300 * u(rng), 300 * u(rng), 0);
+      belief.feature_means.push_back(t);
+      belief.feature_information.push_back(Eigen::Matrix3d::Identity() *
+                                           (1e-3 + 1e-3 * (1 + u(rng))));
+      // Zones of 60-160 m: a UAV with a 159 m turn radius heading at one
+      // often cannot avoid it.
+      zones.no_go.push_back({t.head<2>(), 110 + 50 * u(rng)});
+    }
+    for (int a = 0; a < 2; ++a) {
+      // Start 30-150 m outside a zone (others may overlap), heading anywhere.
+      const Eigen::Vector2d near =
+          belief.feature_means[a].head<2>() +
+          (zones.no_go[a].radius_m + 90 + 60 * u(rng)) *
+              Eigen::Vector2d(std::cos(3 * u(rng)), std::sin(3 * u(rng)));
+      belief.agent_states.push_back(
+          Eigen::Vector3d(near.x(), near.y(), kPi * u(rng)));
+    }
+    std::unique_ptr<BearingTargetModel> model;
+    ASSERT_TRUE(MakeBearingTargetModel(setup, belief, zones, {}, &model).ok());
+    for (const char* name : {"eets", "eets+refine", "decentralised"}) {
+      std::unique_ptr<Planner> planner;
+      ASSERT_TRUE(TargetPlanners().Create(name, setup, &planner).ok());
+      PlanResult plan;
+      ASSERT_TRUE(planner->Plan(belief, zones, &plan).ok()) << name;
+      ASSERT_EQ(plan.controls.size(), 2u);
+      for (const auto& c : plan.controls) {
+        EXPECT_LE(std::abs(c(1)), kPi / 6 + 1e-12) << name;
+      }
+      if (plan.summary.stop_reason == StopReason::kNoFeasibleControl) continue;
+      ++checked;
+      // The first control, held one step, never enters a zone; a searched
+      // plan is feasible over its whole horizon.
+      BearingTargetModel::JointNode end;
+      EXPECT_TRUE(SimulateControls(
+          *model, {{plan.controls[0](1), plan.controls[1](1)}}, &end))
+          << name << " trial " << trial;
+      if (plan.summary.stop_reason == StopReason::kSearched) {
+        ++searched;
+        std::vector<std::vector<double>> sequence;
+        for (const auto& step : plan.sequence) {
+          sequence.push_back({step[0](1), step[1](1)});
+        }
+        EXPECT_TRUE(SimulateControls(*model, sequence, &end))
+            << name << " trial " << trial;
+      }
+    }
+  }
+  EXPECT_GT(checked, 30);
+  EXPECT_GT(searched, 10);
+}
+
+TEST(UavTargetPlanningTest, MixedTargetDimensionsAreAnError) {
+  TargetPlanningSetup setup;
+  setup.robots = {UavSpec(200.0), BearingRobotSpec{}};
+  Belief belief;
+  belief.agent_states = {Eigen::Vector3d(0, 0, 0), Eigen::Vector3d(1, 0, 0)};
+  belief.feature_means = {Eigen::Vector3d(100, 0, 0)};
+  belief.feature_information = {Eigen::Matrix3d::Identity()};
+  std::unique_ptr<BearingTargetModel> model;
+  EXPECT_FALSE(MakeBearingTargetModel(setup, belief, {}, {}, &model).ok());
+  setup.robots = {UavSpec(200.0), UavSpec(250.0)};
+  belief.feature_means = {Eigen::Vector2d(100, 0)};
+  belief.feature_information = {Eigen::Matrix2d::Identity()};
+  const Status s = MakeBearingTargetModel(setup, belief, {}, {}, &model);
+  EXPECT_FALSE(s.ok());
+  EXPECT_NE(s.message().find("3D"), std::string::npos) << s.message();
 }
 
 }  // namespace

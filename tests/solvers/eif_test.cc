@@ -11,6 +11,7 @@
 #include "factors/chi_square.h"
 #include "factors/gaussian_prior_factor.h"
 #include "factors/noise.h"
+#include "factors/uav_camera.h"
 
 namespace splam {
 namespace {
@@ -198,6 +199,144 @@ TEST(EifTest, BadInputIsAnErrorAndChangesNothing) {
     EXPECT_EQ(eif.mean(id), Eigen::Vector2d(0, 0));
     EXPECT_EQ(eif.information(id), Eigen::Matrix2d::Identity());
   }
+}
+
+// The UAV camera (eq. 3.35): the filter's Jacobian is minus the derivative
+// of its innovation, checked by central differences.
+TEST(UavEifTest, CameraJacobianMatchesNumericDifferences) {
+  std::mt19937_64 rng(17);
+  std::uniform_real_distribution<double> u(-1, 1);
+  for (int i = 0; i < 100; ++i) {
+    CameraObservation o;
+    o.target = 0;
+    o.sensor_state << 200 * u(rng), 200 * u(rng), 200 + 50 * u(rng),
+        0.5 * u(rng), 0.1 * u(rng), kPi * u(rng);
+    o.z << kPi * u(rng), -0.5 * kPi + 0.5 * u(rng);
+    o.sigma_rad = kPi / 36;
+    const Eigen::Vector3d target(100 * u(rng), 100 * u(rng), 10 * u(rng));
+    Eigen::Matrix<double, 2, 3> H, unused;
+    Eigen::Vector2d innovation, plus, minus;
+    CameraJacobianAndInnovation(o, target, &H, &innovation);
+    for (int c = 0; c < 3; ++c) {
+      Eigen::Vector3d tp = target, tm = target;
+      tp(c) += 1e-4;
+      tm(c) -= 1e-4;
+      CameraJacobianAndInnovation(o, tp, &unused, &plus);
+      CameraJacobianAndInnovation(o, tm, &unused, &minus);
+      for (int r = 0; r < 2; ++r) {
+        const double numeric = -WrapAngle(plus(r) - minus(r)) / 2e-4;
+        EXPECT_NEAR(H(r, c), numeric, 1e-6 * (1 + std::abs(numeric)))
+            << i << " " << r << c;
+      }
+    }
+  }
+}
+
+// ANEES of the 3D filter on camera measurements from UAVs circling a ground
+// target at 200 m and 250 m (bank pi/6, footprint sweeping over the target,
+// only in-view measurements used), prior sd (1 sigma, x y z) around it.
+double UavAnees(const Eigen::Vector3d& sd, int runs, uint64_t seed,
+                int* seen) {
+  std::mt19937_64 rng(seed);
+  std::normal_distribution<double> n01(0.0, 1.0);
+  const double sigma = kPi / 36;
+  double nees_sum = 0.0;
+  *seen = 0;
+  for (int run = 0; run < runs; ++run) {
+    const Eigen::Vector3d truth(0, 0, 0);
+    const Eigen::Vector3d mean0 =
+        truth + sd.cwiseProduct(Eigen::Vector3d(n01(rng), n01(rng), n01(rng)));
+    UavTargetEif eif;
+    int id;
+    EXPECT_TRUE(eif.AddTarget(mean0,
+                              sd.cwiseProduct(sd).cwiseInverse().asDiagonal()
+                                  .toDenseMatrix(),
+                              &id)
+                    .ok());
+    for (int step = 0; step < 30; ++step) {
+      std::vector<CameraObservation> obs;
+      for (int uav = 0; uav < 2; ++uav) {
+        // Banked right (+pi/6) on a clockwise circle whose camera footprint
+        // (on the outside of the turn) sweeps over the target.
+        const double h = 200.0 + 50.0 * uav, bank = kPi / 6;
+        const double radius = 30.0 * 30.0 / (kGravityMps2 * std::tan(bank));
+        const double ring = radius + h * std::tan(bank);
+        const double a = (uav == 0 ? 0.0 : 2.0) - 0.12 * step;
+        // Centre of the turn at distance `ring` from the target.
+        const Eigen::Vector2d centre(ring * std::cos(a + 1.0),
+                                     ring * std::sin(a + 1.0));
+        const double b = a + 1.0 + kPi + 0.15 * std::sin(1.3 * step);
+        const Eigen::Vector2d p = centre + radius * Eigen::Vector2d(
+                                                        std::cos(b), std::sin(b));
+        CameraObservation o;
+        o.target = id;
+        o.sensor_state << p.x(), p.y(), h, bank, 0.0, b - kPi / 2;
+        if (!UavCameraSees(o.sensor_state, truth, kPi / 12)) continue;
+        const Eigen::Vector2d z = ObserveUavCamera<double>(o.sensor_state, truth);
+        o.z << WrapAngle(z(0) + sigma * n01(rng)), z(1) + sigma * n01(rng);
+        o.sigma_rad = sigma;
+        obs.push_back(o);
+        ++*seen;
+      }
+      EXPECT_TRUE(eif.Update(obs).ok());
+    }
+    const Eigen::Vector3d e = eif.mean(id) - truth;
+    nees_sum += e.dot(eif.information(id) * e);
+  }
+  return nees_sum / runs;
+}
+
+// With a prior tight enough for the linearisation (5 m x 5 m x 5 m at
+// 100-300 m range) the filter is consistent: ANEES within the two-sided 95 %
+// chi2(3 runs) / runs bounds.
+TEST(UavEifTest, NeesWithinChiSquareBounds) {
+  const int runs = 300;
+  int seen = 0;
+  const double anees = UavAnees(Eigen::Vector3d(5, 5, 5), runs, 23, &seen);
+  EXPECT_GT(seen, runs * 10) << "the geometry must put the target in view";
+  const double low = ChiSquareQuantile(0.025, 3.0 * runs) / runs;
+  const double high = ChiSquareQuantile(0.975, 3.0 * runs) / runs;
+  EXPECT_GT(anees, low);
+  EXPECT_LT(anees, high) << "ANEES " << anees << " bounds [" << low << ", "
+                         << high << "]";
+}
+
+// With the UAV scenario's prior (30 m x 15 m horizontal, 15 m vertical) the
+// first measurements are linearised up to ~3 sigma_z away from the truth and
+// the filter ends slightly over-confident (ANEES 3.45 for 3 dof with this
+// seed, the 97.5 % bound is 3.28); this pins the size of that effect.
+TEST(UavEifTest, NeesWithTheScenarioPriorIsAtMostSlightlyOverconfident) {
+  const int runs = 300;
+  int seen = 0;
+  const double anees = UavAnees(Eigen::Vector3d(30, 15, 15), runs, 23, &seen);
+  EXPECT_GT(anees, ChiSquareQuantile(0.025, 3.0 * runs) / runs);
+  EXPECT_LT(anees, 1.25 * 3.0) << "ANEES " << anees;
+}
+
+TEST(UavEifTest, BadInputIsAnErrorAndChangesNothing) {
+  UavTargetEif eif;
+  int id;
+  ASSERT_TRUE(eif.AddTarget(Eigen::Vector3d(0, 0, 0),
+                            Eigen::Matrix3d::Identity(), &id)
+                  .ok());
+  CameraObservation good;
+  good.target = id;
+  good.sensor_state << 100, 0, 200, 0.3, 0, kPi;
+  good.z << kPi, -1.2;
+  good.sigma_rad = 0.1;
+  CameraObservation nan = good, below = good, unknown = good;
+  nan.z(1) = std::nan("");
+  below.sensor_state.head<2>().setZero();  // straight above the estimate
+  unknown.target = 3;
+  for (const CameraObservation& o : {nan, below, unknown}) {
+    const Status s = eif.Update({good, o});
+    EXPECT_FALSE(s.ok());
+    EXPECT_NE(s.message().find("observation 1"), std::string::npos)
+        << s.message();
+    EXPECT_EQ(eif.mean(id), Eigen::Vector3d(0, 0, 0));
+    EXPECT_EQ(eif.information(id), Eigen::Matrix3d::Identity());
+  }
+  EXPECT_TRUE(eif.Update({good}).ok());
 }
 
 }  // namespace
