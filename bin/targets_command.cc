@@ -64,7 +64,7 @@ Each trial is a random world (datasets/target_scenario.h) of thesis section
        sigma = pi/36, 3 targets on the ground estimated in 3D (prior
        30 x 15 m horizontal, 15 m vertical, 1 sigma), no-go radius = 95 %
        ellipse major semi-axis + 30 m (shrinks as the targets become certain),
-       1 km x 1 km.
+       600 m x 600 m.
 At every step the planner picks controls from the EIF belief, the first is
 applied (10 sub-steps), measurements of the true targets are fused by the EIF.
 Planner names may carry :N to override --options (eets:9).
@@ -160,8 +160,8 @@ Status WriteTrialSvg(const std::string& path, const TrialScene& scene,
     }
   }
   const double margin = 0.05 * std::max(max_x - min_x, max_y - min_y) + 1.0;
-  SvgCanvas svg(min_x - margin, min_y - margin, max_x + margin,
-                max_y + margin, 900);
+  SvgCanvas svg(min_x - margin, min_y - margin, max_x + margin, max_y + margin,
+                900);
   const double ui = svg.ui_scale();
   const char* colours[] = {"#1f77b4", "#d62728", "#2ca02c",
                            "#9467bd", "#ff7f0e", "#8c564b"};
@@ -194,7 +194,7 @@ Status WriteTrialSvg(const std::string& path, const TrialScene& scene,
       svg.CovarianceEllipse(mean, cov.topLeftCorner<2, 2>(), 2.4477, colour,
                             1.2 * ui);
       svg.Circle(mean, 2 * ui, colour);
-      if (!fixed_zones && j < r.last_nogo_radii.size()) {
+      if (!fixed_zones && c == 0 && j < r.last_nogo_radii.size()) {
         svg.Polyline(Ring(mean, r.last_nogo_radii[j]), "#2a2", 1.2 * ui, 0.9);
       }
     }
@@ -215,16 +215,18 @@ Status WriteTrialSvg(const std::string& path, const TrialScene& scene,
     legend.push_back({"#2a2", buf, LegendSymbol::kLine});
   } else {
     legend.push_back(
-        {"#2a2", "no-go zone: first plan (dashed), last", LegendSymbol::kLine});
+        {"#2a2",
+         "no-go zone: first plan (dashed), last plan of " + columns[0].label,
+         LegendSymbol::kLine});
   }
   legend.push_back({"#999", "prior 95 %", LegendSymbol::kEllipse});
-  svg.SetTitle("trial " + std::to_string(trial) + ": " +
-                   std::to_string(columns.front().trials[trial]
-                                      .trajectories.size()) +
-                   " " + scene.robot_word + "s, " +
-                   std::to_string(scene.truth.size()) + " targets",
-               "top view; solid " + scene.robot_word + " 1, dashed " +
-                   scene.robot_word + " 2; ellipses: final 95 % (horizontal)");
+  svg.SetTitle(
+      "trial " + std::to_string(trial) + ": " +
+          std::to_string(columns.front().trials[trial].trajectories.size()) +
+          " " + scene.robot_word + "s, " + std::to_string(scene.truth.size()) +
+          " targets",
+      "top view; solid " + scene.robot_word + " 1, dashed " + scene.robot_word +
+          " 2; ellipses: final 95 % (horizontal)");
   svg.SetLegend(legend);
   svg.EnableScaleBar();
   return svg.Write(path);

@@ -50,8 +50,8 @@ void DrawHorizontalPrior(const Eigen::Vector2d& truth, double major,
 // `clustered`, every pose after the first is `spacing` * k to its left.
 std::vector<Eigen::Vector3d> DrawBorderStarts(
     int count, double a, double depth_max, double min_distance,
-    const std::vector<Eigen::Vector2d>& targets, bool clustered,
-    double spacing, Uniform& unit, std::mt19937_64& rng) {
+    const std::vector<Eigen::Vector2d>& targets, bool clustered, double spacing,
+    Uniform& unit, std::mt19937_64& rng) {
   std::vector<Eigen::Vector3d> starts;
   const Eigen::Vector2d centre(a / 2, a / 2);
   while (static_cast<int>(starts.size()) < count) {
@@ -148,9 +148,9 @@ TargetScenarioUav MakeTargetScenarioUav(const TargetScenarioUavOptions& options,
     cov3(2, 2) = sv * sv;
     s.prior_covariances.push_back(cov3);
   }
-  s.robot_start =
-      DrawBorderStarts(options.robots, options.area_m, 100.0, 250.0, ground,
-                       false, 0.0, unit, rng);
+  s.robot_start = DrawBorderStarts(options.robots, options.area_m, 100.0,
+                                   options.min_start_distance_m, ground, false,
+                                   0.0, unit, rng);
   for (int k = 0; k < options.robots; ++k) {
     s.altitudes_m.push_back(options.first_altitude_m + 50.0 * k);
   }
@@ -158,9 +158,9 @@ TargetScenarioUav MakeTargetScenarioUav(const TargetScenarioUavOptions& options,
 }
 
 bool SimulateUavCamera(const Eigen::Matrix<double, 6, 1>& uav,
-                       const Eigen::Vector3d& target,
-                       double fov_half_angle_rad, double sigma_rad,
-                       std::mt19937_64* rng, Eigen::Vector2d* z) {
+                       const Eigen::Vector3d& target, double fov_half_angle_rad,
+                       double sigma_rad, std::mt19937_64* rng,
+                       Eigen::Vector2d* z) {
   if (!UavCameraSees(uav, target, fov_half_angle_rad)) return false;
   if ((target.head<2>() - uav.head<2>()).norm() < 1e-6) return false;
   std::normal_distribution<double> noise(0.0, sigma_rad);

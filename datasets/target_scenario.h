@@ -79,8 +79,9 @@ struct TargetScenarioUav {
 struct TargetScenarioUavOptions {
   int robots = 2;
   int targets = 3;
-  double area_m = 800.0;  ///< targets in the central half of [0, area]^2
-  double min_target_separation_m = 150.0;
+  double area_m = 600.0;  ///< targets in the central half of [0, area]^2
+  double min_target_separation_m = 100.0;
+  double min_start_distance_m = 200.0;  ///< UAV start to every target
   /// Prior 1-sigma [m]: horizontal axes (random orientation), vertical.
   double prior_sigma_major_m = 30.0;
   double prior_sigma_minor_m = 15.0;
@@ -89,9 +90,9 @@ struct TargetScenarioUavOptions {
 };
 
 /// A random 3.8.2 world: targets on the ground in the central half of the
-/// area, UAVs within 100 m of its border heading roughly inwards (>= 300 m
-/// from every target), prior means drawn from the prior. Deterministic in
-/// `seed`.
+/// area, UAVs within 100 m of its border heading roughly inwards (at least
+/// min_start_distance_m from every target), prior means drawn from the
+/// prior. Deterministic in `seed`.
 TargetScenarioUav MakeTargetScenarioUav(const TargetScenarioUavOptions& options,
                                         uint64_t seed);
 
@@ -99,9 +100,9 @@ TargetScenarioUav MakeTargetScenarioUav(const TargetScenarioUavOptions& options,
 /// (x, y, z, roll, pitch, yaw) with N(0, sigma^2) noise on both, or false if
 /// the target is outside the footprint (eq. 3.35-3.36).
 bool SimulateUavCamera(const Eigen::Matrix<double, 6, 1>& uav,
-                       const Eigen::Vector3d& target,
-                       double fov_half_angle_rad, double sigma_rad,
-                       std::mt19937_64* rng, Eigen::Vector2d* z);
+                       const Eigen::Vector3d& target, double fov_half_angle_rad,
+                       double sigma_rad, std::mt19937_64* rng,
+                       Eigen::Vector2d* z);
 
 /// A bearing from `pose` to `target` with N(0, sigma^2) noise, or false if
 /// the target is out of range or outside the field of view.

@@ -58,8 +58,8 @@ Vector6<T> UavState(const Vector3<T>& pose, const T& altitude_m,
 
 /// Eq. 3.36: (x_offset, y_offset) for a sensor `height` above the target.
 template <typename T>
-Vector2<T> CameraFootprintOffset(const T& height, const T& roll,
-                                 const T& pitch, const T& yaw) {
+Vector2<T> CameraFootprintOffset(const T& height, const T& roll, const T& pitch,
+                                 const T& yaw) {
   using std::cos;
   using std::sin;
   using std::tan;
@@ -130,8 +130,7 @@ inline bool UavCameraSees(const Vector6<double>& uav,
   const double height = uav(2) - target(2);
   if (!(height > 0.0)) return false;
   const Eigen::Vector2d c = CameraFootprintCentre<double>(uav, target(2));
-  return (target.head<2>() - c).norm() <=
-         height * std::tan(fov_half_angle_rad);
+  return (target.head<2>() - c).norm() <= height * std::tan(fov_half_angle_rad);
 }
 
 }  // namespace splam

@@ -1,10 +1,10 @@
 // Continuous refinement of an EETS plan (thesis 3.7.2). The thesis used
 // Matlab's SQP; here L-BFGS on a ceres::GradientProblem. Bounds
 // |u| <= u_max (turn rate, or bank angle for UAVs) are kept by the
-// reparameterisation u = u_max * tanh(s); the no-go constraint enters as a quadratic
-// penalty on the clearance, and the min over targets as a soft-min. The
-// result is accepted only if the exact (hard-min, hard-constraint) objective
-// improves, so refinement never makes a plan worse or infeasible.
+// reparameterisation u = u_max * tanh(s); the no-go constraint enters as a
+// quadratic penalty on the clearance, and the min over targets as a soft-min.
+// The result is accepted only if the exact (hard-min, hard-constraint)
+// objective improves, so refinement never makes a plan worse or infeasible.
 #include <ceres/gradient_problem.h>
 #include <ceres/gradient_problem_solver.h>
 #include <ceres/jet.h>
@@ -78,8 +78,8 @@ class RefineCost : public ceres::FirstOrderFunction {
       }
       value = Jet(m) - Jet(temperature_) * log(sum);
     } else {
-      value = BearingTargetObjective(model_.objective(), info.data(), targets,
-                                     dim);
+      value =
+          BearingTargetObjective(model_.objective(), info.data(), targets, dim);
     }
     const Jet total = -value + Jet(penalty_) * penalty;
     if (!std::isfinite(total.a)) return false;
@@ -100,9 +100,9 @@ class RefineCost : public ceres::FirstOrderFunction {
 }  // namespace
 
 double RefineControls(const BearingTargetModel& model,
-                       const RefineOptions& options,
-                       std::vector<std::vector<double>>* controls,
-                       int* iterations) {
+                      const RefineOptions& options,
+                      std::vector<std::vector<double>>* controls,
+                      int* iterations) {
   if (iterations != nullptr) *iterations = 0;
   BearingTargetModel::JointNode node;
   const double start_value = SimulateControls(model, *controls, &node)
@@ -119,8 +119,7 @@ double RefineControls(const BearingTargetModel& model,
     for (int a = 0; a < agents; ++a) {
       const double max = model.robots()[a].MaxControl();
       const double u =
-          max > 0.0 ? std::clamp((*controls)[step][a] / max, -0.98, 0.98)
-                    : 0.0;
+          max > 0.0 ? std::clamp((*controls)[step][a] / max, -0.98, 0.98) : 0.0;
       s[step * agents + a] = std::atanh(u);
     }
   }
@@ -140,8 +139,8 @@ double RefineControls(const BearingTargetModel& model,
   std::vector<std::vector<double>> refined(steps, std::vector<double>(agents));
   for (int step = 0; step < steps; ++step) {
     for (int a = 0; a < agents; ++a) {
-      refined[step][a] = model.robots()[a].MaxControl() *
-                         std::tanh(s[step * agents + a]);
+      refined[step][a] =
+          model.robots()[a].MaxControl() * std::tanh(s[step * agents + a]);
     }
   }
   if (!SimulateControls(model, refined, &node)) return start_value;

@@ -11,18 +11,29 @@
 
 namespace splam {
 
-TargetPlanningSetup SetupForScenario(const TargetScenario2d& scenario,
-                                     int num_options,
-                                     TargetPlanningSetup base) {
+namespace {
+
+// The fields both scenarios share.
+template <class Scenario>
+BearingRobotSpec CommonSpec(const Scenario& scenario, int num_options) {
   BearingRobotSpec spec;
   spec.speed_mps = scenario.speed_mps;
-  spec.max_turn_rate_radps = scenario.max_turn_rate_radps;
   spec.dt_s = scenario.dt_s;
   spec.substeps = scenario.substeps;
   spec.fov_half_angle_rad = scenario.fov_half_angle_rad;
-  spec.max_range_m = scenario.max_range_m;
   spec.bearing_sigma_rad = scenario.bearing_sigma_rad;
   spec.num_options = num_options;
+  return spec;
+}
+
+}  // namespace
+
+TargetPlanningSetup SetupForScenario(const TargetScenario2d& scenario,
+                                     int num_options,
+                                     TargetPlanningSetup base) {
+  BearingRobotSpec spec = CommonSpec(scenario, num_options);
+  spec.max_turn_rate_radps = scenario.max_turn_rate_radps;
+  spec.max_range_m = scenario.max_range_m;
   base.robots.assign(scenario.robot_start.size(), spec);
   return base;
 }
@@ -30,16 +41,10 @@ TargetPlanningSetup SetupForScenario(const TargetScenario2d& scenario,
 TargetPlanningSetup SetupForScenario(const TargetScenarioUav& scenario,
                                      int num_options,
                                      TargetPlanningSetup base) {
-  BearingRobotSpec spec;
+  BearingRobotSpec spec = CommonSpec(scenario, num_options);
   spec.kind = TargetRobotKind::kUav;
-  spec.speed_mps = scenario.speed_mps;
   spec.max_bank_rad = scenario.max_bank_rad;
   spec.pitch_rad = scenario.pitch_rad;
-  spec.dt_s = scenario.dt_s;
-  spec.substeps = scenario.substeps;
-  spec.fov_half_angle_rad = scenario.fov_half_angle_rad;
-  spec.bearing_sigma_rad = scenario.bearing_sigma_rad;
-  spec.num_options = num_options;
   // Three targets far apart and a 54-67 m footprint: the min over targets
   // is often flat over the whole tree (eets.h break_ties_by_gain).
   base.eets.break_ties_by_gain = true;
@@ -257,10 +262,10 @@ Status RunTargetMission(const TargetScenarioUav& scenario,
                         const TargetMissionOptions& options,
                         TargetMissionResult* result) {
   if (scenario.altitudes_m.size() != scenario.robot_start.size()) {
-    return Status::Error("UAV scenario: " +
-                         std::to_string(scenario.altitudes_m.size()) +
-                         " altitudes for " +
-                         std::to_string(scenario.robot_start.size()) + " UAVs");
+    return Status::Error(
+        "UAV scenario: " + std::to_string(scenario.altitudes_m.size()) +
+        " altitudes for " + std::to_string(scenario.robot_start.size()) +
+        " UAVs");
   }
   return RunMission<UavMission>(scenario, options, result);
 }

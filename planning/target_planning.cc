@@ -73,7 +73,6 @@ BearingTargetModel::BearingTargetModel(
   }
 }
 
-
 BearingTargetModel::AgentNode BearingTargetModel::RootAgent(int agent) const {
   AgentNode node;
   node.pose = poses_[agent];
@@ -97,8 +96,8 @@ bool BearingTargetModel::PredictAgent(int agent, const AgentNode& parent,
   child->gained = 0.0;
   for (int s = 0; s < hold; ++s) {
     if (!PredictBearingStep<double>(spec, control, targets_, zones_,
-                                    &child->pose,
-                                    child->info.data(), &child->gained)) {
+                                    &child->pose, child->info.data(),
+                                    &child->gained)) {
       return false;
     }
   }
@@ -142,8 +141,8 @@ bool SimulateOptions(const BearingTargetModel& model,
 }
 
 bool SimulateControls(const BearingTargetModel& model,
-                       const std::vector<std::vector<double>>& controls,
-                       BearingTargetModel::JointNode* final_node) {
+                      const std::vector<std::vector<double>>& controls,
+                      BearingTargetModel::JointNode* final_node) {
   BearingTargetModel::JointNode joint = model.RootJoint();
   std::vector<Eigen::Vector3d> poses = model.poses();
   for (const std::vector<double>& step : controls) {
@@ -152,9 +151,9 @@ bool SimulateControls(const BearingTargetModel& model,
       const BearingRobotSpec& spec = model.robots()[a];
       const double u =
           std::clamp(step[a], -spec.MaxControl(), spec.MaxControl());
-      if (!PredictBearingStep<double>(spec, u, model.targets(),
-                                      model.zones(), &poses[a],
-                                      joint.info.data(), &joint.gained)) {
+      if (!PredictBearingStep<double>(spec, u, model.targets(), model.zones(),
+                                      &poses[a], joint.info.data(),
+                                      &joint.gained)) {
         return false;
       }
     }

@@ -48,7 +48,7 @@ struct BearingRobotSpec {
   TargetRobotKind kind = TargetRobotKind::kGround;
   double speed_mps = 2.0;
   double max_turn_rate_radps = kPi / 6.0;  ///< ground robots: |omega|
-  double dt_s = 1.0;  ///< one planning step
+  double dt_s = 1.0;                       ///< one planning step
   int substeps = 10;  ///< eq. 3.27 iterated this often per step
   double fov_half_angle_rad = kPi / 2.0;
   double max_range_m = 20.0;  ///< ground robots only
@@ -148,8 +148,8 @@ void AddPackedInformation(const Eigen::Matrix<T, Rows, Dim>& H, double w,
 /// `control`) predicts for each visible target: adds it into
 /// info[P j .. P j + P - 1] (P = PackedSize(spec.TargetDim())).
 template <typename T>
-void PredictBearingObservations(const BearingRobotSpec& spec,
-                                const T& control, const Vector3<T>& pose,
+void PredictBearingObservations(const BearingRobotSpec& spec, const T& control,
+                                const Vector3<T>& pose,
                                 const std::vector<Eigen::Vector3d>& targets,
                                 T* info, T* gained) {
   const double inv_var =
@@ -183,13 +183,13 @@ void PredictBearingObservations(const BearingRobotSpec& spec,
 /// as a sub-step enters a no-go zone (horizontal distance below the radius
 /// and decreasing: a robot that starts inside a zone, because the estimate
 /// moved or the zone grew, may only leave it), and for UAVs when the step
-/// ends without a clear loiter circle (see require_loiter_circle). Adds each visible target's
-/// predicted information (packed H^T H / sigma^2) into info and its trace
-/// into *gained. *min_clearance_m (optional) gets min over sub-steps and
-/// zones of (distance - radius).
-/// Clearance [m] of the better of the two max-bank loiter circles through
-/// `pose` from the no-go zones: max over left/right of min over zones of
-/// (centre distance - loiter radius - zone radius); +inf without zones.
+/// ends without a clear loiter circle (see require_loiter_circle). Adds each
+/// visible target's predicted information (packed H^T H / sigma^2) into info
+/// and its trace into *gained. *min_clearance_m (optional) gets min over
+/// sub-steps and zones of (distance - radius). Clearance [m] of the better of
+/// the two max-bank loiter circles through `pose` from the no-go zones: max
+/// over left/right of min over zones of (centre distance - loiter radius - zone
+/// radius); +inf without zones.
 inline double LoiterClearance(const BearingRobotSpec& spec,
                               const Eigen::Vector3d& pose,
                               const std::vector<NoGoZone>& zones) {
@@ -270,8 +270,8 @@ T SymmetricMinEigenvalue3(const T* m) {
   const T &a = m[0], &b = m[1], &c = m[2], &d = m[3], &e = m[4], &f = m[5];
   const T q = (a + d + f) / T(3);
   const T p1 = b * b + c * c + e * e;
-  const T p2 = (a - q) * (a - q) + (d - q) * (d - q) + (f - q) * (f - q) +
-               T(2) * p1;
+  const T p2 =
+      (a - q) * (a - q) + (d - q) * (d - q) + (f - q) * (f - q) + T(2) * p1;
   if (!(ScalarPart(p2) > 1e-30 * ScalarPart(q * q))) return q;
   const T p = sqrt(p2 / T(6));
   const T ba = (a - q) / p, bd = (d - q) / p, bf = (f - q) / p;
@@ -336,8 +336,8 @@ class BearingTargetModel {
  public:
   static constexpr int kMaxTargets = 16;
   /// Column j: target j's packed information (3 or 6 rows).
-  using Info = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, 0, 6,
-                             kMaxTargets>;
+  using Info =
+      Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, 0, 6, kMaxTargets>;
   struct AgentNode {
     Eigen::Vector3d pose = Eigen::Vector3d::Zero();
     Info info;  ///< information added by this node's control only
@@ -414,8 +414,8 @@ bool SimulateOptions(const BearingTargetModel& model,
 /// Same with continuous controls ([unit step][agent]: turn rates, or bank
 /// angles for UAVs), each clamped to the robot's MaxControl().
 bool SimulateControls(const BearingTargetModel& model,
-                       const std::vector<std::vector<double>>& controls,
-                       BearingTargetModel::JointNode* final_node);
+                      const std::vector<std::vector<double>>& controls,
+                      BearingTargetModel::JointNode* final_node);
 
 struct RefineOptions {
   int max_iterations = 40;
@@ -433,9 +433,9 @@ struct RefineOptions {
 /// refined sequence is feasible and has a strictly larger exact objective.
 /// Returns the exact objective of the sequence it leaves in `controls`.
 double RefineControls(const BearingTargetModel& model,
-                       const RefineOptions& options,
-                       std::vector<std::vector<double>>* controls,
-                       int* iterations = nullptr);
+                      const RefineOptions& options,
+                      std::vector<std::vector<double>>* controls,
+                      int* iterations = nullptr);
 
 struct TargetPlanningSetup {
   std::vector<BearingRobotSpec> robots;

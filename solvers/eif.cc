@@ -19,8 +19,7 @@ Status TargetEifT<Observation>::AddTarget(const Vector& mean,
                                           const Matrix& information, int* id) {
   if (!mean.allFinite())
     return Status::Error("target prior mean is not finite");
-  const Status spd =
-      ValidateSpd<kDim>(information, "target prior information");
+  const Status spd = ValidateSpd<kDim>(information, "target prior information");
   if (!spd.ok()) return spd;
   means_.push_back(mean);
   information_.push_back(information);
@@ -101,8 +100,7 @@ Status TargetEifT<Observation>::Update(
     Jacobian H;
     Innovation innovation;
     JacobianAndInnovation(o, means_[o.target], &H, &innovation);
-    if (!H.allFinite() || !innovation.allFinite() ||
-        H.squaredNorm() > 1e18) {
+    if (!H.allFinite() || !innovation.allFinite() || H.squaredNorm() > 1e18) {
       return Status::Error(where +
                            ": sensor is on the target estimate (the "
                            "measurement model is singular there)");

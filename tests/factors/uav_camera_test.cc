@@ -52,11 +52,11 @@ TEST(UavCameraTest, JacobianMatchesAutodiffAndNumericDifferences) {
         Eigen::Vector3d tp = target, tm = target;
         tp(c) += step;
         tm(c) -= step;
-        const double diff = r == 0
-                                ? WrapAngle(ObserveUavCamera<double>(uav, tp)(0) -
-                                            ObserveUavCamera<double>(uav, tm)(0))
-                                : ObserveUavCamera<double>(uav, tp)(1) -
-                                      ObserveUavCamera<double>(uav, tm)(1);
+        const double diff =
+            r == 0 ? WrapAngle(ObserveUavCamera<double>(uav, tp)(0) -
+                               ObserveUavCamera<double>(uav, tm)(0))
+                   : ObserveUavCamera<double>(uav, tp)(1) -
+                         ObserveUavCamera<double>(uav, tm)(1);
         EXPECT_NEAR(H(r, c), diff / (2 * step), 1e-6 * (1 + std::abs(H(r, c))))
             << i << " " << r << c;
       }
@@ -68,19 +68,19 @@ TEST(UavCameraTest, FootprintShiftsWithRollAndPitch) {
   const double h = 200.0;
   // Level: the footprint is centred below the UAV; elevation -pi/2 there.
   Vector6<double> uav = Uav(10, 20, h, 0, 0, 0.3);
-  EXPECT_NEAR((CameraFootprintCentre<double>(uav, 0.0) -
-               Eigen::Vector2d(10, 20))
-                  .norm(),
-              0.0, 1e-12);
+  EXPECT_NEAR(
+      (CameraFootprintCentre<double>(uav, 0.0) - Eigen::Vector2d(10, 20))
+          .norm(),
+      0.0, 1e-12);
   // Banked right (+roll) heading +x: the camera faces left (+y) by
   // h tan(roll) (eq. 3.36).
   uav = Uav(0, 0, h, kPi / 6, 0, 0);
   const Eigen::Vector2d c = CameraFootprintCentre<double>(uav, 0.0);
   EXPECT_NEAR(c.x(), 0.0, 1e-9);
   EXPECT_NEAR(c.y(), h * std::tan(kPi / 6), 1e-9);
-  EXPECT_NEAR(ObserveUavCamera<double>(
-                  uav, Eigen::Vector3d(c.x(), c.y() + 1e-9, 0))(1),
-              -kPi / 2, 1e-9);
+  EXPECT_NEAR(
+      ObserveUavCamera<double>(uav, Eigen::Vector3d(c.x(), c.y() + 1e-9, 0))(1),
+      -kPi / 2, 1e-9);
   // Heading +y, banked left (-roll): the camera faces right, +x.
   uav = Uav(0, 0, h, -kPi / 6, 0, kPi / 2);
   EXPECT_NEAR((CameraFootprintCentre<double>(uav, 0.0) -
@@ -116,13 +116,13 @@ TEST(UavCameraTest, FieldOfViewIsTheShiftedDisc) {
   // towards it (camera facing it) it does.
   const Eigen::Vector3d side(0, 100, 0);  // left of a UAV heading +x
   EXPECT_FALSE(UavCameraSees(Uav(0, 0, h, 0, 0, 0), side, fov));
-  EXPECT_TRUE(UavCameraSees(Uav(0, 0, h, std::atan(100.0 / h), 0, 0), side,
-                            fov));
-  EXPECT_FALSE(UavCameraSees(Uav(0, 0, h, -std::atan(100.0 / h), 0, 0), side,
-                             fov));
+  EXPECT_TRUE(
+      UavCameraSees(Uav(0, 0, h, std::atan(100.0 / h), 0, 0), side, fov));
+  EXPECT_FALSE(
+      UavCameraSees(Uav(0, 0, h, -std::atan(100.0 / h), 0, 0), side, fov));
   // A target at or above the UAV is never seen.
-  EXPECT_FALSE(UavCameraSees(Uav(0, 0, h, 0, 0, 0), Eigen::Vector3d(0, 0, h),
-                             fov));
+  EXPECT_FALSE(
+      UavCameraSees(Uav(0, 0, h, 0, 0, 0), Eigen::Vector3d(0, 0, h), fov));
 }
 
 TEST(UavCameraTest, CoordinatedTurnIsACircleOfRadiusVSquaredOverGTanBank) {

@@ -235,8 +235,7 @@ TEST(UavEifTest, CameraJacobianMatchesNumericDifferences) {
 // ANEES of the 3D filter on camera measurements from UAVs circling a ground
 // target at 200 m and 250 m (bank pi/6, footprint sweeping over the target,
 // only in-view measurements used), prior sd (1 sigma, x y z) around it.
-double UavAnees(const Eigen::Vector3d& sd, int runs, uint64_t seed,
-                int* seen) {
+double UavAnees(const Eigen::Vector3d& sd, int runs, uint64_t seed, int* seen) {
   std::mt19937_64 rng(seed);
   std::normal_distribution<double> n01(0.0, 1.0);
   const double sigma = kPi / 36;
@@ -248,11 +247,12 @@ double UavAnees(const Eigen::Vector3d& sd, int runs, uint64_t seed,
         truth + sd.cwiseProduct(Eigen::Vector3d(n01(rng), n01(rng), n01(rng)));
     UavTargetEif eif;
     int id;
-    EXPECT_TRUE(eif.AddTarget(mean0,
-                              sd.cwiseProduct(sd).cwiseInverse().asDiagonal()
-                                  .toDenseMatrix(),
-                              &id)
-                    .ok());
+    EXPECT_TRUE(
+        eif.AddTarget(
+               mean0,
+               sd.cwiseProduct(sd).cwiseInverse().asDiagonal().toDenseMatrix(),
+               &id)
+            .ok());
     for (int step = 0; step < 30; ++step) {
       std::vector<CameraObservation> obs;
       for (int uav = 0; uav < 2; ++uav) {
@@ -266,13 +266,14 @@ double UavAnees(const Eigen::Vector3d& sd, int runs, uint64_t seed,
         const Eigen::Vector2d centre(ring * std::cos(a + 1.0),
                                      ring * std::sin(a + 1.0));
         const double b = a + 1.0 + kPi + 0.15 * std::sin(1.3 * step);
-        const Eigen::Vector2d p = centre + radius * Eigen::Vector2d(
-                                                        std::cos(b), std::sin(b));
+        const Eigen::Vector2d p =
+            centre + radius * Eigen::Vector2d(std::cos(b), std::sin(b));
         CameraObservation o;
         o.target = id;
         o.sensor_state << p.x(), p.y(), h, bank, 0.0, b - kPi / 2;
         if (!UavCameraSees(o.sensor_state, truth, kPi / 12)) continue;
-        const Eigen::Vector2d z = ObserveUavCamera<double>(o.sensor_state, truth);
+        const Eigen::Vector2d z =
+            ObserveUavCamera<double>(o.sensor_state, truth);
         o.z << WrapAngle(z(0) + sigma * n01(rng)), z(1) + sigma * n01(rng);
         o.sigma_rad = sigma;
         obs.push_back(o);
@@ -316,9 +317,9 @@ TEST(UavEifTest, NeesWithTheScenarioPriorIsAtMostSlightlyOverconfident) {
 TEST(UavEifTest, BadInputIsAnErrorAndChangesNothing) {
   UavTargetEif eif;
   int id;
-  ASSERT_TRUE(eif.AddTarget(Eigen::Vector3d(0, 0, 0),
-                            Eigen::Matrix3d::Identity(), &id)
-                  .ok());
+  ASSERT_TRUE(
+      eif.AddTarget(Eigen::Vector3d(0, 0, 0), Eigen::Matrix3d::Identity(), &id)
+          .ok());
   CameraObservation good;
   good.target = id;
   good.sensor_state << 100, 0, 200, 0.3, 0, kPi;
