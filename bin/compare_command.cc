@@ -49,6 +49,11 @@ DEFINE_double(odometry_noise_scale, 1.0,
               "simulator draws and the estimators are told the same)");
 DEFINE_double(max_seconds, 0.0,
               "MRCLAM: process only the first seconds of each robot (0: all)");
+DEFINE_int32(window_poses, 15,
+             "smoothers: recent poses re-optimised per step (SmootherOptions::"
+             "window_poses)");
+DEFINE_int32(window_iterations, 10,
+             "smoothers: Levenberg-Marquardt iterations per window solve");
 DEFINE_bool(nees, true,
             "compute per-step pose covariances (NEES); off for speed on real "
             "data without ground truth");
@@ -444,6 +449,14 @@ int CompareCommand(int argc, char** argv) {
         2);
   }
   ComparisonOptions options;
+  options.smoother.window_poses = FLAGS_window_poses;
+  options.smoother.window_max_iterations = FLAGS_window_iterations;
+  {
+    std::string error;
+    if (!options.smoother.IsValid(&error)) {
+      return Fail("--window_poses / --window_iterations: " + error, 2);
+    }
+  }
   Status s = ParseMarginalizationPolicy(FLAGS_marg, &options.marginalised);
   if (!s.ok()) return Fail("--marg: " + s.message(), 2);
 

@@ -138,6 +138,20 @@ TEST_F(CompareCliTest, BadFlagsAreClearErrors) {
   r = RunSplam("compare --input /nonexistent/file.txt --out " + dir_.string());
   EXPECT_EQ(r.exit_code, 1);
   EXPECT_NE(r.output.find("/nonexistent/file.txt"), std::string::npos);
+  r = RunSplam("compare --preset points --window_poses 0 --out " +
+               dir_.string());
+  EXPECT_EQ(r.exit_code, 2);
+  EXPECT_NE(r.output.find("window_poses must be >= 1"), std::string::npos)
+      << r.output;
+  // Victoria Park has no ground truth: the reference needs the full smoother,
+  // refused before anything runs.
+  r = RunSplam(
+      "compare --input " + std::string(SPLAM_SOURCE_DIR) +
+      "/datasets/victoria_park/victoria_park.txt --estimators ekf --out " +
+      dir_.string());
+  EXPECT_EQ(r.exit_code, 2);
+  EXPECT_NE(r.output.find("add smoother to --estimators"), std::string::npos)
+      << r.output;
   r = RunSplam("compare --help");
   EXPECT_EQ(r.exit_code, 0);
   EXPECT_NE(r.output.find("thesis-lines"), std::string::npos);
