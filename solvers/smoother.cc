@@ -1249,6 +1249,22 @@ Status Smoother::MarginalizeVariables(
   const int n = n_m + n_b;
   Eigen::MatrixXd h = Eigen::MatrixXd::Zero(n, n);
   Eigen::VectorXd g = Eigen::VectorXd::Zero(n);
+  // Adds a factor's gradient blocks and Hessian blocks (i, j over its
+  // variables, sizes si, sj) at the variables' offsets in [M, B].
+  auto scatter = [&](const Factor& f, auto&& gradient, auto&& hessian) {
+    for (size_t i = 0; i < f.variables.size(); ++i) {
+      auto oi = offset.find(f.variables[i]);
+      if (oi == offset.end()) continue;
+      const int si = f.variables[i]->size();
+      g.segment(oi->second, si) += gradient(i, si);
+      for (size_t j = 0; j < f.variables.size(); ++j) {
+        auto oj = offset.find(f.variables[j]);
+        if (oj == offset.end()) continue;
+        const int sj = f.variables[j]->size();
+        h.block(oi->second, oj->second, si, sj) += hessian(i, j, si, sj);
+      }
+    }
+  };
   for (int fi : f_m) {
     const Factor& f = *factors_[fi];
     if (f.marginal_prior && f.prior_information.size() > 0) {
@@ -1261,19 +1277,11 @@ Status Smoother::MarginalizeVariables(
             "Marginalize: the marginalisation prior does not "
             "evaluate to a finite residual at the current estimate");
       }
-      for (size_t i = 0; i < f.variables.size(); ++i) {
-        auto oi = offset.find(f.variables[i]);
-        if (oi == offset.end()) continue;
-        const int si = f.variables[i]->size();
-        g.segment(oi->second, si) += grad.segment(at[i], si);
-        for (size_t j = 0; j < f.variables.size(); ++j) {
-          auto oj = offset.find(f.variables[j]);
-          if (oj == offset.end()) continue;
-          h.block(oi->second, oj->second, si, f.variables[j]->size()) +=
-              f.prior_information.block(at[i], at[j], si,
-                                        f.variables[j]->size());
-        }
-      }
+      scatter(
+          f, [&](size_t i, int si) { return grad.segment(at[i], si); },
+          [&](size_t i, size_t j, int si, int sj) {
+            return f.prior_information.block(at[i], at[j], si, sj);
+          });
       continue;
     }
     Eigen::VectorXd r;
@@ -1283,18 +1291,11 @@ Status Smoother::MarginalizeVariables(
           "Marginalize: a factor of the poses does not evaluate "
           "to a finite residual at the current estimate");
     }
-    for (size_t i = 0; i < f.variables.size(); ++i) {
-      auto oi = offset.find(f.variables[i]);
-      if (oi == offset.end()) continue;
-      const int si = f.variables[i]->size();
-      g.segment(oi->second, si) += jac[i].transpose() * r;
-      for (size_t j = 0; j < f.variables.size(); ++j) {
-        auto oj = offset.find(f.variables[j]);
-        if (oj == offset.end()) continue;
-        h.block(oi->second, oj->second, si, f.variables[j]->size()) +=
-            jac[i].transpose() * jac[j];
-      }
-    }
+    scatter(
+        f, [&](size_t i, int) { return jac[i].transpose() * r; },
+        [&](size_t i, size_t j, int, int) {
+          return jac[i].transpose() * jac[j];
+        });
   }
   const Eigen::MatrixXd h_mm = h.topLeftCorner(n_m, n_m);
   Eigen::LLT<Eigen::MatrixXd> llt(h_mm);

@@ -14,12 +14,37 @@ namespace {
 using testing_sim::Simulate;
 using testing_sim::Simulated;
 
+// Poses first, first + 1, ..., end - 1.
+std::vector<PoseId> PoseRange(PoseId first, PoseId end) {
+  std::vector<PoseId> ids;
+  for (PoseId id = first; id < end; ++id) ids.push_back(id);
+  return ids;
+}
+
 Eigen::MatrixXd Covariance(Smoother* s, const std::vector<PoseId>& poses,
                            const std::vector<LandmarkId>& landmarks) {
   Eigen::MatrixXd cov;
   Status st = s->MarginalCovariance(poses, landmarks, &cov);
   EXPECT_TRUE(st.ok()) << st.message();
   return cov;
+}
+
+// After a re-solve, the kept poses and landmarks are where they were and the
+// joint covariance of {cov_poses, landmarks} is unchanged.
+void ExpectKeptUnchanged(Smoother* s, const Estimate& before,
+                         const std::vector<PoseId>& poses,
+                         const std::vector<LandmarkId>& landmarks,
+                         const std::vector<PoseId>& cov_poses,
+                         const Eigen::MatrixXd& cov_before) {
+  for (PoseId id : poses) {
+    EXPECT_LT((s->Pose(id) - before.poses.at(id)).norm(), 1e-6) << id;
+  }
+  for (LandmarkId id : landmarks) {
+    EXPECT_LT((s->Landmark(id) - before.landmarks.at(id)).norm(), 1e-6) << id;
+  }
+  const Eigen::MatrixXd cov_after = Covariance(s, cov_poses, landmarks);
+  ASSERT_EQ(cov_after.rows(), cov_before.rows());
+  EXPECT_LT((cov_after - cov_before).norm(), 1e-6 * cov_before.norm());
 }
 
 // At the linearisation point the Schur complement is exact: marginalising
@@ -117,16 +142,11 @@ TEST(MarginalizationTest, RelativeOnlyBlanketIsExact) {
   const std::vector<PoseId> kept = {10, 50, 79};
   const Eigen::MatrixXd cov_before = Covariance(&s, kept, {});
   const Estimate before = s.GetEstimate();
-  std::vector<PoseId> middle;
-  for (PoseId id = 20; id < 40; ++id) middle.push_back(id);
-  ASSERT_TRUE(s.Marginalize(middle).ok());
+  ASSERT_TRUE(s.Marginalize(PoseRange(20, 40)).ok());
   ASSERT_TRUE(s.Marginalize({40, 41}).ok());  // reaches the first prior
   ASSERT_TRUE(s.Solve().usable);
-  for (PoseId id : {0, 10, 19, 42, 50, 79}) {
-    EXPECT_LT((s.Pose(id) - before.poses.at(id)).norm(), 1e-6) << id;
-  }
-  const Eigen::MatrixXd cov_after = Covariance(&s, kept, {});
-  EXPECT_LT((cov_after - cov_before).norm(), 1e-6 * cov_before.norm());
+  ExpectKeptUnchanged(&s, before, {0, 10, 19, 42, 50, 79}, {}, kept,
+                      cov_before);
 }
 
 // Landmarks seen only by the poses being removed go with them (policy
@@ -137,8 +157,7 @@ TEST(MarginalizationTest, UnseenLandmarksGoWithThePosesExactly) {
   Smoother s;
   RunSummary run;
   ASSERT_TRUE(RunBatch(sim.graph, RunOptions(), &s, &run).ok());
-  std::vector<PoseId> remove;
-  for (PoseId id = 1; id < 50; ++id) remove.push_back(id);
+  const std::vector<PoseId> remove = PoseRange(1, 50);
   // Which landmarks only poses < 50 observe, from the graph itself.
   std::set<LandmarkId> seen_early, seen_late;
   for (const Edge& e : sim.graph.edges) {
@@ -168,14 +187,8 @@ TEST(MarginalizationTest, UnseenLandmarksGoWithThePosesExactly) {
   for (LandmarkId id : kept_landmarks)
     EXPECT_FALSE(s.IsLandmarkMarginalised(id)) << id;
   ASSERT_TRUE(s.Solve().usable);
-  for (PoseId id = 50; id < 120; ++id) {
-    EXPECT_LT((s.Pose(id) - before.poses.at(id)).norm(), 1e-6) << id;
-  }
-  for (LandmarkId id : kept_landmarks) {
-    EXPECT_LT((s.Landmark(id) - before.landmarks.at(id)).norm(), 1e-6) << id;
-  }
-  const Eigen::MatrixXd cov_after = Covariance(&s, kept_poses, kept_landmarks);
-  EXPECT_LT((cov_after - cov_before).norm(), 1e-6 * cov_before.norm());
+  ExpectKeptUnchanged(&s, before, PoseRange(50, 120), kept_landmarks,
+                      kept_poses, cov_before);
 }
 
 // A marginalised landmark: no new factor reaches it and no covariance is
@@ -185,10 +198,9 @@ TEST(MarginalizationTest, MarginalisedLandmarkIsRefusedUntilRestarted) {
   Smoother s;
   RunSummary run;
   ASSERT_TRUE(RunBatch(sim.graph, RunOptions(), &s, &run).ok());
-  std::vector<PoseId> remove;
-  for (PoseId id = 1; id < 110; ++id) remove.push_back(id);
-  ASSERT_TRUE(
-      s.Marginalize(remove, LandmarkMarginalization::kMarginaliseUnseen).ok());
+  ASSERT_TRUE(s.Marginalize(PoseRange(1, 110),
+                            LandmarkMarginalization::kMarginaliseUnseen)
+                  .ok());
   LandmarkId gone = -1;
   for (const LandmarkVertex& l : sim.graph.landmarks) {
     if (s.IsLandmarkMarginalised(l.id)) gone = l.id;
