@@ -46,6 +46,9 @@ DEFINE_string(compare, "",
 namespace splam {
 namespace {
 
+// No-go zones: grey, apart from every planner's trajectory colour.
+constexpr const char* kNoGoColour = "#707070";
+
 constexpr char kHelp[] =
     R"(splam targets - plan robot paths that localise bearing-only targets
 
@@ -175,8 +178,8 @@ Status WriteTrialSvg(const std::string& path, const TrialScene& scene,
     // The zones of the first plan (around the prior means).
     const TargetMissionResult& r = columns.front().trials[trial];
     for (size_t j = 0; j < r.first_nogo_radii.size(); ++j) {
-      svg.Polyline(Ring(scene.prior_means[j], r.first_nogo_radii[j]), "#2a2",
-                   1.0 * ui, 0.6, true);
+      svg.Polyline(Ring(scene.prior_means[j], r.first_nogo_radii[j]),
+                   kNoGoColour, 1.0 * ui, 0.6, true);
     }
   }
   for (size_t c = 0; c < columns.size(); ++c) {
@@ -195,7 +198,8 @@ Status WriteTrialSvg(const std::string& path, const TrialScene& scene,
                             1.2 * ui);
       svg.Circle(mean, 2 * ui, colour);
       if (!fixed_zones && c == 0 && j < r.last_nogo_radii.size()) {
-        svg.Polyline(Ring(mean, r.last_nogo_radii[j]), "#2a2", 1.2 * ui, 0.9);
+        svg.Polyline(Ring(mean, r.last_nogo_radii[j]), kNoGoColour, 1.2 * ui,
+                     0.9);
       }
     }
     legend.push_back({colour, columns[c].label, LegendSymbol::kLine});
@@ -203,7 +207,8 @@ Status WriteTrialSvg(const std::string& path, const TrialScene& scene,
   for (const auto& t : scene.truth) {
     // Fixed zones are drawn around the truth (the planner uses the estimate's).
     if (fixed_zones) {
-      svg.Polyline(Ring(t, scene.fixed_nogo_radius_m), "#2a2", 1.2 * ui, 0.9);
+      svg.Polyline(Ring(t, scene.fixed_nogo_radius_m), kNoGoColour, 1.2 * ui,
+                   0.9);
     }
     svg.Circle(t, 3.5 * ui, "#000");
   }
@@ -212,10 +217,10 @@ Status WriteTrialSvg(const std::string& path, const TrialScene& scene,
     char buf[64];
     std::snprintf(buf, sizeof buf, "no-go zone (%g m)",
                   scene.fixed_nogo_radius_m);
-    legend.push_back({"#2a2", buf, LegendSymbol::kLine});
+    legend.push_back({kNoGoColour, buf, LegendSymbol::kLine});
   } else {
     legend.push_back(
-        {"#2a2",
+        {kNoGoColour,
          "no-go zone: first plan (dashed), last plan of " + columns[0].label,
          LegendSymbol::kLine});
   }
