@@ -2,6 +2,7 @@
 
 #include <sys/wait.h>
 
+#include <algorithm>
 #include <cerrno>
 #include <cmath>
 #include <cstdio>
@@ -41,6 +42,23 @@ Status Number(const std::string& where, std::string_view tag,
   const std::vector<std::string_view> tokens = {tag, token};
   int64_t ids[1];
   return internal::ParseFields(where, tokens, {what}, 0, ids, value);
+}
+
+// CARMEN range limits: readings >= robot_front_laser_max - 0.5 m are "no
+// return", readings below 0.02 m too.
+constexpr double kCarmenMaxRangeMargin = 0.5;
+constexpr double kCarmenMinRange = 0.02;
+
+// num_readings of a FLASER or Laser line: an integer in [2, 10000]. Checked on
+// the double, before any cast to int.
+bool IsReadingCount(double count) {
+  return count >= 2 && count <= 10000 && count == std::floor(count);
+}
+
+// "source:line" of the last line read, for errors about the whole input.
+std::string AtEnd(const std::string& source,
+                  const internal::LineReader& reader) {
+  return Where(source, std::max(1, reader.line_number()));
 }
 
 }  // namespace
@@ -86,10 +104,9 @@ Status ReadMaybeGzipped(const std::string& path, std::string* text) {
   return Status::Ok();
 }
 
-Status ReadCarmenLog(const std::string& path, LaserLog* log) {
-  std::string text;
-  Status s = ReadMaybeGzipped(path, &text);
-  if (!s.ok()) return s;
+Status ParseCarmenLog(const std::string& text, const std::string& path,
+                      LaserLog* log) {
+  Status s;
   std::istringstream in(text);
   internal::LineReader reader(in);
   LaserLog out;
@@ -104,6 +121,15 @@ Status ReadCarmenLog(const std::string& path, LaserLog* log) {
       double v;
       s = Number(where, t[0], t[2], "value", &v);
       if (!s.ok()) return s;
+      // Readings >= max - 0.5 m are "no return"; that limit must stay above
+      // the 0.02 m minimum range, or every beam silently becomes no return.
+      if (!(v > kCarmenMinRange + kCarmenMaxRangeMargin)) {
+        return Status::Error(
+            where + ": PARAM " + std::string(t[1]) +
+            " must be a range > 0.52 m (readings >= it - 0.5 m are no "
+            "return, and the minimum range is 0.02 m), got " +
+            Quote(t[2]));
+      }
       max_range = v;
       continue;
     }
@@ -112,13 +138,15 @@ Status ReadCarmenLog(const std::string& path, LaserLog* log) {
     if (t.size() < 2) return Status::Error(where + ": truncated FLASER line");
     s = Number(where, t[0], t[1], "num_readings", &count);
     if (!s.ok()) return s;
-    const int n = static_cast<int>(count);
-    if (count != n || n < 2 || n > 10000) {
+    // Range-checked before the cast: a double outside int's range is
+    // undefined behaviour in static_cast<int>.
+    if (!IsReadingCount(count)) {
       return Status::Error(
           where +
           ": FLASER num_readings must be an integer in [2, 10000], got " +
           Quote(t[1]));
     }
+    const int n = static_cast<int>(count);
     // FLASER n r_1..r_n x y theta odom_x odom_y odom_theta ipc_time host
     // log_time
     if (static_cast<int>(t.size()) < 2 + n + 6) {
@@ -142,8 +170,8 @@ Status ReadCarmenLog(const std::string& path, LaserLog* log) {
       }
       r.scan.bearings_rad[i] = -kPi / 2 + step * i;
     }
-    r.scan.max_range_m = max_range - 0.5;
-    r.scan.min_range_m = 0.02;
+    r.scan.max_range_m = max_range - kCarmenMaxRangeMargin;
+    r.scan.min_range_m = kCarmenMinRange;
     double v[6];
     const char* names[6] = {"x",      "y",      "theta",
                             "odom_x", "odom_y", "odom_theta"};
@@ -162,15 +190,16 @@ Status ReadCarmenLog(const std::string& path, LaserLog* log) {
     out.records.push_back(std::move(r));
   }
   if (reader.read_error()) return Status::Error(path + ": read error");
-  if (out.records.empty()) return Status::Error(path + ": no FLASER lines");
+  if (out.records.empty()) {
+    return Status::Error(AtEnd(path, reader) + ": no FLASER lines");
+  }
   *log = std::move(out);
   return Status::Ok();
 }
 
-Status ReadDukeLog(const std::string& path, LaserLog* log) {
-  std::string text;
-  Status s = ReadMaybeGzipped(path, &text);
-  if (!s.ok()) return s;
+Status ParseDukeLog(const std::string& text, const std::string& path,
+                    LaserLog* log) {
+  Status s;
   std::istringstream in(text);
   internal::LineReader reader(in);
   LaserLog out;
@@ -197,11 +226,12 @@ Status ReadDukeLog(const std::string& path, LaserLog* log) {
       if (t.size() < 2) return Status::Error(where + ": truncated Laser line");
       s = Number(where, t[0], t[1], "num_readings", &count);
       if (!s.ok()) return s;
-      const int n = static_cast<int>(count);
-      if (count != n || n < 2 || n > 10000) {
+      if (!IsReadingCount(count)) {  // before the cast, as for CARMEN
         return Status::Error(
-            where + ": Laser num_readings must be an integer in [2, 10000]");
+            where + ": Laser num_readings must be an integer in [2, 10000], "
+                    "got " + Quote(t[1]));
       }
+      const int n = static_cast<int>(count);
       if (static_cast<int>(t.size()) != 2 + n) {
         return Status::Error(where + ": Laser line: expected " +
                              std::to_string(n) + " ranges, got " +
@@ -217,6 +247,9 @@ Status ReadDukeLog(const std::string& path, LaserLog* log) {
                    ("range " + std::to_string(i + 1)).c_str(),
                    &r.scan.ranges_m[i]);
         if (!s.ok()) return s;
+        if (r.scan.ranges_m[i] < 0) {
+          return Status::Error(where + ": negative range " + Quote(t[2 + i]));
+        }
         r.scan.bearings_rad[i] = -kPi / 2 + kPi * i / (n - 1);
       }
       r.scan.max_range_m = 7.95;
@@ -229,15 +262,16 @@ Status ReadDukeLog(const std::string& path, LaserLog* log) {
     }
   }
   if (reader.read_error()) return Status::Error(path + ": read error");
-  if (out.records.empty()) return Status::Error(path + ": no Laser lines");
+  if (out.records.empty()) {
+    return Status::Error(AtEnd(path, reader) + ": no Laser lines");
+  }
   *log = std::move(out);
   return Status::Ok();
 }
 
-Status ReadMinesLog(const std::string& path, LaserLog* log) {
-  std::string text;
-  Status s = ReadMaybeGzipped(path, &text);
-  if (!s.ok()) return s;
+Status ParseMinesLog(const std::string& text, const std::string& path,
+                     LaserLog* log) {
+  Status s;
   std::istringstream in(text);
   internal::LineReader reader(in);
   LaserLog out;
@@ -274,9 +308,18 @@ Status ReadMinesLog(const std::string& path, LaserLog* log) {
       const double ds = dl + dr;
       const double dtheta = (dr - dl) / kHalfAxle;
       const double mid = pose(2) + 0.5 * dtheta;
-      pose = Eigen::Vector3d(pose(0) + ds * std::cos(mid),
-                             pose(1) + ds * std::sin(mid),
-                             WrapAngle(pose(2) + dtheta));
+      const Eigen::Vector3d next(pose(0) + ds * std::cos(mid),
+                                 pose(1) + ds * std::sin(mid),
+                                 WrapAngle(pose(2) + dtheta));
+      // Tick counts near +-1e308 overflow the difference or the dead-reckoned
+      // pose (inf, then NaN).
+      if (!std::isfinite(ds) || !std::isfinite(dtheta) || !next.allFinite()) {
+        return Status::Error(
+            where + ": wheel ticks out of range: left " + Quote(t[2]) +
+            ", right " + Quote(t[3]) +
+            " after the previous line's; the dead-reckoned pose is not finite");
+      }
+      pose = next;
     }
     first = false;
     prev_left = left;
@@ -293,53 +336,99 @@ Status ReadMinesLog(const std::string& path, LaserLog* log) {
       s = Number(where, "scan", t[kFirstRange + i],
                  ("range " + std::to_string(i + 1)).c_str(), &mm);
       if (!s.ok()) return s;
+      if (mm < 0) {
+        return Status::Error(where + ": negative range " +
+                             Quote(t[kFirstRange + i]) + " (range " +
+                             std::to_string(i + 1) + ", mm)");
+      }
       r.scan.ranges_m.push_back(mm * 1e-3);
       r.scan.bearings_rad.push_back((-120.0 + i * 240.0 / 681.0) * kPi / 180.0);
     }
     out.records.push_back(std::move(r));
   }
   if (reader.read_error()) return Status::Error(path + ": read error");
-  if (out.records.empty()) return Status::Error(path + ": no scan lines");
+  if (out.records.empty()) {
+    return Status::Error(AtEnd(path, reader) + ": no scan lines");
+  }
   *log = std::move(out);
   return Status::Ok();
 }
 
-Status ReadLaserLog(const std::string& path, const std::string& format,
-                    LaserLog* log) {
-  if (format == "carmen") return ReadCarmenLog(path, log);
-  if (format == "duke") return ReadDukeLog(path, log);
-  if (format == "mines") return ReadMinesLog(path, log);
-  if (format != "auto") {
-    return Status::Error("unknown laser log format '" + format +
-                         "' (expected auto, carmen, duke or mines)");
-  }
-  if (EndsWith(path, ".gz")) return ReadCarmenLog(path, log);
-  std::ifstream in;
-  Status s = internal::OpenForReading(path, &in);
-  if (!s.ok()) return s;
+Status DetectLaserLogFormat(const std::string& text, const std::string& source,
+                            std::string* format) {
+  std::istringstream in(text);
   std::string line;
+  int line_number = 0;
   for (int i = 0; i < 200 && std::getline(in, line); ++i) {
+    ++line_number;
     if (line.rfind("FLASER", 0) == 0 || line.rfind("PARAM", 0) == 0 ||
         line.rfind("ODOM", 0) == 0 || line.rfind("#", 0) == 0) {
       if (line.rfind("FLASER", 0) == 0 || line.rfind("ODOM", 0) == 0) {
-        return ReadCarmenLog(path, log);
+        *format = "carmen";
+        return Status::Ok();
       }
       continue;
     }
     if (line.rfind("Odometry", 0) == 0 || line.rfind("Laser", 0) == 0) {
-      return ReadDukeLog(path, log);
+      *format = "duke";
+      return Status::Ok();
     }
     std::istringstream tokens(line);
     int n = 0;
     std::string tok;
     while (tokens >> tok) ++n;
-    if (n >= 706) return ReadMinesLog(path, log);
+    if (n >= 706) {
+      *format = "mines";
+      return Status::Ok();
+    }
     if (n > 0) break;
   }
   return Status::Error(
-      path +
+      Where(source, std::max(1, line_number)) +
       ": cannot tell the log format (no FLASER, Odometry/Laser or "
       "706-field lines); pass --format");
+}
+
+Status ParseLaserLog(const std::string& text, const std::string& source,
+                     const std::string& format, LaserLog* log) {
+  std::string f = format;
+  if (f == "auto") {
+    Status s = DetectLaserLogFormat(text, source, &f);
+    if (!s.ok()) return s;
+  }
+  if (f == "carmen") return ParseCarmenLog(text, source, log);
+  if (f == "duke") return ParseDukeLog(text, source, log);
+  if (f == "mines") return ParseMinesLog(text, source, log);
+  return Status::Error("unknown laser log format '" + format +
+                       "' (expected auto, carmen, duke or mines)");
+}
+
+Status ReadCarmenLog(const std::string& path, LaserLog* log) {
+  return ReadLaserLog(path, "carmen", log);
+}
+
+Status ReadDukeLog(const std::string& path, LaserLog* log) {
+  return ReadLaserLog(path, "duke", log);
+}
+
+Status ReadMinesLog(const std::string& path, LaserLog* log) {
+  return ReadLaserLog(path, "mines", log);
+}
+
+Status ReadLaserLog(const std::string& path, const std::string& format,
+                    LaserLog* log) {
+  if (format != "auto" && format != "carmen" && format != "duke" &&
+      format != "mines") {
+    return Status::Error("unknown laser log format '" + format +
+                         "' (expected auto, carmen, duke or mines)");
+  }
+  std::string text;
+  Status s = ReadMaybeGzipped(path, &text);
+  if (!s.ok()) return s;
+  // Radish's compressed logs are CARMEN.
+  const std::string f =
+      format == "auto" && EndsWith(path, ".gz") ? "carmen" : format;
+  return ParseLaserLog(text, path, f, log);
 }
 
 }  // namespace splam

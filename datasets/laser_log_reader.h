@@ -22,7 +22,11 @@
 // gzip: the .gz files are decompressed by running `gzip -dc` (popen): zlib is
 // not a dependency of the Debian stack splam builds on, and every Debian
 // system has gzip. A missing gzip or a corrupt file is a clear error.
-// Every parse error names "file:line:" and what was expected.
+// Every parse error names "file:line:" and what was expected (an error about
+// the whole input, e.g. "no FLASER lines", names the last line). Rejected:
+// num_readings outside [2, 10000], negative ranges (all three formats), a
+// CARMEN PARAM robot_front_laser_max <= 0.52 m (no range would be valid),
+// Mines wheel ticks whose dead-reckoned pose overflows.
 #pragma once
 
 #include <Eigen/Core>
@@ -49,6 +53,7 @@ struct LaserLog {
   std::vector<LaserLogRecord> records;
 };
 
+/// The readers of a file (gzip-decompressed when the name ends in .gz).
 Status ReadCarmenLog(const std::string& path, LaserLog* log);
 Status ReadDukeLog(const std::string& path, LaserLog* log);
 Status ReadMinesLog(const std::string& path, LaserLog* log);
@@ -56,6 +61,23 @@ Status ReadMinesLog(const std::string& path, LaserLog* log);
 /// "carmen", "duke" or "mines".
 Status ReadLaserLog(const std::string& path, const std::string& format,
                     LaserLog* log);
+
+/// The same readers on text in memory; `source` names the input in errors
+/// ("source:line: ...") and is LaserLog::source. ReadLaserLog(path, format)
+/// is ParseLaserLog(the file's text, path, format); "auto" detects the
+/// format from the first 200 lines (a .gz file is CARMEN).
+Status ParseCarmenLog(const std::string& text, const std::string& source,
+                      LaserLog* log);
+Status ParseDukeLog(const std::string& text, const std::string& source,
+                    LaserLog* log);
+Status ParseMinesLog(const std::string& text, const std::string& source,
+                     LaserLog* log);
+Status ParseLaserLog(const std::string& text, const std::string& source,
+                     const std::string& format, LaserLog* log);
+/// "carmen", "duke" or "mines" from the first 200 lines of `text`; an error
+/// "source:line: cannot tell the log format ..." otherwise.
+Status DetectLaserLogFormat(const std::string& text, const std::string& source,
+                            std::string* format);
 
 /// The whole file as text (gzip-decompressed when the name ends in .gz).
 Status ReadMaybeGzipped(const std::string& path, std::string* text);

@@ -1,5 +1,6 @@
 #include "datasets/world.h"
 
+#include <algorithm>
 #include <cmath>
 #include <fstream>
 #include <set>
@@ -102,7 +103,16 @@ Status ParseWorld(const std::string& text, const std::string& source,
       if (!s.ok()) return s;
       WorldWall wall{Eigen::Vector2d(v[0], v[1]),
                        Eigen::Vector2d(v[2], v[3])};
-      if ((wall.b - wall.a).norm() < 1e-9) {
+      // |b - a|^2 must not overflow (walls longer than ~1.3e154 m), or
+      // WallLine's normalisation gives a NaN line. Then d = n . a is finite
+      // too: a difference below 1.3e154 needs end points below ~6e169 (the
+      // spacing of doubles there is 1.3e154 / 2^52).
+      const double squared_length = (wall.b - wall.a).squaredNorm();
+      if (!std::isfinite(squared_length)) {
+        return Status::Error(where +
+                             ": wall is too long: |b - a|^2 overflows a double");
+      }
+      if (std::sqrt(squared_length) < 1e-9) {
         return Status::Error(where + ": wall has zero length");
       }
       w.walls.push_back(wall);
@@ -126,9 +136,11 @@ Status ParseWorld(const std::string& text, const std::string& source,
     }
   }
   if (reader.read_error()) return Status::Error(source + ": read error");
-  if (!has_bounds) return Status::Error(source + ": missing 'bounds' line");
-  if (!has_start) return Status::Error(source + ": missing 'start' line");
-  if (w.walls.empty()) return Status::Error(source + ": no 'wall' lines");
+  // Errors about the whole input name its last line.
+  const std::string at_end = Where(source, std::max(1, reader.line_number()));
+  if (!has_bounds) return Status::Error(at_end + ": missing 'bounds' line");
+  if (!has_start) return Status::Error(at_end + ": missing 'start' line");
+  if (w.walls.empty()) return Status::Error(at_end + ": no 'wall' lines");
   if (!Inside(w, w.start.head<2>())) {
     return Status::Error(Where(source, start_line) +
                          ": start is outside the bounds");

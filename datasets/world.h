@@ -9,8 +9,10 @@
 //   target  ID X Y                    optional target (unique id)
 //   waypoint X Y                      optional route for the simulated robot,
 //                                     followed in order and then repeated
-// Every error names "source:line:" and what was expected. The start pose and
-// the waypoints must lie inside the bounds.
+// Every error names "source:line:" and what was expected (a missing record
+// names the last line). The start pose and the waypoints must lie inside the
+// bounds; a wall must have a finite length > 0 and a finite line (walls
+// longer than ~1e154 m, whose |b - a|^2 overflows, are rejected).
 //
 // Walls on one infinite line (a corridor wall broken by doorways) share a
 // line: `line_of_wall[i]` numbers the distinct infinite lines (alpha, d) of

@@ -91,6 +91,32 @@ struct ScanCache {
 bool FitCached(const ScanCache& cache, int first, int last,
                const LineExtractionOptions& options, LineObservation* line);
 
+// A symmetric 2x2 information matrix whose inverse is numerically reliable:
+// finite, positive eigenvalues with a ratio of at least
+// kMinReciprocalCondition. Points that share a bearing (coincident points, or
+// two beams of equal bearing) give a rank-one J^T J whose determinant can
+// still come out positive by rounding.
+constexpr double kMinReciprocalCondition = 1e-12;
+
+bool IsWellConditioned(const Eigen::Matrix2d& information) {
+  if (!information.allFinite()) return false;
+  const Eigen::SelfAdjointEigenSolver<Eigen::Matrix2d> eig(
+      information, Eigen::EigenvaluesOnly);
+  if (eig.info() != Eigen::Success) return false;
+  const double lo = eig.eigenvalues()(0), hi = eig.eigenvalues()(1);
+  return lo > 0 && std::isfinite(hi) && lo >= kMinReciprocalCondition * hi;
+}
+
+// Symmetric (to rounding) positive definite with a finite Cholesky factor
+// (Eigen's LLT reports Success on a NaN pivot).
+bool IsPositiveDefinite(const Eigen::Matrix2d& m) {
+  if (!m.allFinite()) return false;
+  const Eigen::Matrix2d sym = 0.5 * (m + m.transpose());
+  const Eigen::LLT<Eigen::Matrix2d> llt(sym);
+  return llt.info() == Eigen::Success &&
+         Eigen::Matrix2d(llt.matrixL()).allFinite() && sym.determinant() > 0;
+}
+
 }  // namespace
 
 bool LineExtractionOptions::IsValid(std::string* error) const {
@@ -206,9 +232,9 @@ bool FitCached(const ScanCache& cache, int first, int last,
     if (d <= 0) return false;
   }
   const Eigen::Matrix2d information = inv_var * jtj;  // eq. 5.16
-  if (!(information.determinant() > 0)) return false;
+  if (!IsWellConditioned(information)) return false;
   const Eigen::Matrix2d covariance = information.inverse();  // eq. 5.18
-  if (!covariance.allFinite()) return false;
+  if (!IsPositiveDefinite(covariance)) return false;
 
   const Eigen::Vector2d normal(std::cos(alpha), std::sin(alpha));
   auto project = [&](const Eigen::Vector2d& p) {
@@ -401,16 +427,25 @@ Status ExtractLines(const LaserScan& scan, const LineExtractionOptions& options,
       f = trimmed;
     }
   }
-  // 5. keep the good ones.
+  // 5. keep the good ones: enough points, long enough, a small RMS residual,
+  // both end beams within 3 sigma_r of the line (step 4c can leave one off
+  // when its refit fails or it runs out of passes) and a positive definite
+  // covariance in the robot frame.
   const bool offset = !scan.T_robot_sensor.isZero(0.0);
+  const double end_limit = 3.0 * options.sigma_range_m;
   for (const Fitted& f : merged) {
     const LineObservation& o = f.obs;
     if (o.num_points < options.min_points ||
         o.length() < options.min_length_m ||
-        o.rms_residual_m > options.max_rms_sigma * options.sigma_range_m) {
+        o.rms_residual_m > options.max_rms_sigma * options.sigma_range_m ||
+        !(distance(o, o.first_beam) <= end_limit) ||
+        !(distance(o, o.last_beam) <= end_limit)) {
       continue;
     }
-    lines->push_back(offset ? SensorToRobot(o, scan.T_robot_sensor) : o);
+    const LineObservation robot =
+        offset ? SensorToRobot(o, scan.T_robot_sensor) : o;
+    if (!IsPositiveDefinite(robot.covariance)) continue;
+    lines->push_back(robot);
   }
   return Status::Ok();
 }

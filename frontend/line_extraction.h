@@ -19,14 +19,19 @@
 //      maximum-likelihood fit when only the ranges are noisy, refines it; the
 //      covariance is Sigma = (J^T R^-1 J)^-1 with R = sigma_r^2 I at the
 //      estimate (eq. 5.16-5.18); beams at more than max_incidence_rad from
-//      the line's normal are left out of the fit;
+//      the line's normal are left out of the fit; a fit whose information
+//      matrix has a reciprocal condition number below 1e-12 (points that
+//      share a bearing: coincident points, a zero-length line) or whose
+//      covariance fails a Cholesky factorisation is rejected;
 //   4. merge: neighbouring segments whose lines agree within the chi-square
 //      gate merge_chi2_probability (Mahalanobis distance of the difference
 //      with Sigma_1 + Sigma_2) are refitted as one;
 //   4c. end points farther than 3 sigma_r from their line are trimmed;
-//   5. keep lines with >= min_points points, end points >= min_length_m apart
-//      and range residuals with RMS <= max_rms_sigma * sigma_r (a curved or
-//      cluttered run is not a line).
+//   5. keep lines with >= min_points points, end points >= min_length_m apart,
+//      range residuals with RMS <= max_rms_sigma * sigma_r (a curved or
+//      cluttered run is not a line), both end beams within 3 sigma_r of the
+//      line (a line whose step 4c trim could not get there is dropped) and
+//      a positive definite robot-frame covariance.
 // End points are the first and last points of the segment projected
 // orthogonally onto the fitted line (eq. 5.2 gives the raw points; projecting
 // keeps them on the feature as eq. 5.4 does).
@@ -79,7 +84,8 @@ struct LineObservation {
 
 /// Fits one line to beams [first, last] of the scan that are returns (sensor
 /// frame, steps 3 of the file comment). False if fewer than 2 returns or the
-/// fit degenerates.
+/// fit degenerates (fewer than 2 beams used, an ill-conditioned information
+/// matrix, a covariance that is not positive definite).
 bool FitLine(const LaserScan& scan, int first, int last,
              const LineExtractionOptions& options, LineObservation* line);
 

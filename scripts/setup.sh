@@ -3,7 +3,8 @@
 set -euo pipefail
 packages=(cmake g++ make libceres-dev libeigen3-dev libsuitesparse-dev
           libgoogle-glog-dev libgflags-dev libgtest-dev libgmock-dev
-          libbenchmark-dev librsvg2-bin)
+          libbenchmark-dev librsvg2-bin
+          clang clang-14 libclang-rt-14-dev)  # the fuzz smoke run (scripts/fuzz.sh)
 missing=()
 for p in "${packages[@]}"; do
   dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")

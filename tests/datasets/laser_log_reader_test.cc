@@ -151,6 +151,95 @@ TEST(LaserLogReaderTest, ReadsMinesWheelTicks) {
       << s.message();
 }
 
+// One line of the Mines format: timestamp, unused, wheel ticks, 20 unused,
+// 682 ranges [mm] (`range` for every beam), trailing 0.
+std::string MinesLine(long t, const std::string& left, const std::string& right,
+                      const std::string& range = "1500") {
+  std::ostringstream os;
+  os << t << " 0 " << left << " " << right;
+  for (int i = 0; i < 20; ++i) os << " 0";
+  for (int i = 0; i < 682; ++i) os << " " << (i == 100 ? range : "1500");
+  os << " 0\n";
+  return os.str();
+}
+
+struct BadLog {
+  const char* format;
+  std::string text;
+  const char* expected;  // substring of the error
+};
+
+// The inputs of the fuzz bugs 1, 3, 4, 5 and 6 (docs/reliability.md): each is
+// a clear "source:line:" error now, and the output is left untouched.
+TEST(LaserLogReaderTest, HostileInputsAreClearErrors) {
+  const BadLog cases[] = {
+      // 1: num_readings outside int's range (was undefined behaviour).
+      {"carmen", "FLASER 1e308 1 2\n",
+       "in:1: FLASER num_readings must be an integer in [2, 10000], got "
+       "'1e308'"},
+      {"duke", "Odometry 0 0 0\nLaser -1e10 1 2\n",
+       "in:2: Laser num_readings must be an integer in [2, 10000], got "
+       "'-1e10'"},
+      {"duke", "Odometry 0 0 0\nLaser 2.5 1 2\n", "in:2: Laser num_readings"},
+      // 3: wheel ticks whose dead-reckoned pose overflows (was NaN odometry).
+      {"mines", MinesLine(1, "-1e308", "0") + MinesLine(2, "1e308", "0"),
+       "in:2: wheel ticks out of range"},
+      // 4: negative ranges, as CARMEN already rejected them.
+      {"duke", "Odometry 0 0 0\nLaser 2 1 -0.5\n",
+       "in:2: negative range '-0.5'"},
+      {"mines", MinesLine(1, "0", "0") + MinesLine(2, "0", "0", "-3"),
+       "in:2: negative range '-3' (range 101, mm)"},
+      // 5: a maximum range that leaves no valid reading.
+      {"carmen", "PARAM robot_front_laser_max 0.3\n" + Carmen(181).substr(9),
+       "in:1: PARAM robot_front_laser_max must be a range > 0.52 m"},
+      {"carmen", "PARAM laser_front_laser_max -5\n",
+       "in:1: PARAM laser_front_laser_max must be a range > 0.52 m"},
+      // 6: errors about the whole input name its last line.
+      {"carmen", "ODOM 0 0 0\n\nODOM 1 0 0\n", "in:3: no FLASER lines"},
+      {"duke", "", "in:1: no Laser lines"},
+      {"mines", "\n\n", "in:2: no scan lines"},
+      {"auto", "\n# x\nhello\nFLASER 2 1 1\n",
+       "in:3: cannot tell the log format"},
+  };
+  for (const BadLog& c : cases) {
+    SCOPED_TRACE(c.text.substr(0, 60));
+    LaserLog log;
+    log.source = "untouched";
+    const Status s = ParseLaserLog(c.text, "in", c.format, &log);
+    ASSERT_FALSE(s.ok());
+    EXPECT_NE(s.message().find(c.expected), std::string::npos)
+        << "got: " << s.message() << "\nexpected: " << c.expected;
+    EXPECT_EQ(log.source, "untouched");
+  }
+  // A PARAM just above the limit leaves readings in [0.02, 0.03).
+  LaserLog log;
+  std::string text = Carmen(181);
+  text.replace(text.find("laser_max 30.0"), 14, "laser_max 0.53");
+  const Status s = ParseCarmenLog(text, "in", &log);
+  ASSERT_TRUE(s.ok()) << s.message();
+  EXPECT_NEAR(log.records[0].scan.max_range_m, 0.03, 1e-12);
+}
+
+// The file readers are the parsers on the file's text.
+TEST(LaserLogReaderTest, FileReadersAreTheParsersOnTheFileText) {
+  const std::string text = Carmen(181);
+  LaserLog from_file, parsed;
+  const std::string path = TempFile("parse.log", text);
+  ASSERT_TRUE(ReadLaserLog(path, "auto", &from_file).ok());
+  ASSERT_TRUE(ParseLaserLog(text, path, "auto", &parsed).ok());
+  EXPECT_EQ(parsed.source, path);
+  EXPECT_EQ(parsed.format, "carmen");
+  ASSERT_EQ(parsed.records.size(), from_file.records.size());
+  EXPECT_EQ(parsed.records[0].scan.ranges_m, from_file.records[0].scan.ranges_m);
+  std::string format;
+  ASSERT_TRUE(DetectLaserLogFormat(text, "x", &format).ok());
+  EXPECT_EQ(format, "carmen");
+  const Status s = ParseLaserLog(text, "in", "vrml", &parsed);
+  ASSERT_FALSE(s.ok());
+  EXPECT_NE(s.message().find("unknown laser log format 'vrml'"),
+            std::string::npos);
+}
+
 TEST(LaserLogReaderTest, SharedDatasetsHaveTheDocumentedCounts) {
   const std::string dir = SPLAM_SHARED_DATASETS_DIR;
   if (!std::filesystem::exists(dir + "/dpslam_duke_loop5/loop5.log")) {

@@ -81,9 +81,16 @@ TEST(WorldTest, ErrorsNameTheLine) {
        "w:3: wall has zero length"},
       {"bounds 1 0 0 1\n", "w:1: bounds need min_x < max_x"},
       {"bounds 0 0 1 1\nbounds 0 0 1 1\n", "w:2: second bounds line"},
-      {"bounds 0 0 1 1\nwall 0 0 1 0\n", "w: missing 'start' line"},
-      {"start 0 0 0\nwall 0 0 1 0\n", "w: missing 'bounds' line"},
-      {"bounds 0 0 1 1\nstart 0.5 0.5 0\n", "w: no 'wall' lines"},
+      // A missing record names the last line of the input.
+      {"bounds 0 0 1 1\nwall 0 0 1 0\n", "w:2: missing 'start' line"},
+      {"start 0 0 0\nwall 0 0 1 0\n\n", "w:3: missing 'bounds' line"},
+      {"bounds 0 0 1 1\nstart 0.5 0.5 0\n", "w:2: no 'wall' lines"},
+      {"", "w:1: missing 'bounds' line"},
+      // |b - a|^2 overflows (was a NaN or a wrong line, fuzz bug 7).
+      {"bounds 0 0 1 1\nstart 0.5 0.5 0\nwall -1e308 0 1e308 0\n",
+       "w:3: wall is too long"},
+      {"bounds 0 0 1 1\nstart 0.5 0.5 0\nwall 0 0 1e200 1e200\n",
+       "w:3: wall is too long"},
       {"bounds 0 0 1 1\nstart 5 0.5 0\nwall 0 0 1 0\n",
        "w:2: start is outside"},
       {"bounds 0 0 1 1\nstart 0.5 0.5 0\nwall 0 0 1 0\nwaypoint 3 3\n",
@@ -103,6 +110,17 @@ TEST(WorldTest, ErrorsNameTheLine) {
         << "got: " << s.message() << "\nexpected: " << c.expected;
     EXPECT_EQ(w.name, "untouched");  // nothing written on error
   }
+}
+
+// Long walls that do not overflow keep a finite line through their ends.
+TEST(WorldTest, VeryLongWallsHaveAFiniteLine) {
+  World w;
+  const Status s = ParseWorld(
+      "bounds 0 0 1 1\nstart 0.5 0.5 0\nwall -1e150 1 1e150 1\n", "w", &w);
+  ASSERT_TRUE(s.ok()) << s.message();
+  ASSERT_EQ(w.lines.size(), 1u);
+  EXPECT_NEAR(w.lines[0](0), kPi / 2, 1e-12);
+  EXPECT_NEAR(w.lines[0](1), 1.0, 1e-12);
 }
 
 TEST(WorldTest, ReadWorldMissingFileNamesPath) {

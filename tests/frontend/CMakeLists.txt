@@ -1,6 +1,9 @@
 splam_add_test(frontend_data_association_test
   SOURCES data_association_test.cc
   LIBS splam::frontend)
+# The fuzz harness's scan decoder (tests/fuzz/harnesses.h) replays the scans
+# the line extraction fuzzer found bugs with.
+include(${PROJECT_SOURCE_DIR}/tests/fuzz/harnesses.cmake)
 splam_add_test(line_extraction_test SOURCES line_extraction_test.cc
-               LIBS splam::frontend splam::datasets)
+               LIBS splam::frontend splam::datasets splam_fuzz_harnesses)
 splam_add_test(segment_map_test SOURCES segment_map_test.cc LIBS splam::frontend)

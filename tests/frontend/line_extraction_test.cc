@@ -4,10 +4,16 @@
 
 #include <Eigen/Dense>
 #include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <iterator>
+#include <string>
 
 #include "datasets/internal/rng.h"
 #include "datasets/laser_simulator.h"
 #include "factors/line_factor.h"
+#include "factors/se2.h"
+#include "tests/fuzz/harnesses.h"
 
 namespace splam {
 namespace {
@@ -214,6 +220,84 @@ TEST(LineExtractionTest, BadInputIsAnError) {
   scan.ranges_m = {std::nan(""), std::nan("")};
   ASSERT_TRUE(ExtractLines(scan, LineExtractionOptions(), &lines).ok());
   EXPECT_TRUE(lines.empty());
+}
+
+// Every line has a positive definite covariance (finite Cholesky factor,
+// positive determinant) and both end beams' points within 3 sigma_r of it.
+void ExpectWellFormed(const LaserScan& scan,
+                      const LineExtractionOptions& options,
+                      const std::vector<LineObservation>& lines) {
+  for (const LineObservation& o : lines) {
+    SCOPED_TRACE("beams " + std::to_string(o.first_beam) + ".." +
+                 std::to_string(o.last_beam));
+    const Eigen::LLT<Eigen::Matrix2d> llt(o.covariance);
+    EXPECT_EQ(llt.info(), Eigen::Success);
+    EXPECT_TRUE(Eigen::Matrix2d(llt.matrixL()).allFinite());
+    EXPECT_GT(o.covariance.determinant(), 0.0);
+    const Eigen::Vector2d normal(std::cos(o.line(0)), std::sin(o.line(0)));
+    for (int beam : {o.first_beam, o.last_beam}) {
+      const Eigen::Vector2d p =
+          TransformPoint<double>(scan.T_robot_sensor, scan.Point(beam));
+      EXPECT_LE(std::abs(normal.dot(p) - o.line(1)),
+                3.0 * options.sigma_range_m + 1e-9)
+          << "end beam " << beam << " is off its line";
+    }
+  }
+}
+
+// Fuzz bug 9: points that share a bearing give a rank-one information
+// matrix whose determinant can round to a positive number; such a fit is
+// rejected instead of returning a covariance that is not positive definite.
+TEST(LineExtractionTest, CoincidentPointsGiveNoLine) {
+  LineExtractionOptions options;
+  options.min_points = 2;
+  options.min_length_m = 0.0;
+  // Equal bearings, and bearings 1e-10 rad apart (a 0.6 nm "line" whose
+  // information has a reciprocal condition number of ~1e-20).
+  for (double spacing : {0.0, 1e-10}) {
+    LaserScan scan;
+    for (int i = 0; i < 4; ++i) {
+      scan.bearings_rad.push_back(0.3 + i * spacing);
+      scan.ranges_m.push_back(2.0);
+    }
+    for (int iterations : {0, 1, 3, 8}) {
+      SCOPED_TRACE("spacing " + std::to_string(spacing) + ", iterations " +
+                   std::to_string(iterations));
+      options.gauss_newton_iterations = iterations;
+      LineObservation line;
+      EXPECT_FALSE(FitLine(scan, 0, 3, options, &line));
+      std::vector<LineObservation> lines;
+      ASSERT_TRUE(ExtractLines(scan, options, &lines).ok());
+      EXPECT_TRUE(lines.empty());
+    }
+  }
+}
+
+// The scans the line extraction fuzzer found bugs 8 (an end point 0.3 m off
+// its line, sigma_r = 2 cm) and 9 (a zero-length line and a 2-point line of
+// one bearing, with covariances that fail LLT) with, decoded as the fuzzer
+// does (tests/fuzz/harnesses.h).
+TEST(LineExtractionTest, FuzzFoundScansGiveWellFormedLines) {
+  const std::filesystem::path dir = std::filesystem::path(SPLAM_SOURCE_DIR) /
+                                    "tests/fuzz/regressions/line_extraction";
+  int scans = 0;
+  for (const char* name : {"end_point_0.3m_off_its_line.bin",
+                           "coincident_points_singular_covariance.bin",
+                           "two_point_line_singular_covariance.bin"}) {
+    SCOPED_TRACE(name);
+    std::ifstream in(dir / name, std::ios::binary);
+    ASSERT_TRUE(in.good());
+    const std::string bytes((std::istreambuf_iterator<char>(in)),
+                            std::istreambuf_iterator<char>());
+    LaserScan scan;
+    LineExtractionOptions options;
+    fuzz::DecodeLineExtractionInput(bytes, &scan, &options);
+    std::vector<LineObservation> lines;
+    ASSERT_TRUE(ExtractLines(scan, options, &lines).ok());
+    ExpectWellFormed(scan, options, lines);
+    ++scans;
+  }
+  EXPECT_EQ(scans, 3);
 }
 
 }  // namespace

@@ -5,7 +5,6 @@
 
 #include <Eigen/Cholesky>
 #include <algorithm>
-#include <charconv>
 #include <cctype>
 #include <cmath>
 #include <cstdlib>
@@ -40,7 +39,6 @@ namespace fuzz {
 namespace {
 
 bool known_issue_checks = true;
-bool unfixed_issue_checks = false;
 
 // Lines as std::getline counts them (what the readers number).
 int CountLines(std::string_view input) {
@@ -353,13 +351,6 @@ std::string CheckFormat(std::string_view input, const std::string& scratch_path)
 
 void SetKnownIssueChecks(bool enabled) { known_issue_checks = enabled; }
 
-void SetUnfixedIssueChecks(bool enabled) { unfixed_issue_checks = enabled; }
-
-void SetUnfixedIssueChecksFromEnvironment() {
-  const char* value = std::getenv("SPLAM_FUZZ_UNFIXED");
-  SetUnfixedIssueChecks(value != nullptr && std::string(value) == "1");
-}
-
 void SetKnownIssueChecksFromEnvironment() {
   const char* value = std::getenv("SPLAM_FUZZ_KNOWN_ISSUES");
   SetKnownIssueChecks(value == nullptr || std::string(value) != "0");
@@ -606,23 +597,6 @@ std::string CheckIncremental(std::string_view input) {
 
 namespace {
 
-// A reader error: as CheckErrorMessage, except that, with the unfixed-issue
-// checks off, an end-of-input error "<source>: ..." without a line is
-// accepted (see SetUnfixedIssueChecks).
-std::string CheckReaderError(const Status& s, const std::string& source,
-                             int lines) {
-  std::string failure = CheckErrorMessage(s, source, lines);
-  if (failure.empty() || unfixed_issue_checks) return failure;
-  const std::string& m = s.message();
-  const std::string whole_input = source + ": ";
-  if (m.compare(0, whole_input.size(), whole_input) == 0 &&
-      m.size() > whole_input.size() && m.find('\n') == std::string::npos &&
-      m.find('\r') == std::string::npos) {
-    return "";
-  }
-  return failure;
-}
-
 bool IsWrapped(double angle) { return angle > -kPi && angle <= kPi; }
 
 
@@ -641,15 +615,6 @@ LaserLog SentinelLog() {
   return log;
 }
 
-// Exactly equal, NaN equal to NaN (ReadMinesLog's odometry can be NaN, an
-// open bug).
-template <typename A, typename B>
-bool SameOrNaN(const A& a, const B& b) {
-  return a.rows() == b.rows() && a.cols() == b.cols() &&
-         ((a.array() == b.array()) || (a.array().isNaN() && b.array().isNaN()))
-             .all();
-}
-
 // "" when the logs are equal.
 std::string DiffLogs(const LaserLog& a, const LaserLog& b) {
   if (a.source != b.source) return "source differs";
@@ -660,7 +625,7 @@ std::string DiffLogs(const LaserLog& a, const LaserLog& b) {
     const LaserLogRecord& q = b.records[i];
     if (p.source_line != q.source_line || p.time_s != q.time_s ||
         p.has_reference != q.has_reference ||
-        !SameOrNaN(p.odometry, q.odometry) ||
+        !SameMatrix(p.odometry, q.odometry) ||
         !SameMatrix(p.reference, q.reference) ||
         p.scan.ranges_m != q.scan.ranges_m ||
         p.scan.bearings_rad != q.scan.bearings_rad ||
@@ -698,15 +663,12 @@ std::string CheckLog(const LaserLog& log, const std::string& source,
     if (i > 0 && r.source_line <= log.records[i - 1].source_line) {
       return what + ": records are not in file order";
     }
-    const bool dead_reckoned = format == "mines";
-    if (!dead_reckoned || unfixed_issue_checks) {
-      std::string failure = CheckPose(r.odometry, what + ": odometry");
-      if (!failure.empty()) return failure;
-    }
+    std::string failure = CheckPose(r.odometry, what + ": odometry");
+    if (!failure.empty()) return failure;
     if (r.has_reference != (format == "carmen")) {
       return what + ": has_reference is wrong for " + format;
     }
-    std::string failure = CheckPose(r.reference, what + ": reference");
+    failure = CheckPose(r.reference, what + ": reference");
     if (!failure.empty()) return failure;
     if (!std::isfinite(r.time_s)) return what + ": time is not finite";
     const LaserScan& scan = r.scan;
@@ -714,11 +676,7 @@ std::string CheckLog(const LaserLog& log, const std::string& source,
     if (scan.bearings_rad.size() != scan.ranges_m.size()) {
       return what + ": bearings and ranges differ in number";
     }
-    // CARMEN's max range comes from the PARAM robot_front_laser_max line,
-    // which is not range-checked (an open bug, see SetUnfixedIssueChecks).
-    const bool limits_from_param = format == "carmen" && !unfixed_issue_checks;
-    if (!limits_from_param &&
-        !(std::isfinite(scan.min_range_m) && std::isfinite(scan.max_range_m) &&
+    if (!(std::isfinite(scan.min_range_m) && std::isfinite(scan.max_range_m) &&
           scan.min_range_m >= 0.0 && scan.min_range_m < scan.max_range_m)) {
       std::ostringstream os;
       os.precision(17);
@@ -739,7 +697,7 @@ std::string CheckLog(const LaserLog& log, const std::string& source,
       }
       const double range = scan.ranges_m[b];
       if (!std::isfinite(range)) return what + ": non-finite range";
-      if (range < 0.0 && (format == "carmen" || unfixed_issue_checks)) {
+      if (range < 0.0) {
         return what + ": negative range";
       }
     }
@@ -749,59 +707,27 @@ std::string CheckLog(const LaserLog& log, const std::string& source,
 
 enum class LogReader { kCarmen, kDuke, kMines, kAuto };
 
-Status ReadLog(LogReader reader, const std::string& path, LaserLog* log) {
+Status ParseLog(LogReader reader, const std::string& text, LaserLog* log) {
   switch (reader) {
     case LogReader::kCarmen:
-      return ReadCarmenLog(path, log);
+      return ParseCarmenLog(text, kSourceName, log);
     case LogReader::kDuke:
-      return ReadDukeLog(path, log);
+      return ParseDukeLog(text, kSourceName, log);
     case LogReader::kMines:
-      return ReadMinesLog(path, log);
+      return ParseMinesLog(text, kSourceName, log);
     case LogReader::kAuto:
       break;
   }
-  return ReadLaserLog(path, "auto", log);
-}
-
-// True if a FLASER or Laser line's num_readings is a number outside the
-// range of an int: ReadCarmenLog and ReadDukeLog cast it to int before the
-// range check, undefined behaviour that UBSan reports (an open bug; the
-// harness skips such inputs unless the unfixed-issue checks are on).
-bool HasIntOverflowingReadingCount(std::string_view input) {
-  std::istringstream in{std::string(input)};
-  std::string line;
-  while (std::getline(in, line)) {
-    std::istringstream tokens(line);
-    std::string tag, count;
-    if (!(tokens >> tag >> count) || (tag != "FLASER" && tag != "Laser")) {
-      continue;
-    }
-    double value = 0.0;
-    const char* begin = count.data();
-    const auto [end, ec] =
-        std::from_chars(begin + (count[0] == '+'), begin + count.size(), value);
-    if (ec == std::errc() && std::isfinite(value) &&
-        std::abs(value) >= 2147483648.0) {
-      return true;
-    }
-  }
-  return false;
+  return ParseLaserLog(text, kSourceName, "auto", log);
 }
 
 }  // namespace
 
-std::string CheckLaserLog(std::string_view input,
-                          const std::string& scratch_path) {
-  if (!unfixed_issue_checks && HasIntOverflowingReadingCount(input)) return "";
+std::string CheckLaserLog(std::string_view input) {
   // Angles are always checked to be wrapped: WrapAngle(double) is exact for
   // any magnitude since bug 2 (WrapAngle(-1.157e17) was -16) was fixed.
   check_wrapping = true;
-  {
-    std::ofstream out(scratch_path, std::ios::binary | std::ios::trunc);
-    out.write(input.data(), static_cast<std::streamsize>(input.size()));
-    out.close();
-    if (!out) return "cannot write the scratch file " + scratch_path;
-  }
+  const std::string text(input);
   const int lines = CountLines(input);
   const struct {
     LogReader reader;
@@ -816,24 +742,24 @@ std::string CheckLaserLog(std::string_view input,
   std::string failures;
   for (int k = 0; k < 3; ++k) {
     logs[k] = SentinelLog();
-    statuses[k] = ReadLog(readers[k].reader, scratch_path, &logs[k]);
+    statuses[k] = ParseLog(readers[k].reader, text, &logs[k]);
     const std::string name = std::string(readers[k].format) + " reader: ";
     std::string failure;
     if (!statuses[k].ok()) {
-      failure = CheckReaderError(statuses[k], scratch_path, lines);
+      failure = CheckErrorMessage(statuses[k], kSourceName, lines);
       if (failure.empty()) {
         failure = DiffLogs(logs[k], SentinelLog());
         if (!failure.empty()) failure = "a rejected input changed the log: " + failure;
       }
     } else {
-      failure = CheckLog(logs[k], scratch_path, readers[k].format, lines);
+      failure = CheckLog(logs[k], kSourceName, readers[k].format, lines);
     }
     if (!failure.empty()) failures += (failures.empty() ? "" : " | ") + name + failure;
   }
   if (!failures.empty()) return failures;
   // "auto" must give what the reader of the format it detects gives.
   LaserLog detected = SentinelLog();
-  const Status a = ReadLog(LogReader::kAuto, scratch_path, &detected);
+  const Status a = ParseLog(LogReader::kAuto, text, &detected);
   if (a.ok()) {
     for (int k = 0; k < 3; ++k) {
       if (detected.format == readers[k].format) {
@@ -851,7 +777,7 @@ std::string CheckLaserLog(std::string_view input,
                           statuses[k].message() == a.message());
   }
   if (!matches) {
-    std::string failure = CheckReaderError(a, scratch_path, lines);
+    std::string failure = CheckErrorMessage(a, kSourceName, lines);
     if (!failure.empty()) return "auto: " + failure;
   }
   const std::string diff = DiffLogs(detected, SentinelLog());
@@ -962,10 +888,6 @@ std::string CheckWorldData(const World& w, const std::string& source) {
     }
     const Eigen::Vector2d own = WallLine(wall);
     const Eigen::Vector2d& shared = w.lines[index];
-    // Walls longer than ~1.3e154 m overflow |b - a|^2 in WallLine (an open
-    // bug, see SetUnfixedIssueChecks).
-    const bool overflows = !std::isfinite((wall.b - wall.a).squaredNorm());
-    if (overflows && !unfixed_issue_checks) continue;
     if (!own.allFinite() || !shared.allFinite()) {
       return what + ": its line is not finite";
     }
@@ -998,7 +920,7 @@ std::string CheckWorld(std::string_view input) {
   World world = SentinelWorld();
   const Status s = ParseWorld(std::string(input), kSourceName, &world);
   if (!s.ok()) {
-    std::string failure = CheckReaderError(s, kSourceName, lines);
+    std::string failure = CheckErrorMessage(s, kSourceName, lines);
     if (failure.empty()) {
       failure = DiffWorlds(world, SentinelWorld());
       if (!failure.empty()) failure = "a rejected input changed the world: " + failure;
@@ -1174,14 +1096,9 @@ std::string CheckLineExtraction(std::string_view input) {
       return what + ": covariance not symmetric";
     }
     Eigen::LLT<Eigen::Matrix2d> llt(o.covariance);
-    // A line through coincident points (zero length) has an undefined
-    // direction and a numerically singular covariance (an open bug, see
-    // SetUnfixedIssueChecks).
-    const bool degenerate = !(o.length() > 1e-9 * (1.0 + o.line(1)));
-    if ((unfixed_issue_checks || !degenerate) &&
-        (llt.info() != Eigen::Success ||
-         !Eigen::Matrix2d(llt.matrixL()).allFinite() ||
-         !(o.covariance.determinant() > 0.0))) {
+    if (llt.info() != Eigen::Success ||
+        !Eigen::Matrix2d(llt.matrixL()).allFinite() ||
+        !(o.covariance.determinant() > 0.0)) {
       return what + ": covariance not positive definite";
     }
     if (o.first_beam < 0 || o.last_beam >= n || o.first_beam > o.last_beam) {
@@ -1219,8 +1136,8 @@ std::string CheckLineExtraction(std::string_view input) {
                                                       scan.Point(o.last_beam));
     const double near = 3.0 * options.sigma_range_m + kTolerance;
     // Reported after the other checks of every line, so that it does not
-    // hide them (it is an unfixed-issue check).
-    if (unfixed_issue_checks && far_end_point.empty() &&
+    // hide them.
+    if (far_end_point.empty() &&
         ((o.endpoint_a - pa).norm() > near || (o.endpoint_b - pb).norm() > near)) {
       far_end_point =
           what + ": an end point is more than 3 sigma_r from its beam's point";

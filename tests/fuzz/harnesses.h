@@ -59,18 +59,17 @@ std::string CheckEndToEnd(std::string_view input);
 /// visit all of them.
 std::string CheckIncremental(std::string_view input);
 
-/// Writes `input` to `scratch_path` (a name without ".gz", so no gzip) and
-/// reads it with ReadCarmenLog, ReadDukeLog, ReadMinesLog and ReadLaserLog
-/// "auto" (the laser log readers take a path only). Invariants: a rejected
-/// input as above (source = the path) and the output LaserLog untouched; an
-/// accepted one has the path as source, the reader's format, records in file
+/// Parses `input` in memory with ParseCarmenLog, ParseDukeLog, ParseMinesLog
+/// and ParseLaserLog "auto" (the file readers are these parsers on the
+/// file's text; the regression test checks that they agree). Invariants: a
+/// rejected input as above and the output LaserLog untouched; an
+/// accepted one has the source name, the reader's format, records in file
 /// order with source lines inside the input, finite wrapped poses and times,
 /// scans of >= 2 beams with as many finite, increasing bearings in
-/// [-pi, pi] as finite ranges (>= 0 for CARMEN), finite 0 <= min_range <
-/// max_range and a finite sensor pose; "auto" gives what the reader of the
-/// detected format gives.
-std::string CheckLaserLog(std::string_view input,
-                          const std::string& scratch_path);
+/// [-pi, pi] as finite ranges >= 0, finite 0 <= min_range < max_range and a
+/// finite sensor pose; "auto" gives what the reader of the detected format
+/// gives.
+std::string CheckLaserLog(std::string_view input);
 /// ParseWorld. Invariants: a rejected input as above with the World
 /// untouched; an accepted one has name = source, finite bounds with min < max,
 /// a finite start pose strictly inside them with a wrapped angle, >= 1 wall
@@ -88,9 +87,9 @@ constexpr int kLineExtractionMaxBeams = 1100;
 /// Invariants: a valid scan (finite bearings) is accepted, a rejected one
 /// gets a one-line message and the output untouched; every line is finite
 /// with alpha in (-pi, pi], d >= 0, a symmetric positive-definite
-/// covariance, finite end points on the line (robot frame; within 3 sigma_r
-/// of the measured points of its first and last beams: an unfixed-issue
-/// check), beams
+/// covariance (a finite Cholesky factor and a positive determinant), finite
+/// end points on the line (robot frame; within 3 sigma_r of the measured
+/// points of its first and last beams), beams
 /// first <= last inside the scan and returns, lines in beam order without
 /// overlap, min_points <= num_points <= last - first + 1, length >=
 /// min_length_m and RMS residual <= max_rms_sigma * sigma_range_m.
@@ -118,46 +117,6 @@ void DecodeLineExtractionInput(std::string_view input, LaserScan* scan,
 void SetKnownIssueChecks(bool enabled);
 /// SetKnownIssueChecks(getenv("SPLAM_FUZZ_KNOWN_ISSUES") != "0").
 void SetKnownIssueChecksFromEnvironment();
-
-/// Checks of bugs that are reported but not fixed yet (the inputs are in
-/// tests/fuzz/regressions/<harness>/unfixed_*; docs/reliability.md, "Open
-/// bugs"). Off by default, so that they neither block fuzzing nor fail the
-/// regression test; SPLAM_FUZZ_UNFIXED=1 switches them on in the fuzzers.
-/// Once a bug is fixed, its check moves out of this gate and its input loses
-/// the "unfixed_" prefix. They are:
-///   * an error at the end of the input names a line (the laser log readers'
-///     "no FLASER lines" / "no Laser lines" / "no scan lines" / "cannot tell
-///     the log format" and ParseWorld's "missing 'bounds' line" / "missing
-///     'start' line" / "no 'wall' lines" say "<source>: ..." only);
-///   * ReadMinesLog's dead-reckoned odometry stays finite (wheel ticks near
-///     1e308 overflow it to inf/NaN);
-///   * ParseWorld gives every wall a finite line through its end points
-///     (for a wall longer than ~1.3e154 m WallLine's |b - a|^2 overflows:
-///     "wall 0 0 1e200 1e200" gets the line (0, 0), "wall -1e308 0 1e308 0"
-///     a NaN line);
-///   * ReadDukeLog and ReadMinesLog reject negative ranges, as ReadCarmenLog
-///     does;
-///   * ReadCarmenLog rejects a PARAM robot_front_laser_max that leaves no
-///     valid range (max - 0.5 m <= min range 0.02 m, e.g. 0.3 or -5: every
-///     beam silently becomes "no return");
-///   * ReadCarmenLog and ReadDukeLog range-check num_readings before the
-///     static_cast<int> ("FLASER 1e308" is undefined behaviour, reported by
-///     UBSan); with the checks off the laser log harness skips such inputs;
-///   * WrapAngle (factors/angle.h) maps every angle into (-pi, pi]: for
-///     |a| >~ 1e15 its 2 pi * ceil(..) product rounds (WrapAngle(-1.157e17)
-///     is -16), so the readers' angles are checked to be wrapped only in
-///     inputs without a number of magnitude >= 1e15;
-///   * ExtractLines gives a positive-definite covariance: it accepts a
-///     zero-length line through coincident points (equal bearings and
-///     ranges, min_length_m = 0), whose covariance inverted from a
-///     near-singular information fails LLT;
-///   * ExtractLines keeps every end point within 3 sigma_r of its line (the
-///     file comment's step 4c; a line whose trim refit fails, or whose beams
-///     are mostly left out of the fit at grazing incidence, keeps an end
-///     point 0.3 m off the line with sigma_r = 2 cm).
-void SetUnfixedIssueChecks(bool enabled);
-/// SetUnfixedIssueChecks(getenv("SPLAM_FUZZ_UNFIXED") == "1").
-void SetUnfixedIssueChecksFromEnvironment();
 
 /// Silences glog below ERROR (Ceres' warnings on hostile inputs would flood
 /// the fuzzer's output); CHECK failures still abort. Call once.

@@ -1,5 +1,5 @@
-// libFuzzer harness: a scratch file (no .gz) through ReadCarmenLog,
-// ReadDukeLog, ReadMinesLog and ReadLaserLog "auto".
+// libFuzzer harness: the text, in memory, through ParseCarmenLog,
+// ParseDukeLog, ParseMinesLog and ParseLaserLog "auto".
 // Invariants: tests/fuzz/harnesses.h. Run: scripts/fuzz.sh
 // (docs/reliability.md).
 #include <cstddef>
@@ -14,14 +14,12 @@
 extern "C" int LLVMFuzzerInitialize(int* /*argc*/, char*** /*argv*/) {
   splam::fuzz::QuietLogging();
   splam::fuzz::SetKnownIssueChecksFromEnvironment();
-  splam::fuzz::SetUnfixedIssueChecksFromEnvironment();
   return 0;
 }
 
 extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   const std::string_view input(reinterpret_cast<const char*>(data), size);
-  static const splam::fuzz::ScratchFile scratch("laser-log");
-  const std::string failure = splam::fuzz::CheckLaserLog(input, scratch.path());
+  const std::string failure = splam::fuzz::CheckLaserLog(input);
   if (!failure.empty()) {
     std::fprintf(stderr, "splam fuzz invariant violated: %s\n",
                  failure.c_str());

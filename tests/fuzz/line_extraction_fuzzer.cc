@@ -15,7 +15,6 @@
 extern "C" int LLVMFuzzerInitialize(int* /*argc*/, char*** /*argv*/) {
   splam::fuzz::QuietLogging();
   splam::fuzz::SetKnownIssueChecksFromEnvironment();
-  splam::fuzz::SetUnfixedIssueChecksFromEnvironment();
   return 0;
 }
 

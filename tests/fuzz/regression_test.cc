@@ -13,7 +13,6 @@
 #include <filesystem>
 #include <fstream>
 #include <iterator>
-#include <map>
 #include <sstream>
 #include <string>
 #include <vector>
@@ -96,8 +95,7 @@ TEST(FuzzRegressionTest, EveryInputPassesEveryHarness) {
     EXPECT_EQ(fuzz::CheckFormat(input, scratch.path()), "") << "format harness";
     EXPECT_EQ(fuzz::CheckEndToEnd(input), "") << "end_to_end harness";
     EXPECT_EQ(fuzz::CheckIncremental(input), "") << "incremental harness";
-    EXPECT_EQ(fuzz::CheckLaserLog(input, scratch.path()), "")
-        << "laser_log harness";
+    EXPECT_EQ(fuzz::CheckLaserLog(input), "") << "laser_log harness";
     EXPECT_EQ(fuzz::CheckWorld(input), "") << "world harness";
     EXPECT_EQ(fuzz::CheckLineExtraction(input), "") << "line_extraction harness";
     ++replayed;
@@ -203,59 +201,39 @@ TEST(FuzzRegressionTest, LineExtractionSeedsDecodeToScansWithLines) {
   }
 }
 
-// The inputs of bugs that are reported but not fixed yet
-// (regressions/<harness>/unfixed_*, see fuzz::SetUnfixedIssueChecks) still
-// break their harness's gated check. When this fails, the bug was fixed:
-// move its check out of the gate and drop the "unfixed_" prefix.
-TEST(FuzzRegressionTest, UnfixedIssuesStillReproduce) {
-  // What each reproducer's harness must report (docs/reliability.md, "Open
-  // bugs").
-  const std::map<std::string, std::string> expected = {
-      {"unfixed_carmen_no_flaser_error_has_no_line.log",
-       "no '<source>:<line>:' prefix"},
-      {"unfixed_carmen_param_max_range_below_min.log",
-       "range limits are not 0 <= min < max"},
-      {"unfixed_duke_negative_range.log",
-       "duke reader: record #0 (line 2): negative range"},
-      {"unfixed_mines_tick_overflow_nan_odometry.dat",
-       "mines reader: record #1 (line 2): odometry is not finite"},
-      {"unfixed_coincident_points_singular_covariance.bin",
-       "covariance not positive definite"},
-      {"unfixed_end_point_0.3m_off_its_line.bin",
-       "more than 3 sigma_r from its beam's point"},
-      {"unfixed_huge_wall_nan_line.world", "wall #0: its line is not finite"},
-      {"unfixed_missing_bounds_error_has_no_line.world",
-       "no '<source>:<line>:' prefix: fuzz-input: missing 'bounds' line"}};
-  const fuzz::ScratchFile scratch("unfixed");
-  fuzz::SetUnfixedIssueChecks(true);
-  int unfixed = 0;
-  for (const fs::path& file : InputsUnder(kFuzzDir / "regressions")) {
-    if (file.filename().string().rfind("unfixed_", 0) != 0) continue;
+// The laser log harness parses in memory; the file readers must give the
+// same result on the same bytes, source = the path (a .gz name aside, which
+// this does not try: the committed inputs are plain text).
+TEST(FuzzRegressionTest, LaserLogFileReadersMatchTheParsers) {
+  int compared = 0;
+  for (const fs::path& file : AllInputs()) {
+    if (file.extension() == ".gz") continue;
     SCOPED_TRACE(file.string());
-    ++unfixed;
-    const std::string input = ReadBytes(file);
-    const std::string harness = file.parent_path().filename().string();
-    std::string failure;
-    if (harness == "laser_log") {
-      failure = fuzz::CheckLaserLog(input, scratch.path());
-    } else if (harness == "world") {
-      failure = fuzz::CheckWorld(input);
-    } else if (harness == "line_extraction") {
-      failure = fuzz::CheckLineExtraction(input);
-    } else {
-      ADD_FAILURE() << "no gated checks for harness " << harness;
+    const std::string text = ReadBytes(file);
+    for (const char* format : {"carmen", "duke", "mines", "auto"}) {
+      SCOPED_TRACE(format);
+      LaserLog from_file, parsed;
+      const Status r = ReadLaserLog(file.string(), format, &from_file);
+      const Status p = ParseLaserLog(text, file.string(), format, &parsed);
+      ASSERT_EQ(r.ok(), p.ok()) << r.message() << " vs " << p.message();
+      EXPECT_EQ(r.message(), p.message());
+      if (!r.ok()) continue;
+      ++compared;
+      EXPECT_EQ(from_file.source, parsed.source);
+      EXPECT_EQ(from_file.format, parsed.format);
+      ASSERT_EQ(from_file.records.size(), parsed.records.size());
+      for (size_t i = 0; i < parsed.records.size(); ++i) {
+        const LaserLogRecord& a = from_file.records[i];
+        const LaserLogRecord& b = parsed.records[i];
+        EXPECT_EQ(a.source_line, b.source_line);
+        EXPECT_EQ(a.odometry, b.odometry);
+        EXPECT_EQ(a.reference, b.reference);
+        EXPECT_EQ(a.scan.ranges_m, b.scan.ranges_m);
+        EXPECT_EQ(a.scan.bearings_rad, b.scan.bearings_rad);
+      }
     }
-    const auto it = expected.find(file.filename().string());
-    if (it == expected.end()) {
-      ADD_FAILURE() << "add this reproducer's expected failure above";
-      continue;
-    }
-    EXPECT_NE(failure.find(it->second), std::string::npos)
-        << "fixed? see the comment of this test. Expected '" << it->second
-        << "' in: " << failure;
   }
-  fuzz::SetUnfixedIssueChecks(false);
-  EXPECT_EQ(unfixed, static_cast<int>(expected.size()));
+  EXPECT_GT(compared, 10);
 }
 
 }  // namespace
