@@ -176,16 +176,21 @@ bool FitCached(const ScanCache& cache, int first, int last,
   }
   if (n < 2) return false;
   const Eigen::Vector2d centroid = sum / n;
-  Eigen::Matrix2d scatter = Eigen::Matrix2d::Zero();
+  // The sums below are plain scalars rather than Eigen 2x2 updates: the
+  // same arithmetic, but the per-point loops stay cheap when the code is
+  // built without inlining (the fuzz build's coverage instrumentation).
+  double sxx = 0.0, sxy = 0.0, syy = 0.0;
   for (int i = first_return; i <= last_return; ++i) {
     if (!cache.valid[i]) continue;
-    const Eigen::Vector2d v = cache.points[i] - centroid;
-    scatter += v * v.transpose();
+    const double vx = cache.points[i](0) - centroid(0);
+    const double vy = cache.points[i](1) - centroid(1);
+    sxx += vx * vx;
+    sxy += vx * vy;
+    syy += vy * vy;
   }
   // Normal = eigenvector of the smallest eigenvalue of the 2x2 scatter:
   // the line direction phi satisfies tan(2 phi) = 2 sxy / (sxx - syy).
-  const double phi =
-      0.5 * std::atan2(2.0 * scatter(0, 1), scatter(0, 0) - scatter(1, 1));
+  const double phi = 0.5 * std::atan2(2.0 * sxy, sxx - syy);
   double alpha = phi + 0.5 * kPi;
   double d = centroid(0) * std::cos(alpha) + centroid(1) * std::sin(alpha);
   if (d < 0) {
@@ -201,8 +206,7 @@ bool FitCached(const ScanCache& cache, int first, int last,
   int used = 0;
   const double min_cos = std::cos(options.max_incidence_rad);
   for (int it = 0; it <= options.gauss_newton_iterations; ++it) {
-    jtj.setZero();
-    Eigen::Vector2d jtr = Eigen::Vector2d::Zero();
+    double j00 = 0.0, j01 = 0.0, j11 = 0.0, r0 = 0.0, r1 = 0.0;
     sse = 0.0;
     used = 0;
     const double ca = std::cos(alpha), sa = std::sin(alpha);
@@ -217,12 +221,17 @@ bool FitCached(const ScanCache& cache, int first, int last,
       const double s = sa * cache.cos_b[i] - ca * cache.sin_b[i];
       const double predicted = d / c;
       const double r = scan.ranges_m[i] - predicted;
-      const Eigen::Vector2d j(d * s / (c * c),
-                              1.0 / c);  // d r_hat / d (alpha, d)
-      jtj += j * j.transpose();
-      jtr += j * r;
+      // d r_hat / d (alpha, d).
+      const double ja = d * s / (c * c), jd = 1.0 / c;
+      j00 += ja * ja;
+      j01 += ja * jd;
+      j11 += jd * jd;
+      r0 += ja * r;
+      r1 += jd * r;
       sse += r * r;
     }
+    jtj << j00, j01, j01, j11;
+    const Eigen::Vector2d jtr(r0, r1);
     if (used < 2) return false;
     if (it == options.gauss_newton_iterations) break;
     const Eigen::Vector2d delta = jtj.ldlt().solve(jtr);

@@ -54,7 +54,10 @@ for h in "${harnesses[@]}"; do
     line_extraction) max_len=1108 ;;  # 8-byte header + 1100 beams
     *) max_len=8192 ;;
   esac
-  before=$(find "$artifacts" -type f | wc -l)
+  # slow-unit-* files are inputs that took > 10 s once (a starved process on
+  # a loaded machine, not a hang: those are timeout-* and fail the run).
+  count_crashes() { find "$artifacts" -type f ! -name 'slow-unit-*' | wc -l; }
+  before=$(count_crashes)
   echo "fuzz: $h for $seconds s (log: $log)" >&2
   rc=0
   build-fuzz/tests/fuzz/"${h}_fuzzer" -max_total_time="$seconds" \
@@ -63,7 +66,7 @@ for h in "${harnesses[@]}"; do
     "$corpus" "${seeds[@]}" >"$log" 2>&1 || rc=$?
   execs=$(grep -o 'stat::number_of_executed_units: *[0-9]*' "$log" | grep -o '[0-9]*$' || true)
   units=$(find "$corpus" -type f | wc -l)
-  crashes=$(( $(find "$artifacts" -type f | wc -l) - before ))
+  crashes=$(( $(count_crashes) - before ))
   if [ "$rc" -ne 0 ]; then
     failed=1
     grep -E -m 5 'invariant violated|ERROR: |runtime error|SUMMARY|Test unit written' "$log" >&2 || true

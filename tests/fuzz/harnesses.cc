@@ -1084,48 +1084,52 @@ std::string CheckLineExtraction(std::string_view input) {
   std::string far_end_point;
   for (size_t i = 0; i < lines.size(); ++i) {
     const LineObservation& o = lines[i];
-    const std::string what = "line #" + std::to_string(i) + " " + Describe(o);
+    // Built only when a check fails: formatting every line's numbers took a
+    // sixth of the harness's time.
+    const auto what = [&] {
+      return "line #" + std::to_string(i) + " " + Describe(o);
+    };
     if (!o.line.allFinite() || !o.covariance.allFinite() ||
         !o.endpoint_a.allFinite() || !o.endpoint_b.allFinite() ||
         !std::isfinite(o.rms_residual_m)) {
-      return what + ": not finite";
+      return what() + ": not finite";
     }
-    if (!IsWrapped(o.line(0))) return what + ": alpha not in (-pi, pi]";
-    if (o.line(1) < 0.0) return what + ": d < 0";
+    if (!IsWrapped(o.line(0))) return what() + ": alpha not in (-pi, pi]";
+    if (o.line(1) < 0.0) return what() + ": d < 0";
     if (o.covariance(0, 1) != o.covariance(1, 0)) {
-      return what + ": covariance not symmetric";
+      return what() + ": covariance not symmetric";
     }
     Eigen::LLT<Eigen::Matrix2d> llt(o.covariance);
     if (llt.info() != Eigen::Success ||
         !Eigen::Matrix2d(llt.matrixL()).allFinite() ||
         !(o.covariance.determinant() > 0.0)) {
-      return what + ": covariance not positive definite";
+      return what() + ": covariance not positive definite";
     }
     if (o.first_beam < 0 || o.last_beam >= n || o.first_beam > o.last_beam) {
-      return what + ": beams outside the scan of " + std::to_string(n);
+      return what() + ": beams outside the scan of " + std::to_string(n);
     }
     if (!scan.IsReturn(o.first_beam) || !scan.IsReturn(o.last_beam)) {
-      return what + ": first or last beam is not a return";
+      return what() + ": first or last beam is not a return";
     }
     // Split shares the split beam between the two halves, so neighbouring
     // lines may share one end beam (a corner), no more.
     if (i > 0 && (o.first_beam < lines[i - 1].last_beam ||
                   o.last_beam <= lines[i - 1].last_beam)) {
-      return what + ": overlaps or precedes the previous line";
+      return what() + ": overlaps or precedes the previous line";
     }
     if (o.num_points < options.min_points ||
         o.num_points > o.last_beam - o.first_beam + 1) {
-      return what + ": point count outside [min_points, beams]";
+      return what() + ": point count outside [min_points, beams]";
     }
-    if (o.length() < options.min_length_m) return what + ": shorter than min_length_m";
+    if (o.length() < options.min_length_m) return what() + ": shorter than min_length_m";
     if (o.rms_residual_m < 0.0 ||
         o.rms_residual_m > options.max_rms_sigma * options.sigma_range_m) {
-      return what + ": RMS residual above max_rms_sigma * sigma_range_m";
+      return what() + ": RMS residual above max_rms_sigma * sigma_range_m";
     }
     const Eigen::Vector2d normal(std::cos(o.line(0)), std::sin(o.line(0)));
     for (const Eigen::Vector2d* e : {&o.endpoint_a, &o.endpoint_b}) {
       if (std::abs(normal.dot(*e) - o.line(1)) > kTolerance) {
-        return what + ": end point not on the line";
+        return what() + ": end point not on the line";
       }
     }
     // The end points are the first and last beams' points projected onto
@@ -1140,7 +1144,7 @@ std::string CheckLineExtraction(std::string_view input) {
     if (far_end_point.empty() &&
         ((o.endpoint_a - pa).norm() > near || (o.endpoint_b - pb).norm() > near)) {
       far_end_point =
-          what + ": an end point is more than 3 sigma_r from its beam's point";
+          what() + ": an end point is more than 3 sigma_r from its beam's point";
     }
   }
   return far_end_point;
