@@ -228,8 +228,10 @@ Status ParseDukeLog(const std::string& text, const std::string& path,
       if (!s.ok()) return s;
       if (!IsReadingCount(count)) {  // before the cast, as for CARMEN
         return Status::Error(
-            where + ": Laser num_readings must be an integer in [2, 10000], "
-                    "got " + Quote(t[1]));
+            where +
+            ": Laser num_readings must be an integer in [2, 10000], "
+            "got " +
+            Quote(t[1]));
       }
       const int n = static_cast<int>(count);
       if (static_cast<int>(t.size()) != 2 + n) {

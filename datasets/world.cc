@@ -101,16 +101,15 @@ Status ParseWorld(const std::string& text, const std::string& source,
       s = internal::ParseFields(where, tokens, {"x1", "y1", "x2", "y2"}, 0, ids,
                                 v);
       if (!s.ok()) return s;
-      WorldWall wall{Eigen::Vector2d(v[0], v[1]),
-                       Eigen::Vector2d(v[2], v[3])};
+      WorldWall wall{Eigen::Vector2d(v[0], v[1]), Eigen::Vector2d(v[2], v[3])};
       // |b - a|^2 must not overflow (walls longer than ~1.3e154 m), or
       // WallLine's normalisation gives a NaN line. Then d = n . a is finite
       // too: a difference below 1.3e154 needs end points below ~6e169 (the
       // spacing of doubles there is 1.3e154 / 2^52).
       const double squared_length = (wall.b - wall.a).squaredNorm();
       if (!std::isfinite(squared_length)) {
-        return Status::Error(where +
-                             ": wall is too long: |b - a|^2 overflows a double");
+        return Status::Error(
+            where + ": wall is too long: |b - a|^2 overflows a double");
       }
       if (std::sqrt(squared_length) < 1e-9) {
         return Status::Error(where + ": wall has zero length");

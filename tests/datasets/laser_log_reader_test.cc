@@ -84,8 +84,9 @@ TEST(LaserLogReaderTest, CarmenErrorsNameTheLine) {
   text.replace(text.find("FLASER 181 1"), 12, "FLASER 181 x");
   s = ReadCarmenLog(TempFile("e.log", text), &log);
   ASSERT_FALSE(s.ok());
-  EXPECT_NE(s.message().find("e.log:4: FLASER field range 1 is not a number: 'x'"),
-            std::string::npos)
+  EXPECT_NE(
+      s.message().find("e.log:4: FLASER field range 1 is not a number: 'x'"),
+      std::string::npos)
       << s.message();
   s = ReadCarmenLog(TempFile("f.log", "ODOM 0 0 0\n"), &log);
   ASSERT_FALSE(s.ok());
@@ -230,7 +231,8 @@ TEST(LaserLogReaderTest, FileReadersAreTheParsersOnTheFileText) {
   EXPECT_EQ(parsed.source, path);
   EXPECT_EQ(parsed.format, "carmen");
   ASSERT_EQ(parsed.records.size(), from_file.records.size());
-  EXPECT_EQ(parsed.records[0].scan.ranges_m, from_file.records[0].scan.ranges_m);
+  EXPECT_EQ(parsed.records[0].scan.ranges_m,
+            from_file.records[0].scan.ranges_m);
   std::string format;
   ASSERT_TRUE(DetectLaserLogFormat(text, "x", &format).ok());
   EXPECT_EQ(format, "carmen");
