@@ -91,6 +91,32 @@ struct ScanCache {
 bool FitCached(const ScanCache& cache, int first, int last,
                const LineExtractionOptions& options, LineObservation* line);
 
+// A symmetric 2x2 information matrix whose inverse is numerically reliable:
+// finite, positive eigenvalues with a ratio of at least
+// kMinReciprocalCondition. Points that share a bearing (coincident points, or
+// two beams of equal bearing) give a rank-one J^T J whose determinant can
+// still come out positive by rounding.
+constexpr double kMinReciprocalCondition = 1e-12;
+
+bool IsWellConditioned(const Eigen::Matrix2d& information) {
+  if (!information.allFinite()) return false;
+  const Eigen::SelfAdjointEigenSolver<Eigen::Matrix2d> eig(
+      information, Eigen::EigenvaluesOnly);
+  if (eig.info() != Eigen::Success) return false;
+  const double lo = eig.eigenvalues()(0), hi = eig.eigenvalues()(1);
+  return lo > 0 && std::isfinite(hi) && lo >= kMinReciprocalCondition * hi;
+}
+
+// Symmetric (to rounding) positive definite with a finite Cholesky factor
+// (Eigen's LLT reports Success on a NaN pivot).
+bool IsPositiveDefinite(const Eigen::Matrix2d& m) {
+  if (!m.allFinite()) return false;
+  const Eigen::Matrix2d sym = 0.5 * (m + m.transpose());
+  const Eigen::LLT<Eigen::Matrix2d> llt(sym);
+  return llt.info() == Eigen::Success &&
+         Eigen::Matrix2d(llt.matrixL()).allFinite() && sym.determinant() > 0;
+}
+
 }  // namespace
 
 bool LineExtractionOptions::IsValid(std::string* error) const {
@@ -150,16 +176,21 @@ bool FitCached(const ScanCache& cache, int first, int last,
   }
   if (n < 2) return false;
   const Eigen::Vector2d centroid = sum / n;
-  Eigen::Matrix2d scatter = Eigen::Matrix2d::Zero();
+  // The sums below are plain scalars rather than Eigen 2x2 updates: the
+  // same arithmetic, but the per-point loops stay cheap when the code is
+  // built without inlining (the fuzz build's coverage instrumentation).
+  double sxx = 0.0, sxy = 0.0, syy = 0.0;
   for (int i = first_return; i <= last_return; ++i) {
     if (!cache.valid[i]) continue;
-    const Eigen::Vector2d v = cache.points[i] - centroid;
-    scatter += v * v.transpose();
+    const double vx = cache.points[i](0) - centroid(0);
+    const double vy = cache.points[i](1) - centroid(1);
+    sxx += vx * vx;
+    sxy += vx * vy;
+    syy += vy * vy;
   }
   // Normal = eigenvector of the smallest eigenvalue of the 2x2 scatter:
   // the line direction phi satisfies tan(2 phi) = 2 sxy / (sxx - syy).
-  const double phi =
-      0.5 * std::atan2(2.0 * scatter(0, 1), scatter(0, 0) - scatter(1, 1));
+  const double phi = 0.5 * std::atan2(2.0 * sxy, sxx - syy);
   double alpha = phi + 0.5 * kPi;
   double d = centroid(0) * std::cos(alpha) + centroid(1) * std::sin(alpha);
   if (d < 0) {
@@ -175,8 +206,7 @@ bool FitCached(const ScanCache& cache, int first, int last,
   int used = 0;
   const double min_cos = std::cos(options.max_incidence_rad);
   for (int it = 0; it <= options.gauss_newton_iterations; ++it) {
-    jtj.setZero();
-    Eigen::Vector2d jtr = Eigen::Vector2d::Zero();
+    double j00 = 0.0, j01 = 0.0, j11 = 0.0, r0 = 0.0, r1 = 0.0;
     sse = 0.0;
     used = 0;
     const double ca = std::cos(alpha), sa = std::sin(alpha);
@@ -191,12 +221,17 @@ bool FitCached(const ScanCache& cache, int first, int last,
       const double s = sa * cache.cos_b[i] - ca * cache.sin_b[i];
       const double predicted = d / c;
       const double r = scan.ranges_m[i] - predicted;
-      const Eigen::Vector2d j(d * s / (c * c),
-                              1.0 / c);  // d r_hat / d (alpha, d)
-      jtj += j * j.transpose();
-      jtr += j * r;
+      // d r_hat / d (alpha, d).
+      const double ja = d * s / (c * c), jd = 1.0 / c;
+      j00 += ja * ja;
+      j01 += ja * jd;
+      j11 += jd * jd;
+      r0 += ja * r;
+      r1 += jd * r;
       sse += r * r;
     }
+    jtj << j00, j01, j01, j11;
+    const Eigen::Vector2d jtr(r0, r1);
     if (used < 2) return false;
     if (it == options.gauss_newton_iterations) break;
     const Eigen::Vector2d delta = jtj.ldlt().solve(jtr);
@@ -206,9 +241,9 @@ bool FitCached(const ScanCache& cache, int first, int last,
     if (d <= 0) return false;
   }
   const Eigen::Matrix2d information = inv_var * jtj;  // eq. 5.16
-  if (!(information.determinant() > 0)) return false;
+  if (!IsWellConditioned(information)) return false;
   const Eigen::Matrix2d covariance = information.inverse();  // eq. 5.18
-  if (!covariance.allFinite()) return false;
+  if (!IsPositiveDefinite(covariance)) return false;
 
   const Eigen::Vector2d normal(std::cos(alpha), std::sin(alpha));
   auto project = [&](const Eigen::Vector2d& p) {
@@ -401,16 +436,25 @@ Status ExtractLines(const LaserScan& scan, const LineExtractionOptions& options,
       f = trimmed;
     }
   }
-  // 5. keep the good ones.
+  // 5. keep the good ones: enough points, long enough, a small RMS residual,
+  // both end beams within 3 sigma_r of the line (step 4c can leave one off
+  // when its refit fails or it runs out of passes) and a positive definite
+  // covariance in the robot frame.
   const bool offset = !scan.T_robot_sensor.isZero(0.0);
+  const double end_limit = 3.0 * options.sigma_range_m;
   for (const Fitted& f : merged) {
     const LineObservation& o = f.obs;
     if (o.num_points < options.min_points ||
         o.length() < options.min_length_m ||
-        o.rms_residual_m > options.max_rms_sigma * options.sigma_range_m) {
+        o.rms_residual_m > options.max_rms_sigma * options.sigma_range_m ||
+        !(distance(o, o.first_beam) <= end_limit) ||
+        !(distance(o, o.last_beam) <= end_limit)) {
       continue;
     }
-    lines->push_back(offset ? SensorToRobot(o, scan.T_robot_sensor) : o);
+    const LineObservation robot =
+        offset ? SensorToRobot(o, scan.T_robot_sensor) : o;
+    if (!IsPositiveDefinite(robot.covariance)) continue;
+    lines->push_back(robot);
   }
   return Status::Ok();
 }
