@@ -14,8 +14,11 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 jobs="$(nproc)"
 start=$SECONDS
+# -O1 -g1 (line tables, no local variables): ASan's reports keep file:line,
+# and the build is about 40 % faster than at -O2 -g (solvers/eif.cc under
+# ASan+UBSan: 122 s against 215 s), which keeps CI inside its limit.
 cmake -S . -B build-asan -DSPLAM_SANITIZE=ON -DCMAKE_BUILD_TYPE=RelWithDebInfo \
-  -DBUILD_BENCHMARKS=OFF "$@"
+  -DCMAKE_CXX_FLAGS_RELWITHDEBINFO="-O1 -g1 -DNDEBUG" -DBUILD_BENCHMARKS=OFF "$@"
 export ASAN_OPTIONS="detect_leaks=1:abort_on_error=1"
 export UBSAN_OPTIONS="print_stacktrace=1:halt_on_error=1"
 # The build runs the test binaries too (gtest_discover_tests lists them), so
