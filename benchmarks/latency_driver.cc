@@ -52,6 +52,9 @@ int main(int argc, char** argv) {
   splam::RunOptions options;
   for (int i = 1; i + 1 < argc; i += 2) {
     if (std::strcmp(argv[i], "--window") == 0) options.smoother.window_poses = std::atoi(argv[i + 1]);
+    if (std::strcmp(argv[i], "--drift_tolerance") == 0) {
+      options.smoother.drift_tolerance = std::atof(argv[i + 1]);
+    }
   }
   splam::Status s = splam::ParseMarginalizationPolicy(policy, &options.marginalization);
   if (!s.ok()) {
@@ -59,8 +62,8 @@ int main(int argc, char** argv) {
     return 2;
   }
   options.final_full_solve = false;
-  std::printf("policy %s, window %d; a step = one graph pose (5 controls, odometry + range-bearing)\n\n",
-              policy.c_str(), options.smoother.window_poses);
+  std::printf("policy %s, window %d, drift tolerance %g; a step = one graph pose (5 controls, odometry + range-bearing)\n\n",
+              policy.c_str(), options.smoother.window_poses, options.smoother.drift_tolerance);
   std::printf("| steps | p50 ms | p99 ms | max ms | last 1000: p50 | p99 | max | CPU p50 ms | CPU p99 ms | active poses at end | window / full steps | seconds | RSS MiB: start / 10 %% / end |\n"
               "|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|\n");
   for (int steps = 1000; steps <= max_steps; steps *= 10) {

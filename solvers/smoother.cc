@@ -108,6 +108,7 @@ bool SmootherOptions::IsValid(std::string* error) const {
   if (window_growth < 2) os << "window_growth must be >= 2; ";
   if (!(boundary_decrease_tolerance >= 0.0))
     os << "boundary_decrease_tolerance must be >= 0; ";
+  if (!(drift_tolerance >= 0.0)) os << "drift_tolerance must be >= 0; ";
   if (!(full_solve_chi2_probability > 0.0 && full_solve_chi2_probability < 1.0))
     os << "full_solve_chi2_probability must be in (0, 1); ";
   if (!(function_tolerance >= 0.0) ||
@@ -647,6 +648,7 @@ SolveSummary Smoother::SolveFull(bool incremental) {
 
 SolveSummary Smoother::Solve() {
   InitialiseLandmarks();
+  accepted_drift_ = 0.0;
   SolveSummary s = SolveFull(/*incremental=*/false);
   first_new_factor_ = factors_.size();
   first_new_pose_ = pose_order_.size();
@@ -926,6 +928,13 @@ UpdateSummary Smoother::Update() {
       out.boundary_decrease = w.boundary_decrease;
       if (out.window.usable && out.cost_rise <= out.rise_bound &&
           w.boundary_decrease <= options_.boundary_decrease_tolerance) {
+        const double drift = accepted_drift_ + w.boundary_decrease;
+        if (options_.drift_tolerance > 0.0 &&
+            drift > options_.drift_tolerance) {
+          out.drift_solve = true;  // keep the window's result as the start
+          break;
+        }
+        accepted_drift_ = drift;
         out.kind = UpdateSummary::Kind::kWindow;
         break;
       }
@@ -943,6 +952,7 @@ UpdateSummary Smoother::Update() {
     if (out.kind == UpdateSummary::Kind::kFull) {
       out.full = SolveFull(/*incremental=*/true);
       out.window_poses = static_cast<int>(pose_order_.size());
+      accepted_drift_ = 0.0;
     }
   }
   first_new_factor_ = factors_.size();

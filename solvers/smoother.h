@@ -32,7 +32,9 @@
 //      then x window_growth), so both ends of a loop bend, up to a full solve.
 // Test (b) is what keeps each step near the optimum: a window that absorbs a
 // loop closure by bending against its fixed boundary leaves large forces on
-// that boundary.
+// that boundary. The boundary decreases accepted since the last full solve
+// are also summed: past `drift_tolerance` the step is a full solve, so small
+// per-step forces cannot pile up unseen.
 // Solve() (and Finish(), at the end of a run) solve the whole problem.
 // Every solve re-uses the same cost functions: nothing is copied per step.
 #pragma once
@@ -102,6 +104,16 @@ struct SmootherOptions {
   /// A window is accepted only if freeing its fixed boundary would lower the
   /// cost by at most this much (1/2 g^T H^-1 g over the boundary variables).
   double boundary_decrease_tolerance = 0.2;
+  /// Drift budget: the boundary decreases of the windows accepted since the
+  /// last full solve are summed, and once the sum passes this the step is a
+  /// full solve (0: never). Each window's test measures one boundary
+  /// variable at a time, against all its factors, so a long fixed chain that
+  /// would move as a whole (the old path under a map the windows keep
+  /// refining) looks stiff at every step while the error accumulates: in the
+  /// active-SLAM loop (dense poses, features in view for ~60 steps) the
+  /// final-state NEES per dimension was 1.15 with no budget against 1.06
+  /// when every step is a full solve (100 trials).
+  double drift_tolerance = 1.0;
   /// Full solve when the window cost rises by more than this chi-square
   /// quantile of the new residual dimensions (2 * delta cost > chi2(p, m)).
   double full_solve_chi2_probability = 0.9999;
@@ -141,6 +153,8 @@ struct UpdateSummary {
   double cost_rise = 0;   ///< cost rise of the last window tried.
   double rise_bound = 0;  ///< its chi-square bound.
   double boundary_decrease = 0;  ///< predicted gain of freeing its boundary.
+  /// A full solve because the drift budget ran out (the window itself passed).
+  bool drift_solve = false;
   SolveSummary window;           ///< valid for kWindow and kFull.
   SolveSummary full;             ///< valid for kFull.
   double milliseconds = 0.0;
@@ -345,6 +359,7 @@ class Smoother {
   bool has_prior_ = false;
   bool gauge_fixed_ = false;
   int num_full_solves_ = 0;
+  double accepted_drift_ = 0.0;  // sum of accepted windows' boundary decrease
   int num_marginalised_ = 0;
   int num_removed_factors_ = 0;
   int num_marginalised_landmarks_ = 0;

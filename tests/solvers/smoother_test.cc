@@ -27,6 +27,50 @@ TEST(SmootherTest, OptionsValidation) {
   o = SmootherOptions();
   o.full_solve_chi2_probability = 1.0;
   EXPECT_FALSE(o.IsValid(&error));
+  o = SmootherOptions();
+  o.drift_tolerance = -1.0;
+  EXPECT_FALSE(o.IsValid(&error));
+  EXPECT_NE(error.find("drift_tolerance"), std::string::npos);
+}
+
+// The drift budget: with none (0) the accepted windows are never followed by
+// a full solve; with a tiny budget every window that passed with a boundary
+// decrease above it becomes a full solve, flagged as such (windows with no
+// force on their boundary stay windows).
+TEST(SmootherTest, DriftBudgetTurnsPassedWindowsIntoFullSolves) {
+  const Simulated sim = Simulate(120, 3, 12, 5);
+  int windows_without_budget = 0;
+  for (double budget : {0.0, 1e-12}) {
+    SmootherOptions o;
+    o.drift_tolerance = budget;
+    RunOptions options;
+    options.smoother = o;
+    options.final_full_solve = false;
+    int drift_solves = 0, windows = 0;
+    options.progress = [&](int, int, const UpdateSummary& u) {
+      drift_solves += u.drift_solve;
+      windows += u.kind == UpdateSummary::Kind::kWindow;
+      if (u.kind == UpdateSummary::Kind::kWindow) {
+        // Accepted: inside the budget (with none, inside the per-step test).
+        EXPECT_LE(u.boundary_decrease,
+                  budget > 0.0 ? budget : o.boundary_decrease_tolerance);
+      }
+      if (u.drift_solve) {
+        EXPECT_EQ(u.kind, UpdateSummary::Kind::kFull);
+      }
+    };
+    Smoother inc(o);
+    RunSummary summary;
+    ASSERT_TRUE(RunIncremental(sim.graph, options, &inc, &summary).ok());
+    if (budget == 0.0) {
+      EXPECT_EQ(drift_solves, 0);
+      EXPECT_GT(windows, 20);
+      windows_without_budget = windows;
+    } else {
+      EXPECT_GE(drift_solves, windows_without_budget / 2);
+      EXPECT_GT(summary.full_steps, windows_without_budget);
+    }
+  }
 }
 
 TEST(SmootherTest, BadInputIsAnErrorAndLeavesTheEstimate) {
@@ -41,20 +85,25 @@ TEST(SmootherTest, BadInputIsAnErrorAndLeavesTheEstimate) {
 
   Status st = s.AddPose(1, Eigen::Vector3d::Zero());
   EXPECT_FALSE(st.ok());
-  EXPECT_NE(st.message().find("duplicate pose 1"), std::string::npos) << st.message();
+  EXPECT_NE(st.message().find("duplicate pose 1"), std::string::npos)
+      << st.message();
   st = s.AddPose(2, Eigen::Vector3d(NAN, 0, 0));
   EXPECT_FALSE(st.ok());
-  st = s.AddRelativePose(0, 7, Eigen::Vector3d(1, 0, 0), Eigen::Matrix3d::Identity());
+  st = s.AddRelativePose(0, 7, Eigen::Vector3d(1, 0, 0),
+                         Eigen::Matrix3d::Identity());
   EXPECT_FALSE(st.ok());
-  EXPECT_NE(st.message().find("unknown pose 7"), std::string::npos) << st.message();
+  EXPECT_NE(st.message().find("unknown pose 7"), std::string::npos)
+      << st.message();
   Eigen::Matrix3d indefinite = Eigen::Matrix3d::Identity();
   indefinite(2, 2) = -1.0;
   st = s.AddRelativePose(0, 1, Eigen::Vector3d(5, 0, 0), indefinite);
   EXPECT_FALSE(st.ok());
-  EXPECT_NE(st.message().find("positive definite"), std::string::npos) << st.message();
+  EXPECT_NE(st.message().find("positive definite"), std::string::npos)
+      << st.message();
   Eigen::Matrix3d with_nan = Eigen::Matrix3d::Identity();
   with_nan(0, 1) = NAN;
-  EXPECT_FALSE(s.AddRelativePose(0, 1, Eigen::Vector3d(5, 0, 0), with_nan).ok());
+  EXPECT_FALSE(
+      s.AddRelativePose(0, 1, Eigen::Vector3d(5, 0, 0), with_nan).ok());
   EXPECT_FALSE(s.AddRelativePose(0, 1, Eigen::Vector3d(INFINITY, 0, 0),
                                  Eigen::Matrix3d::Identity())
                    .ok());
@@ -62,7 +111,8 @@ TEST(SmootherTest, BadInputIsAnErrorAndLeavesTheEstimate) {
                                      Eigen::Matrix2d::Identity())
                    .ok());
   ASSERT_TRUE(s.AddLandmark(3, LandmarkKind::kLine).ok());
-  st = s.AddPointObservation(0, 3, Eigen::Vector2d(1, 1), Eigen::Matrix2d::Identity());
+  st = s.AddPointObservation(0, 3, Eigen::Vector2d(1, 1),
+                             Eigen::Matrix2d::Identity());
   EXPECT_FALSE(st.ok());
   EXPECT_NE(st.message().find("wrong kind"), std::string::npos) << st.message();
 
@@ -78,15 +128,17 @@ TEST(SmootherTest, OdometryOnlyStepIsComposedExactly) {
   const Eigen::Vector3d T_12(0.5, -0.1, -2.9);
   // A deliberately wrong initial guess: composition replaces it.
   ASSERT_TRUE(s.AddPose(1, Eigen::Vector3d(50, 50, 0)).ok());
-  ASSERT_TRUE(s.AddRelativePose(0, 1, T_01, Eigen::Matrix3d::Identity() * 10).ok());
+  ASSERT_TRUE(
+      s.AddRelativePose(0, 1, T_01, Eigen::Matrix3d::Identity() * 10).ok());
   UpdateSummary u = s.Update();
   EXPECT_EQ(u.kind, UpdateSummary::Kind::kComposed);
   ASSERT_TRUE(s.AddPose(2, Eigen::Vector3d::Zero()).ok());
-  ASSERT_TRUE(s.AddRelativePose(1, 2, T_12, Eigen::Matrix3d::Identity() * 10).ok());
+  ASSERT_TRUE(
+      s.AddRelativePose(1, 2, T_12, Eigen::Matrix3d::Identity() * 10).ok());
   u = s.Update();
   EXPECT_EQ(u.kind, UpdateSummary::Kind::kComposed);
-  const Eigen::Vector3d expected = Compose<double>(
-      Compose<double>(Eigen::Vector3d(1, 2, 0.5), T_01), T_12);
+  const Eigen::Vector3d expected =
+      Compose<double>(Compose<double>(Eigen::Vector3d(1, 2, 0.5), T_01), T_12);
   EXPECT_TRUE(s.Pose(2).isApprox(expected, 1e-12)) << s.Pose(2).transpose();
   EXPECT_NEAR(s.Cost(), 0.0, 1e-20);
   // A loop closure is not odometry-only: it needs a solve.
@@ -114,7 +166,8 @@ TEST(SmootherTest, MarginalCovarianceOfOneEdge) {
   ASSERT_TRUE(s.MarginalCovariance({1}, {}, &cov).ok());
   Eigen::Matrix3d j_inv = Eigen::Matrix3d::Identity();
   j_inv.topLeftCorner<2, 2>() = Rotation2(T_01(2));
-  const Eigen::Matrix3d expected = j_inv * information.inverse() * j_inv.transpose();
+  const Eigen::Matrix3d expected =
+      j_inv * information.inverse() * j_inv.transpose();
   EXPECT_TRUE(cov.isApprox(expected, 1e-6)) << cov << "\nvs\n" << expected;
 }
 
@@ -128,7 +181,8 @@ TEST(SmootherTest, MarginalCovarianceRankDeficiencyIsAnError) {
   Eigen::MatrixXd cov;
   Status st = s.MarginalCovariance({}, {5}, &cov);
   EXPECT_FALSE(st.ok());
-  EXPECT_NE(st.message().find("rank deficient"), std::string::npos) << st.message();
+  EXPECT_NE(st.message().find("rank deficient"), std::string::npos)
+      << st.message();
   EXPECT_FALSE(s.MarginalCovariance({42}, {}, &cov).ok());
 }
 
@@ -195,7 +249,8 @@ struct Tracking {
   double worst_absolute = 0.0;
 };
 
-Tracking MeasureTracking(const Simulated& sim, const SmootherOptions& smoother_options) {
+Tracking MeasureTracking(const Simulated& sim,
+                         const SmootherOptions& smoother_options) {
   RunOptions options;
   options.final_full_solve = false;
   options.smoother = smoother_options;
@@ -238,11 +293,13 @@ Tracking MeasureTracking(const Simulated& sim, const SmootherOptions& smoother_o
     Eigen::Vector3d dr = Between<double>(estimate.first, estimate.second) -
                          Between<double>(a, c);
     dr(2) = WrapAngle(dr(2));
-    t.worst_relative = std::max(t.worst_relative, std::sqrt(dr.dot(rel_cov.inverse() * dr)));
+    t.worst_relative =
+        std::max(t.worst_relative, std::sqrt(dr.dot(rel_cov.inverse() * dr)));
     Eigen::Vector3d da = estimate.second - c;
     da(2) = WrapAngle(da(2));
     const Eigen::Matrix3d abs_cov = cov.bottomRightCorner<3, 3>();
-    t.worst_absolute = std::max(t.worst_absolute, std::sqrt(da.dot(abs_cov.inverse() * da)));
+    t.worst_absolute =
+        std::max(t.worst_absolute, std::sqrt(da.dot(abs_cov.inverse() * da)));
   }
   return t;
 }
@@ -251,7 +308,8 @@ TEST(SmootherTest, IncrementalEstimateTracksTheOptimum) {
   const Simulated sim = Simulate(300, 2, 20, 3);
   const Tracking t = MeasureTracking(sim, SmootherOptions());
   std::cout << "worst Mahalanobis distance of the newest pose to the optimum: "
-            << "relative " << t.worst_relative << ", absolute " << t.worst_absolute << "\n";
+            << "relative " << t.worst_relative << ", absolute "
+            << t.worst_absolute << "\n";
   // Default options: within half a standard deviation of the optimum.
   EXPECT_LT(t.worst_relative, 0.5);
   EXPECT_LT(t.worst_absolute, 0.5);
