@@ -155,8 +155,8 @@ struct UpdateSummary {
   double boundary_decrease = 0;  ///< predicted gain of freeing its boundary.
   /// A full solve because the drift budget ran out (the window itself passed).
   bool drift_solve = false;
-  SolveSummary window;           ///< valid for kWindow and kFull.
-  SolveSummary full;             ///< valid for kFull.
+  SolveSummary window;  ///< valid for kWindow and kFull.
+  SolveSummary full;    ///< valid for kFull.
   double milliseconds = 0.0;
 };
 
