@@ -13,6 +13,7 @@
 
 #include "bin/commands.h"
 #include "planning/active_slam_loop.h"
+#include "solvers/graph_runner.h"
 #include "viz/json.h"
 #include "viz/plot.h"
 #include "viz/svg.h"
@@ -29,7 +30,10 @@ DECLARE_int32(threads);   // defined with `splam targets`
 DECLARE_string(preset);   // defined with `splam compare`
 DECLARE_bool(progress);   // defined with `splam solve`
 DEFINE_string(world, "points", "active: the simulated world (points)");
-DEFINE_string(estimator, "ekf", "active: ekf (smoother: not implemented)");
+DECLARE_string(marg);  // defined with `splam compare`
+DEFINE_string(estimator, "ekf",
+              "active: ekf | smoother (the planner gets the smoother's "
+              "marginal covariance of the newest pose and the features)");
 DEFINE_int32(noise_level, 0,
              "active ch4-noise: process noise column of Table 4-1 (0..3: "
              "0.03 m/s, 3 deg/s ... 0.06 m/s, 6 deg/s)");
@@ -43,10 +47,16 @@ constexpr char kHelp[] =
 usage:
   splam active --world points --preset ch4-noise|ch4-attractor --out DIR
                [--planner random|fixed|mpc|mpc+attractor] [--horizon 3]
-               [--options N] [--estimator ekf] [--trials 6] [--seed 1]
-               [--steps T] [--noise_level 0..3] [--threads 1]
+               [--options N] [--estimator ekf|smoother] [--marg full]
+               [--trials 6] [--seed 1] [--steps T] [--noise_level 0..3]
+               [--threads 1]
 
-Each trial k (world and noise seed seed + k): simulate -> EKF -> plan -> act.
+Each trial k (world and noise seed seed + k): simulate -> estimate -> plan ->
+act. The estimator is the EKF or the smoother (one pose per step, odometry
+and range-bearing factors, incremental updates; --marg full keeps every pose,
+lag:K etc. as in `splam compare`); the planner gets the belief's mean and its
+joint covariance of the current pose and the features (the smoother's from
+a CHOLMOD marginal covariance query per step).
 The planner minimises trace(P)/rows after D steps over the EKF-predicted
 covariance (zero innovations, features predicted from the mean), EETS over
 N_omega turn rates at 0.2 m/s, dt 0.4 s; 0.3 m no-go zones around the
@@ -63,9 +73,10 @@ writes:
   DIR/summary.json    flat means over trials: coverage_pct,
                       steps_to_full_coverage (-1 if no trial got there; mean
                       over the trials that did), trace_per_row, ms_per_plan,
-                      infeasible_stops, features_found, ...
-  DIR/trial_K.csv     per step: truth, estimate, trace/rows, coverage, mode,
-                      attractor, plan ms, stop reason
+                      infeasible_stops, features_found, pose_nees (mean
+                      pose NEES over the steps, 3 if consistent), ...
+  DIR/trial_K.csv     per step: truth, estimate, trace/rows, pose NEES,
+                      coverage, mode, attractor, plan ms, stop reason
   DIR/trial_K_modes.txt  every mode change with its reason
   DIR/trial_K.svg     path (coloured by mode), feature 3-sigma ellipses,
                       attractors, exploration grid
@@ -198,10 +209,27 @@ int ActiveCommand(int argc, char** argv) {
   if (FLAGS_world != "points") {
     return Fail("--world " + FLAGS_world + ": only points is implemented", 2);
   }
-  if (FLAGS_estimator != "ekf") {
-    return Fail("--estimator " + FLAGS_estimator +
-                    ": only ekf is implemented (the smoother option is not)",
+  ActiveEstimatorOptions estimator;
+  estimator.name = FLAGS_estimator;
+  std::string marg_spec = "none";
+  if (estimator.name != "ekf" && estimator.name != "smoother") {
+    return Fail("--estimator " + FLAGS_estimator + ": expected one of " +
+                    ActiveEstimatorNames(),
                 2);
+  }
+  {
+    // `splam compare`'s default (lag:50) is not this command's: the active
+    // smoother keeps every pose unless --marg says otherwise.
+    const bool marg_given =
+        !gflags::GetCommandLineFlagInfoOrDie("marg").is_default;
+    if (marg_given && estimator.name != "smoother") {
+      return Fail("--marg applies to --estimator smoother only", 2);
+    }
+    if (estimator.name == "smoother")
+      marg_spec = marg_given ? FLAGS_marg : "full";
+    Status m = ParseMarginalizationPolicy(
+        marg_spec == "none" ? "full" : marg_spec, &estimator.marginalization);
+    if (!m.ok()) return Fail("--marg: " + m.message(), 2);
   }
   if (FLAGS_preset.empty()) {
     return Fail("--preset is required: ch4-noise | ch4-attractor", 2);
@@ -262,6 +290,7 @@ int ActiveCommand(int argc, char** argv) {
     o.planner = planner;
     o.steps = steps;
     o.seed = seed;
+    o.estimator = estimator;
     ActiveRunResult r;
     s = RunActiveSlam(world, o, &r, [&](int, const ActiveStepRecord& rec) {
       if (FLAGS_progress && rec.step % 500 == 0) {
@@ -275,22 +304,24 @@ int ActiveCommand(int argc, char** argv) {
       std::cerr << "\rtrial " << k + 1 << "/" << trials << ": coverage "
                 << Fmt(r.coverage_pct, 1) << " %, full at "
                 << r.steps_to_full_coverage << ", trace/rows "
-                << Fmt(r.final_trace_per_row, 5) << ", "
-                << Fmt(r.ms_per_plan, 3) << " ms/plan, " << r.infeasible_stops
-                << " stops\n";
+                << Fmt(r.final_trace_per_row, 5) << ", pose NEES "
+                << Fmt(r.mean_pose_nees, 2) << ", " << Fmt(r.ms_per_plan, 3)
+                << " ms/plan, " << r.infeasible_stops << " stops\n";
     }
     const std::string base = FLAGS_out + "/trial_" + std::to_string(k);
     std::ostringstream csv;
     csv << "step,true_x,true_y,true_theta,est_x,est_y,est_theta,trace_per_row,"
-           "coverage_pct,features,mode,attractor_x,attractor_y,plan_ms,"
-           "stop_reason\n";
+           "pose_nees,coverage_pct,features,mode,attractor_x,attractor_y,"
+           "plan_ms,stop_reason\n";
     csv.precision(9);
     for (const ActiveStepRecord& rec : r.records) {
       csv << rec.step << "," << rec.true_pose(0) << "," << rec.true_pose(1)
           << "," << rec.true_pose(2) << "," << rec.estimated_pose(0) << ","
           << rec.estimated_pose(1) << "," << rec.estimated_pose(2) << ","
-          << rec.trace_per_row << "," << rec.coverage_pct << "," << rec.features
-          << "," << rec.mode << ",";
+          << rec.trace_per_row << ",";
+      if (rec.pose_nees >= 0.0) csv << rec.pose_nees;
+      csv << "," << rec.coverage_pct << "," << rec.features << "," << rec.mode
+          << ",";
       if (rec.has_attractor) {
         csv << rec.attractor(0) << "," << rec.attractor(1);
       } else {
@@ -326,6 +357,7 @@ int ActiveCommand(int argc, char** argv) {
   }
 
   double coverage = 0, trace = 0, ms = 0, stops = 0, found = 0, changes = 0;
+  double nees = 0;
   double full_sum = 0;
   int full_count = 0;
   for (const ActiveRunResult& r : results) {
@@ -335,6 +367,7 @@ int ActiveCommand(int argc, char** argv) {
     stops += static_cast<double>(r.infeasible_stops) / trials;
     found += static_cast<double>(r.features_found) / trials;
     changes += static_cast<double>(r.transitions.size()) / trials;
+    nees += r.mean_pose_nees / trials;
     if (r.steps_to_full_coverage >= 0) {
       full_sum += r.steps_to_full_coverage;
       ++full_count;
@@ -347,6 +380,7 @@ int ActiveCommand(int argc, char** argv) {
        << ",\n  \"horizon\": " << FLAGS_horizon
        << ",\n  \"options\": " << setup.slam.num_options
        << ",\n  \"estimator\": " << JsonQuote(FLAGS_estimator)
+       << ",\n  \"marginalisation\": " << JsonQuote(marg_spec)
        << ",\n  \"trials\": " << trials << ",\n  \"steps\": " << steps
        << ",\n  \"seed\": " << FLAGS_seed << ",\n  \"sigma_v_mps\": "
        << JsonNumber(setup.slam.motion_noise.sigma_v_mps)
@@ -359,6 +393,7 @@ int ActiveCommand(int argc, char** argv) {
        << ",\n  \"ms_per_plan\": " << JsonNumber(ms)
        << ",\n  \"infeasible_stops\": " << JsonNumber(stops)
        << ",\n  \"features_found\": " << JsonNumber(found)
+       << ",\n  \"pose_nees\": " << JsonNumber(nees)
        << ",\n  \"mode_changes\": " << JsonNumber(changes) << "\n}\n";
   s = WriteTextFile(FLAGS_out + "/summary.json", json.str(), "summary");
   if (!s.ok()) return Fail(s.message(), 1);

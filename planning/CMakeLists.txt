@@ -18,6 +18,7 @@ splam_add_library(planning_mission
 # EKF-predicted covariance, the attractor and the mode machine, and the closed
 # loop with the EKF and the point world (hence solvers and datasets).
 splam_add_library(planning_active
-  SOURCES point_active_slam.cc attractor.cc mode_machine.cc active_slam_loop.cc
+  SOURCES point_active_slam.cc attractor.cc mode_machine.cc active_estimator.cc
+          active_slam_loop.cc
   PUBLIC_DEPS splam::planning splam::solvers splam::datasets
   PRIVATE_DEPS Ceres::ceres)

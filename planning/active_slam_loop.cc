@@ -1,5 +1,6 @@
 #include "planning/active_slam_loop.h"
 
+#include <Eigen/Cholesky>
 #include <chrono>
 #include <cmath>
 #include <limits>
@@ -31,6 +32,17 @@ ActivePreset BaseChapter4Preset() {
   s.eets.horizon = 3;
   s.eets.num_threads = 1;
   return p;
+}
+
+// (x, y, theta) NEES of `estimate` against `truth`, the heading error
+// wrapped; -1 when the covariance has no Cholesky factor.
+double PoseNees(const Eigen::Vector3d& truth, const Eigen::Vector3d& estimate,
+                const Eigen::Matrix3d& covariance) {
+  Eigen::Vector3d error = estimate - truth;
+  error(2) = WrapAngle(error(2));
+  const Eigen::LLT<Eigen::Matrix3d> llt(covariance);
+  if (llt.info() != Eigen::Success) return -1.0;
+  return error.dot(llt.solve(error));
 }
 
 void SetNoise(const Eigen::Vector2d& level, ActiveSlamSetup* s) {
@@ -126,11 +138,12 @@ Status RunActiveSlam(
   const auto* attractor_planner =
       dynamic_cast<const AttractorMpcPlanner*>(planner.get());
 
-  EkfOptions ekf_options;
-  ekf_options.motion_noise = setup.motion_noise;
-  ekf_options.known_association = true;
-  Ekf ekf(ekf_options);
-  s = ekf.Initialize(world.start, Eigen::Matrix3d::Zero());
+  ActiveEstimatorOptions estimator_options = options.estimator;
+  estimator_options.motion_noise = setup.motion_noise;
+  std::unique_ptr<ActiveEstimator> estimator;
+  s = CreateActiveEstimator(estimator_options, &estimator);
+  if (!s.ok()) return s;
+  s = estimator->Initialize(world.start);
   if (!s.ok()) return s;
 
   std::seed_seq control_seq{options.seed, 1u}, sensor_seq{options.seed, 2u},
@@ -167,12 +180,13 @@ Status RunActiveSlam(
   out.exploration_points = metric.remaining();
   Eigen::Vector3d truth = world.start;
   RemoveExplored(options.setup.attractor, setup.sensor, truth, &metric);
-  s = ekf.Update(observe(truth));
+  s = estimator->Observe(observe(truth));
   if (!s.ok()) return Status::Error("step 0: " + s.message());
 
-  double total_ms = 0.0;
+  double total_ms = 0.0, nees_sum = 0.0;
   for (int t = 0; t < options.steps; ++t) {
-    const Belief belief = BeliefFromSlamState(ekf.mean(), ekf.covariance());
+    const Belief belief =
+        BeliefFromSlamState(estimator->mean(), estimator->covariance());
     PlanningConstraints constraints;
     for (const Eigen::VectorXd& f : belief.feature_means) {
       constraints.no_go.push_back({f, 0.3});
@@ -205,8 +219,7 @@ Status RunActiveSlam(
     measured.v_mps += setup.motion_noise.sigma_v_mps * normal(control_rng);
     measured.omega_radps +=
         setup.motion_noise.sigma_omega_radps * normal(control_rng);
-    s = ekf.Predict(measured);
-    if (s.ok()) s = ekf.Update(observe(truth));
+    s = estimator->Step(measured, observe(truth));
     if (!s.ok())
       return Status::Error("step " + std::to_string(t + 1) + ": " +
                            s.message());
@@ -215,10 +228,16 @@ Status RunActiveSlam(
     ActiveStepRecord rec;
     rec.step = t + 1;
     rec.true_pose = truth;
-    rec.estimated_pose = ekf.Pose();
-    rec.trace_per_row = TracePerRow(ekf.covariance());
+    rec.estimated_pose = estimator->Pose();
+    rec.trace_per_row = TracePerRow(estimator->covariance());
+    rec.pose_covariance = estimator->covariance().topLeftCorner<3, 3>();
+    rec.pose_nees = PoseNees(truth, rec.estimated_pose, rec.pose_covariance);
+    if (rec.pose_nees >= 0.0) {
+      nees_sum += rec.pose_nees;
+      ++out.nees_steps;
+    }
     rec.coverage_pct = metric.CoveragePct();
-    rec.features = ekf.NumFeatures();
+    rec.features = estimator->NumFeatures();
     rec.plan_ms = ms;
     rec.stop_reason = StopReasonName(plan.summary.stop_reason);
     if (attractor_planner != nullptr) {
@@ -229,19 +248,20 @@ Status RunActiveSlam(
     if (out.steps_to_full_coverage < 0 && metric.remaining().empty()) {
       out.steps_to_full_coverage = t + 1;
     }
-    if (after_step) after_step(ekf.StateDim(), rec);
+    if (after_step) after_step(estimator->StateDim(), rec);
     out.records.push_back(rec);
   }
   out.coverage_pct = metric.CoveragePct();
-  out.final_trace_per_row = TracePerRow(ekf.covariance());
+  out.final_trace_per_row = TracePerRow(estimator->covariance());
   out.ms_per_plan = total_ms / options.steps;
-  out.features_found = ekf.NumFeatures();
+  out.features_found = estimator->NumFeatures();
+  if (out.nees_steps > 0) out.mean_pose_nees = nees_sum / out.nees_steps;
   if (attractor_planner != nullptr) {
     out.transitions = attractor_planner->machine().transitions();
   }
-  out.mean = ekf.mean();
-  out.covariance = ekf.covariance();
-  out.feature_ids = ekf.FeatureIds();
+  out.mean = estimator->mean();
+  out.covariance = estimator->covariance();
+  out.feature_ids = estimator->feature_ids();
   *result = std::move(out);
   return Status::Ok();
 }

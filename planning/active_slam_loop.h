@@ -1,6 +1,7 @@
-// The closed active-SLAM loop of thesis chapter 4: simulate -> estimate (EKF,
-// solvers/ekf.h) -> plan (a planner from ActiveSlamPlanners() on the EKF's
-// belief) -> act, and the thesis' set-ups as presets.
+// The closed active-SLAM loop of thesis chapter 4: simulate -> estimate (the
+// EKF or the smoother, planning/active_estimator.h) -> plan (a planner from
+// ActiveSlamPlanners() on the estimator's belief) -> act, and the thesis'
+// set-ups as presets.
 //
 // World: point landmarks drawn by datasets/point_world_simulator.h (its
 // landmark stream, so a seed gives the same layout as SimulatePointWorld);
@@ -25,6 +26,7 @@
 
 #include "factors/graph.h"
 #include "factors/status.h"
+#include "planning/active_estimator.h"
 #include "planning/attractor.h"
 
 namespace splam {
@@ -60,6 +62,11 @@ struct ActiveStepRecord {
   Eigen::Vector3d true_pose = Eigen::Vector3d::Zero();
   Eigen::Vector3d estimated_pose = Eigen::Vector3d::Zero();
   double trace_per_row = 0.0;
+  /// The estimate's pose covariance and the pose NEES (x, y, theta; the
+  /// heading error wrapped), -1 while the covariance is not positive
+  /// definite (the known start pose).
+  Eigen::Matrix3d pose_covariance = Eigen::Matrix3d::Zero();
+  double pose_nees = -1.0;
   double coverage_pct = 0.0;
   int features = 0;
   std::string mode = "none";
@@ -77,8 +84,12 @@ struct ActiveRunResult {
   double ms_per_plan = 0.0;
   int infeasible_stops = 0;
   int features_found = 0;
+  /// Mean pose NEES over the steps that have one (3 for a consistent
+  /// estimator), and its count.
+  double mean_pose_nees = 0.0;
+  int nees_steps = 0;
   std::vector<ModeTransition> transitions;
-  // Final EKF estimate (for pictures): mean, covariance, feature ids.
+  // Final estimate (for pictures): mean, covariance, feature ids.
   Eigen::VectorXd mean;
   Eigen::MatrixXd covariance;
   std::vector<LandmarkId> feature_ids;
@@ -90,11 +101,13 @@ struct ActiveRunOptions {
   std::string planner = "mpc";
   int steps = 1000;
   uint32_t seed = 1;  ///< noise streams
+  /// The estimator; its motion_noise is set from setup.slam.motion_noise.
+  ActiveEstimatorOptions estimator;
 };
 
-/// Runs the loop. `after_step` (optional) sees the EKF's state dimension and
-/// the record after every step. Errors: unknown planner, invalid setup, an
-/// estimator or planner error (named with its step).
+/// Runs the loop. `after_step` (optional) sees the belief's state dimension and
+/// the record after every step. Errors: unknown planner or estimator, invalid
+/// setup, an estimator or planner error (named with its step).
 Status RunActiveSlam(
     const ActiveWorld& world, const ActiveRunOptions& options,
     ActiveRunResult* result,

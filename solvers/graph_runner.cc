@@ -113,10 +113,11 @@ Status AddLandmarkVertex(const Graph& graph, const LandmarkVertex& l,
                                l.has_initial ? &l.initial : nullptr);
 }
 
-// Applies the marginalisation policy after step k (0-based).
-Status Marginalise(const MarginalizationOptions& m, int k,
-                   const UpdateSummary& u, Smoother* smoother,
-                   RunSummary* summary) {
+}  // namespace
+
+Status ApplyMarginalizationPolicy(const MarginalizationOptions& m, int k,
+                                  const UpdateSummary& u, Smoother* smoother,
+                                  RunSummary* summary) {
   if (m.policy == MarginalizationPolicy::kNone) return Status::Ok();
   const std::vector<PoseId> active = smoother->ActivePoses();
   std::vector<PoseId> candidates;  // oldest first, anchor excluded
@@ -162,8 +163,6 @@ Status Marginalise(const MarginalizationOptions& m, int k,
   ++summary->marginalisations;
   return Status::Ok();
 }
-
-}  // namespace
 
 bool MarginalizationOptions::IsValid(std::string* error) const {
   std::ostringstream os;
@@ -371,7 +370,8 @@ Status RunIncremental(const Graph& graph, const RunOptions& options,
     }
     const auto step_start = std::chrono::steady_clock::now();
     const UpdateSummary u = smoother->Update();
-    s = Marginalise(options.marginalization, k, u, smoother, summary);
+    s = ApplyMarginalizationPolicy(options.marginalization, k, u, smoother,
+                                   summary);
     if (!s.ok())
       return Status::Error(graph.source + ": step " + std::to_string(k) + ": " +
                            s.message());

@@ -85,6 +85,15 @@ struct RunSummary {
   std::vector<double> step_ms;  ///< per step, in order.
 };
 
+/// Applies the marginalisation policy `m` after incremental step k (0-based)
+/// whose Update() returned `u`: removes the poses the policy says to (never
+/// the gauge anchor) and counts them in summary->marginalised_poses and
+/// summary->marginalisations. Used by RunIncremental and by any loop that
+/// feeds a Smoother itself (planning/active_estimator.h).
+Status ApplyMarginalizationPolicy(const MarginalizationOptions& m, int k,
+                                  const UpdateSummary& u, Smoother* smoother,
+                                  RunSummary* summary);
+
 /// Adds every pose, landmark and edge of `graph` to `smoother` (which must be
 /// empty), with the graph's initial values, and fixes one gauge per connected
 /// component that has no prior. Poses without an initial value are an error

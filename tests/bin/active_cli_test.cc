@@ -62,6 +62,22 @@ TEST_F(ActiveCliTest, NoisePresetWithBaselines) {
   }
 }
 
+TEST_F(ActiveCliTest, SmootherEstimatorRunsTheLoop) {
+  const Result r = RunActive(
+      "--preset ch4-attractor --planner mpc+attractor --estimator smoother "
+      "--marg lag:30 --trials 1 --steps 120 --seed 3 --out " +
+      dir_.string());
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  const std::string json = Slurp(dir_ / "summary.json");
+  for (const char* key : {"\"estimator\": \"smoother\"",
+                          "\"marginalisation\": \"lag:30\"", "\"pose_nees\""}) {
+    EXPECT_NE(json.find(key), std::string::npos) << key << "\n" << json;
+  }
+  const std::string csv = Slurp(dir_ / "trial_0.csv");
+  EXPECT_EQ(std::count(csv.begin(), csv.end(), '\n'), 121);
+  EXPECT_NE(csv.find("pose_nees"), std::string::npos);
+}
+
 TEST_F(ActiveCliTest, BadFlagsAreClearErrors) {
   const std::string out = " --out " + dir_.string();
   Result r = RunActive("--preset ch9" + out);
@@ -73,9 +89,17 @@ TEST_F(ActiveCliTest, BadFlagsAreClearErrors) {
   EXPECT_NE(r.output.find("known: fixed, mpc, mpc+attractor, random"),
             std::string::npos)
       << r.output;
-  r = RunActive("--preset ch4-attractor --estimator smoother" + out);
+  r = RunActive("--preset ch4-attractor --estimator ukf" + out);
   EXPECT_EQ(r.exit_code, 2);
-  EXPECT_NE(r.output.find("smoother"), std::string::npos);
+  EXPECT_NE(r.output.find("ekf, smoother"), std::string::npos) << r.output;
+  r = RunActive("--preset ch4-attractor --marg lag:10" + out);  // EKF
+  EXPECT_EQ(r.exit_code, 2);
+  EXPECT_NE(r.output.find("--estimator smoother only"), std::string::npos)
+      << r.output;
+  r = RunActive("--preset ch4-attractor --estimator smoother --marg lag:x" +
+                out);
+  EXPECT_EQ(r.exit_code, 2);
+  EXPECT_NE(r.output.find("--marg"), std::string::npos) << r.output;
   r = RunActive("--preset ch4-attractor --horizon 0" + out);
   EXPECT_EQ(r.exit_code, 2);
   r = RunActive("--preset ch4-attractor --noise_level 2" + out);
