@@ -30,7 +30,10 @@ DECLARE_int32(threads);   // defined with `splam targets`
 DECLARE_string(preset);   // defined with `splam compare`
 DECLARE_bool(progress);   // defined with `splam solve`
 DEFINE_string(world, "points", "active: the simulated world (points)");
-DECLARE_string(marg);  // defined with `splam compare`
+DECLARE_string(marg);              // defined with `splam compare`
+DECLARE_int32(window_poses);       // defined with `splam compare`
+DECLARE_int32(window_iterations);  // defined with `splam compare`
+DECLARE_double(drift_tolerance);   // defined with `splam compare`
 DEFINE_string(estimator, "ekf",
               "active: ekf | smoother (the planner gets the smoother's "
               "marginal covariance of the newest pose and the features)");
@@ -48,6 +51,8 @@ usage:
   splam active --world points --preset ch4-noise|ch4-attractor --out DIR
                [--planner random|fixed|mpc|mpc+attractor] [--horizon 3]
                [--options N] [--estimator ekf|smoother] [--marg full]
+               [--window_poses 15] [--window_iterations 10]
+               [--drift_tolerance 0.05]
                [--trials 6] [--seed 1] [--steps T] [--noise_level 0..3]
                [--threads 1]
 
@@ -230,6 +235,18 @@ int ActiveCommand(int argc, char** argv) {
     Status m = ParseMarginalizationPolicy(
         marg_spec == "none" ? "full" : marg_spec, &estimator.marginalization);
     if (!m.ok()) return Fail("--marg: " + m.message(), 2);
+    estimator.smoother.window_poses = FLAGS_window_poses;
+    estimator.smoother.window_max_iterations = FLAGS_window_iterations;
+    // Default: ActiveEstimatorOptions' own budget (tighter than compare's).
+    if (!gflags::GetCommandLineFlagInfoOrDie("drift_tolerance").is_default) {
+      estimator.smoother.drift_tolerance = FLAGS_drift_tolerance;
+    }
+    std::string error;
+    if (!estimator.smoother.IsValid(&error)) {
+      return Fail(
+          "--window_poses / --window_iterations / --drift_tolerance: " + error,
+          2);
+    }
   }
   if (FLAGS_preset.empty()) {
     return Fail("--preset is required: ch4-noise | ch4-attractor", 2);

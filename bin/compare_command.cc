@@ -54,6 +54,10 @@ DEFINE_int32(window_poses, 15,
              "window_poses)");
 DEFINE_int32(window_iterations, 10,
              "smoothers: Levenberg-Marquardt iterations per window solve");
+DEFINE_double(drift_tolerance, 1.0,
+              "smoothers: full solve once the accepted windows' boundary "
+              "decreases sum past this (SmootherOptions::drift_tolerance; 0: "
+              "never)");
 DEFINE_bool(nees, true,
             "compute per-step pose covariances (NEES); off for speed on real "
             "data without ground truth");
@@ -451,10 +455,13 @@ int CompareCommand(int argc, char** argv) {
   ComparisonOptions options;
   options.smoother.window_poses = FLAGS_window_poses;
   options.smoother.window_max_iterations = FLAGS_window_iterations;
+  options.smoother.drift_tolerance = FLAGS_drift_tolerance;
   {
     std::string error;
     if (!options.smoother.IsValid(&error)) {
-      return Fail("--window_poses / --window_iterations: " + error, 2);
+      return Fail(
+          "--window_poses / --window_iterations / --drift_tolerance: " + error,
+          2);
     }
   }
   Status s = ParseMarginalizationPolicy(FLAGS_marg, &options.marginalised);

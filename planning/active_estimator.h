@@ -38,6 +38,13 @@
 namespace splam {
 
 struct ActiveEstimatorOptions {
+  /// A pose every 0.08 m with features in view for ~60 steps: the windows'
+  /// small per-step drift piles up faster than on datasets with sparser
+  /// poses, so the smoother's drift budget is tighter here (ch4-attractor
+  /// seed 1, 3000 steps: mean pose NEES 4.96 with the Smoother's default
+  /// budget 1, 2.79 with 0.05, 5.16 with none).
+  ActiveEstimatorOptions() { smoother.drift_tolerance = 0.05; }
+
   std::string name = "ekf";  ///< "ekf" or "smoother".
   UnicycleNoise motion_noise;
   /// Smoother only.

@@ -100,6 +100,13 @@ TEST_F(ActiveCliTest, BadFlagsAreClearErrors) {
                 out);
   EXPECT_EQ(r.exit_code, 2);
   EXPECT_NE(r.output.find("--marg"), std::string::npos) << r.output;
+  r = RunActive(
+      "--preset ch4-attractor --estimator smoother "
+      "--drift_tolerance -1" +
+      out);
+  EXPECT_EQ(r.exit_code, 2);
+  EXPECT_NE(r.output.find("drift_tolerance must be >= 0"), std::string::npos)
+      << r.output;
   r = RunActive("--preset ch4-attractor --horizon 0" + out);
   EXPECT_EQ(r.exit_code, 2);
   r = RunActive("--preset ch4-attractor --noise_level 2" + out);
