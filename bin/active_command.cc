@@ -30,10 +30,7 @@ DECLARE_int32(threads);   // defined with `splam targets`
 DECLARE_string(preset);   // defined with `splam compare`
 DECLARE_bool(progress);   // defined with `splam solve`
 DEFINE_string(world, "points", "active: the simulated world (points)");
-DECLARE_string(marg);              // defined with `splam compare`
-DECLARE_int32(window_poses);       // defined with `splam compare`
-DECLARE_int32(window_iterations);  // defined with `splam compare`
-DECLARE_double(drift_tolerance);   // defined with `splam compare`
+DECLARE_string(marg);  // defined with `splam compare`
 DEFINE_string(estimator, "ekf",
               "active: ekf | smoother (the planner gets the smoother's "
               "marginal covariance of the newest pose and the features)");
@@ -235,18 +232,11 @@ int ActiveCommand(int argc, char** argv) {
     Status m = ParseMarginalizationPolicy(
         marg_spec == "none" ? "full" : marg_spec, &estimator.marginalization);
     if (!m.ok()) return Fail("--marg: " + m.message(), 2);
-    estimator.smoother.window_poses = FLAGS_window_poses;
-    estimator.smoother.window_max_iterations = FLAGS_window_iterations;
-    // Default: ActiveEstimatorOptions' own budget (tighter than compare's).
-    if (!gflags::GetCommandLineFlagInfoOrDie("drift_tolerance").is_default) {
-      estimator.smoother.drift_tolerance = FLAGS_drift_tolerance;
-    }
-    std::string error;
-    if (!estimator.smoother.IsValid(&error)) {
-      return Fail(
-          "--window_poses / --window_iterations / --drift_tolerance: " + error,
-          2);
-    }
+    // The drift budget defaults to ActiveEstimatorOptions' own (tighter
+    // than compare's).
+    const Status w =
+        ApplySmootherFlags(/*drift_if_default=*/false, &estimator.smoother);
+    if (!w.ok()) return Fail(w.message(), 2);
   }
   if (FLAGS_preset.empty()) {
     return Fail("--preset is required: ch4-noise | ch4-attractor", 2);

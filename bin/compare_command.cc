@@ -425,6 +425,23 @@ double PeakRssMb() {
 
 }  // namespace
 
+Status ApplySmootherFlags(bool drift_if_default, SmootherOptions* options) {
+  options->window_poses = FLAGS_window_poses;
+  options->window_max_iterations = FLAGS_window_iterations;
+  if (drift_if_default ||
+      !gflags::GetCommandLineFlagInfoOrDie("drift_tolerance").is_default) {
+    options->drift_tolerance = FLAGS_drift_tolerance;
+  }
+  std::string error;
+  if (!options->IsValid(&error)) {
+    return Status::Error(
+        "--window_poses / --window_iterations / "
+        "--drift_tolerance: " +
+        error);
+  }
+  return Status::Ok();
+}
+
 int CompareCommand(int argc, char** argv) {
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
@@ -453,16 +470,10 @@ int CompareCommand(int argc, char** argv) {
         2);
   }
   ComparisonOptions options;
-  options.smoother.window_poses = FLAGS_window_poses;
-  options.smoother.window_max_iterations = FLAGS_window_iterations;
-  options.smoother.drift_tolerance = FLAGS_drift_tolerance;
   {
-    std::string error;
-    if (!options.smoother.IsValid(&error)) {
-      return Fail(
-          "--window_poses / --window_iterations / --drift_tolerance: " + error,
-          2);
-    }
+    const Status w =
+        ApplySmootherFlags(/*drift_if_default=*/true, &options.smoother);
+    if (!w.ok()) return Fail(w.message(), 2);
   }
   Status s = ParseMarginalizationPolicy(FLAGS_marg, &options.marginalised);
   if (!s.ok()) return Fail("--marg: " + s.message(), 2);
