@@ -154,6 +154,15 @@ TEST(ActiveEstimatorTest, SmootherBeliefMatchesTheEkfOnTheSameRun) {
       late_sigma = std::max(late_sigma, sigma);
     }
   }
+  // Steps 60-98 of seed 2: new features only. The smoother gains no heading
+  // information there (none exists without an old feature); the EKF does.
+  const double ekf_60 = ekf.records[60].pose_covariance(2, 2);
+  const double smoother_60 = smoother.records[60].pose_covariance(2, 2);
+  for (int t = 61; t < 99; ++t) {
+    EXPECT_GT(smoother.records[t].pose_covariance(2, 2), 0.95 * smoother_60)
+        << "step " << t;
+  }
+  EXPECT_LT(ekf.records[90].pose_covariance(2, 2), 0.5 * ekf_60);
   EXPECT_GE(early_steps, 20);
   EXPECT_LT(early_trace, 0.01);
   EXPECT_LT(early_sigma, 0.1);
