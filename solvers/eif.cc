@@ -1,8 +1,10 @@
 #include "solvers/eif.h"
 
 #include <ceres/jet.h>
+#include <glog/logging.h>
 
 #include <Eigen/Cholesky>
+#include <Eigen/Eigenvalues>
 #include <Eigen/LU>
 #include <cmath>
 #include <string>
@@ -74,7 +76,105 @@ bool AllFinite(const CameraObservation& o) {
   return o.sensor_state.allFinite() && o.z.allFinite();
 }
 
+// Statistically linearised fusion of one observation into (mean,
+// information), in place (eif.h); e_i = wrap(h(x_i) - h(m)) from the
+// innovations, so angles wrap once, around h(m). False (nothing changed)
+// when the result is not finite or not positive definite.
+template <class Observation, int kDim>
+bool FuseStatisticallyLinearised(
+    const Observation& o, Eigen::Matrix<double, kDim, 1>* mean,
+    Eigen::Matrix<double, kDim, kDim>* information) {
+  constexpr int kMeas = Observation::kMeasurementDim;
+  using Vector = Eigen::Matrix<double, kDim, 1>;
+  using Matrix = Eigen::Matrix<double, kDim, kDim>;
+  using Jacobian = Eigen::Matrix<double, kMeas, kDim>;
+  using Meas = Eigen::Matrix<double, kMeas, 1>;
+  using MeasMatrix = Eigen::Matrix<double, kMeas, kMeas>;
+  const Matrix P = information->inverse();
+  Eigen::LLT<Matrix> llt_P(P);
+  if (llt_P.info() != Eigen::Success) return false;
+  const Matrix L = llt_P.matrixL();
+  Jacobian unused;
+  Meas innovation_at_mean;
+  JacobianAndInnovation(o, *mean, &unused, &innovation_at_mean);
+  // Gauss-Hermite tensor grid, 3 nodes per dimension (-sqrt 3, 0, sqrt 3;
+  // weights 1/6, 2/3, 1/6): 3^n points, exact for polynomials of degree 5
+  // in each coordinate.
+  int points = 1;
+  for (int d = 0; d < kDim; ++d) points *= 3;
+  std::vector<Vector> dx(points);
+  std::vector<Meas> dz(points);
+  std::vector<double> weight(points);
+  Meas dz_mean = Meas::Zero();
+  const double node[3] = {-std::sqrt(3.0), 0.0, std::sqrt(3.0)};
+  const double node_weight[3] = {1.0 / 6.0, 2.0 / 3.0, 1.0 / 6.0};
+  for (int i = 0; i < points; ++i) {
+    Vector unit;
+    weight[i] = 1.0;
+    for (int d = 0, code = i; d < kDim; ++d, code /= 3) {
+      unit(d) = node[code % 3];
+      weight[i] *= node_weight[code % 3];
+    }
+    dx[i] = L * unit;
+    Meas innovation;
+    JacobianAndInnovation(o, Vector(*mean + dx[i]), &unused, &innovation);
+    for (int r = 0; r < kMeas; ++r) {
+      dz[i](r) = WrapAngle(innovation_at_mean(r) - innovation(r));
+    }
+    dz_mean += weight[i] * dz[i];
+  }
+  Eigen::Matrix<double, kDim, kMeas> P_xz =
+      Eigen::Matrix<double, kDim, kMeas>::Zero();
+  MeasMatrix P_zz = MeasMatrix::Zero();
+  for (int i = 0; i < points; ++i) {
+    const Meas d = dz[i] - dz_mean;
+    P_xz += weight[i] * dx[i] * d.transpose();
+    P_zz += weight[i] * d * d.transpose();
+  }
+  const Jacobian H = P_xz.transpose() * (*information);
+  MeasMatrix linearisation_error = P_zz - H * P * H.transpose();
+  linearisation_error =
+      0.5 * (linearisation_error + linearisation_error.transpose().eval());
+  Eigen::SelfAdjointEigenSolver<MeasMatrix> eig(linearisation_error);
+  linearisation_error = eig.eigenvectors() *
+                        eig.eigenvalues().cwiseMax(0.0).asDiagonal() *
+                        eig.eigenvectors().transpose();
+  const MeasMatrix S =
+      MeasMatrix::Identity() * o.sigma_rad * o.sigma_rad + linearisation_error;
+  const MeasMatrix W = S.inverse();
+  Meas innovation;
+  for (int r = 0; r < kMeas; ++r) {
+    innovation(r) = WrapAngle(innovation_at_mean(r) - dz_mean(r));
+  }
+  const Matrix new_information = *information + H.transpose() * W * H;
+  Eigen::LLT<Matrix> llt(new_information);
+  if (llt.info() != Eigen::Success || !new_information.allFinite()) {
+    return false;
+  }
+  const Vector new_mean = *mean + llt.solve(H.transpose() * W * innovation);
+  if (!new_mean.allFinite()) return false;
+  *mean = new_mean;
+  *information = new_information;
+  return true;
+}
+
 }  // namespace
+
+bool EifOptions::IsValid(std::string* error) const {
+  if (linearisation != EifLinearisation::kAtEstimate &&
+      linearisation != EifLinearisation::kStatistical) {
+    *error = "EifOptions: unknown linearisation";
+    return false;
+  }
+  return true;
+}
+
+template <class Observation>
+TargetEifT<Observation>::TargetEifT(const EifOptions& options)
+    : options_(options) {
+  std::string error;
+  CHECK(options_.IsValid(&error)) << error;
+}
 
 template <class Observation>
 Status TargetEifT<Observation>::Update(
@@ -84,6 +184,7 @@ Status TargetEifT<Observation>::Update(
   using Innovation = Eigen::Matrix<double, kMeas, 1>;
   std::vector<Matrix> added(num_targets(), Matrix::Zero());
   std::vector<Vector> vector(num_targets(), Vector::Zero());
+  std::vector<std::vector<int>> by_target(num_targets());
   for (size_t k = 0; k < observations.size(); ++k) {
     const Observation& o = observations[k];
     const std::string where = "observation " + std::to_string(k);
@@ -108,9 +209,27 @@ Status TargetEifT<Observation>::Update(
     const double w = 1.0 / (o.sigma_rad * o.sigma_rad);
     added[o.target] += w * H.transpose() * H;
     vector[o.target] += w * H.transpose() * innovation;
+    by_target[o.target].push_back(static_cast<int>(k));
   }
   std::vector<Matrix> new_information = information_;
   std::vector<Vector> new_means = means_;
+  if (options_.linearisation == EifLinearisation::kStatistical) {
+    for (int j = 0; j < num_targets(); ++j) {
+      for (int k : by_target[j]) {
+        if (!FuseStatisticallyLinearised<Observation, kDim>(
+                observations[k], &new_means[j], &new_information[j])) {
+          return Status::Error("observation " + std::to_string(k) +
+                               ": the statistically linearised update of "
+                               "target " +
+                               std::to_string(j) +
+                               " is not finite or not positive definite");
+        }
+      }
+    }
+    information_ = std::move(new_information);
+    means_ = std::move(new_means);
+    return Status::Ok();
+  }
   for (int j = 0; j < num_targets(); ++j) {
     new_information[j] += added[j];
     Eigen::LLT<Matrix> llt(new_information[j]);

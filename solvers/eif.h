@@ -5,7 +5,26 @@
 //   I_j    <- I_j + sum_n H_jn^T R_n^-1 H_jn
 //   lambda <- lambda + I_j^-1 sum_n H_jn^T R_n^-1 wrap(z_jn - h(x_n, lambda))
 // with H_jn = d h / d lambda at (x_n, lambda before the update). There is no
-// prediction: targets do not move. One filter, two measurement models:
+// prediction: targets do not move.
+//
+// Statistically linearised update (EifLinearisation::kStatistical): each
+// observation is fused in turn with H and an added linearisation-error
+// covariance Omega fitted over a 3^n-point Gauss-Hermite grid of the
+// current belief (x_i = lambda + L u_i, P = L L^T, u_i in {-sqrt 3, 0,
+// sqrt 3}^n, weights products of 1/6, 2/3, 1/6):
+//   H = P_xz^T P^-1,  Omega = P_zz - H P H^T,
+//   I_j <- I_j + H^T (R + Omega)^-1 H,
+//   lambda <- lambda + I_j^-1 H^T (R + Omega)^-1 wrap(z - z_bar)
+// (statistical linear regression, as in the unscented / cubature filters in
+// information form). Where h is nearly linear over the belief's spread it
+// is the standard update; where it is not (the UAV camera's elevation near
+// the footprint centre, a cone |u|, and its azimuth near nadir) Omega
+// discounts the measurement instead of trusting a tangent that is wrong a
+// sigma away (README, UAV scenario: one update with the scenario's prior,
+// NEES per dof 1.2-1.9 banked and 10-3500 in level flight with the
+// standard update, 0.9-1.4 with this one).
+//
+// One filter, two measurement models:
 //   TargetEif     2D targets, one bearing (factors/bearing_factor.h
 //                 ObserveBearing, eq. 3.28; Jacobian by autodiff);
 //   UavTargetEif  3D targets, azimuth + elevation of a UAV's downward camera
@@ -13,6 +32,7 @@
 #pragma once
 
 #include <Eigen/Core>
+#include <string>
 #include <vector>
 
 #include "factors/status.h"
@@ -42,6 +62,17 @@ struct CameraObservation {
   double sigma_rad = 0.0;
 };
 
+enum class EifLinearisation {
+  kAtEstimate,   ///< H at the estimate, all of a step at once (eq. 3.12)
+  kStatistical,  ///< statistically linearised, one observation at a time
+};
+
+struct EifOptions {
+  EifLinearisation linearisation = EifLinearisation::kAtEstimate;
+
+  bool IsValid(std::string* error) const;
+};
+
 /// The filter over targets of `Observation::kTargetDim` dimensions.
 template <class Observation>
 class TargetEifT {
@@ -49,6 +80,9 @@ class TargetEifT {
   static constexpr int kDim = Observation::kTargetDim;
   using Vector = Eigen::Matrix<double, kDim, 1>;
   using Matrix = Eigen::Matrix<double, kDim, kDim>;
+
+  /// `options` must be valid (IsValid; CHECKed).
+  explicit TargetEifT(const EifOptions& options = {});
 
   /// Adds a target with a prior (mean [m], information [1/m^2], SPD).
   Status AddTarget(const Vector& mean, const Matrix& information, int* id);
@@ -64,6 +98,7 @@ class TargetEifT {
   Matrix Covariance(int j) const;
 
  private:
+  EifOptions options_;
   std::vector<Vector> means_;
   std::vector<Matrix> information_;
 };
