@@ -133,6 +133,91 @@ TEST(EifTest, CloseToBatchOnNoisyBearings) {
             0.05 * batch_information.norm());
 }
 
+EifOptions Statistical() {
+  EifOptions options;
+  options.linearisation = EifLinearisation::kStatistical;
+  return options;
+}
+
+// Where the bearing is nearly linear over the prior (2 cm at 15 m) the
+// statistically linearised update is the standard one: the same mean to
+// 1e-3 posterior sigma, the same information to 1e-3.
+TEST(EifTest,
+     StatisticalLinearisationIsTheStandardUpdateWhereTheModelIsLinear) {
+  std::mt19937_64 rng(12);
+  std::normal_distribution<double> n01(0.0, 1.0);
+  const Eigen::Vector2d truth(0.5, 0.5);
+  const Eigen::Matrix2d prior = Eigen::Matrix2d::Identity() / 4e-4;  // 2 cm
+  const Eigen::Vector2d prior_mean = truth + Eigen::Vector2d(0.02, -0.01);
+  TargetEif statistical(Statistical()), standard;
+  int id;
+  ASSERT_TRUE(statistical.AddTarget(prior_mean, prior, &id).ok());
+  ASSERT_TRUE(standard.AddTarget(prior_mean, prior, &id).ok());
+  for (const Eigen::Vector3d& pose : SensorPoses(12, 15.0)) {
+    BearingObservation o{id, pose, 0.0, 0.001};
+    o.bearing_rad =
+        WrapAngle(ObserveBearing<double>(pose, truth) + 0.001 * n01(rng));
+    ASSERT_TRUE(statistical.Update({o}).ok());
+    ASSERT_TRUE(standard.Update({o}).ok());
+  }
+  const Eigen::Vector2d gap = statistical.mean(id) - standard.mean(id);
+  EXPECT_LT(std::sqrt(gap.dot(standard.information(id) * gap)), 1e-3);
+  EXPECT_LT((statistical.information(id) - standard.information(id)).norm(),
+            1e-3 * standard.information(id).norm());
+  EXPECT_GT((statistical.information(id) - prior).norm(),
+            0.5 * prior.norm());  // the bearings did inform it
+}
+
+// The statistically linearised 2D filter on the Monte-Carlo case of
+// NeesWithinChiSquareBounds below: within the same chi-square bounds.
+TEST(EifTest, StatisticalLinearisationNeesWithinChiSquareBounds) {
+  std::mt19937_64 rng(5);
+  std::normal_distribution<double> n01(0.0, 1.0);
+  const int runs = 400;
+  const double sigma_prior = 2.0, sigma = 0.03;
+  double nees_sum = 0.0;
+  for (int run = 0; run < runs; ++run) {
+    const Eigen::Vector2d mean0(0.0, 0.0);
+    const Eigen::Vector2d truth =
+        mean0 + sigma_prior * Eigen::Vector2d(n01(rng), n01(rng));
+    TargetEif eif(Statistical());
+    int id;
+    ASSERT_TRUE(
+        eif.AddTarget(mean0,
+                      Eigen::Matrix2d::Identity() / (sigma_prior * sigma_prior),
+                      &id)
+            .ok());
+    for (int step = 0; step < 6; ++step) {
+      std::vector<BearingObservation> obs;
+      for (int robot = 0; robot < 2; ++robot) {
+        const double a = (robot == 0 ? 0.2 : 2.4) + 0.15 * step;
+        const Eigen::Vector3d pose(15 * std::cos(a), 15 * std::sin(a), a + kPi);
+        obs.push_back(
+            {id, pose,
+             WrapAngle(ObserveBearing<double>(pose, truth) + sigma * n01(rng)),
+             sigma});
+      }
+      ASSERT_TRUE(eif.Update(obs).ok());
+    }
+    const Eigen::Vector2d e = eif.mean(id) - truth;
+    nees_sum += e.dot(eif.information(id) * e);
+  }
+  const double anees = nees_sum / runs;
+  EXPECT_GT(anees, ChiSquareQuantile(0.025, 2.0 * runs) / runs);
+  EXPECT_LT(anees, ChiSquareQuantile(0.975, 2.0 * runs) / runs)
+      << "ANEES " << anees;
+}
+
+TEST(EifTest, InvalidOptionsAreRejected) {
+  std::string error;
+  EXPECT_TRUE(EifOptions().IsValid(&error));
+  EXPECT_TRUE(Statistical().IsValid(&error));
+  EifOptions bad;
+  bad.linearisation = static_cast<EifLinearisation>(7);
+  EXPECT_FALSE(bad.IsValid(&error));
+  EXPECT_NE(error.find("linearisation"), std::string::npos) << error;
+}
+
 TEST(EifTest, NeesWithinChiSquareBounds) {
   std::mt19937_64 rng(5);
   std::normal_distribution<double> n01(0.0, 1.0);
@@ -232,12 +317,26 @@ TEST(UavEifTest, CameraJacobianMatchesNumericDifferences) {
   }
 }
 
-// ANEES of the 3D filter on camera measurements from UAVs circling a ground
-// target at 200 m and 250 m (bank pi/6, footprint sweeping over the target,
-// only in-view measurements used), prior sd (1 sigma, x y z) around it.
-double UavAnees(const Eigen::Vector3d& sd, int runs, uint64_t seed, int* seen) {
+// Where the UAVs are when they observe the target (at the origin).
+enum class UavGeometry {
+  // Banked right (+pi/6) on clockwise circles whose camera footprint (on the
+  // outside of the turn) sweeps over the target: nadir 60-170 m away.
+  kBankedCircles,
+  // Level flight (footprint centred below the UAV) anywhere within 50 m of
+  // the target: the azimuth is measured from a nadir 0-50 m away, as when
+  // the planner flies straight over a target.
+  kLevelOverhead,
+};
+
+// ANEES of the 3D filter on camera measurements from 2 UAVs at 200 m and
+// 250 m, 30 steps, only in-view measurements used, prior sd (1 sigma, x y z)
+// around the target.
+double UavAnees(const Eigen::Vector3d& sd, int runs, uint64_t seed, int* seen,
+                UavGeometry geometry = UavGeometry::kBankedCircles,
+                const EifOptions& options = {}) {
   std::mt19937_64 rng(seed);
   std::normal_distribution<double> n01(0.0, 1.0);
+  std::uniform_real_distribution<double> unit(0.0, 1.0);
   const double sigma = kPi / 36;
   double nees_sum = 0.0;
   *seen = 0;
@@ -245,7 +344,7 @@ double UavAnees(const Eigen::Vector3d& sd, int runs, uint64_t seed, int* seen) {
     const Eigen::Vector3d truth(0, 0, 0);
     const Eigen::Vector3d mean0 =
         truth + sd.cwiseProduct(Eigen::Vector3d(n01(rng), n01(rng), n01(rng)));
-    UavTargetEif eif;
+    UavTargetEif eif(options);
     int id;
     EXPECT_TRUE(
         eif.AddTarget(
@@ -256,21 +355,26 @@ double UavAnees(const Eigen::Vector3d& sd, int runs, uint64_t seed, int* seen) {
     for (int step = 0; step < 30; ++step) {
       std::vector<CameraObservation> obs;
       for (int uav = 0; uav < 2; ++uav) {
-        // Banked right (+pi/6) on a clockwise circle whose camera footprint
-        // (on the outside of the turn) sweeps over the target.
-        const double h = 200.0 + 50.0 * uav, bank = kPi / 6;
-        const double radius = 30.0 * 30.0 / (kGravityMps2 * std::tan(bank));
-        const double ring = radius + h * std::tan(bank);
-        const double a = (uav == 0 ? 0.0 : 2.0) - 0.12 * step;
-        // Centre of the turn at distance `ring` from the target.
-        const Eigen::Vector2d centre(ring * std::cos(a + 1.0),
-                                     ring * std::sin(a + 1.0));
-        const double b = a + 1.0 + kPi + 0.15 * std::sin(1.3 * step);
-        const Eigen::Vector2d p =
-            centre + radius * Eigen::Vector2d(std::cos(b), std::sin(b));
+        const double h = 200.0 + 50.0 * uav;
         CameraObservation o;
         o.target = id;
-        o.sensor_state << p.x(), p.y(), h, bank, 0.0, b - kPi / 2;
+        if (geometry == UavGeometry::kBankedCircles) {
+          const double bank = kPi / 6;
+          const double radius = 30.0 * 30.0 / (kGravityMps2 * std::tan(bank));
+          const double ring = radius + h * std::tan(bank);
+          const double a = (uav == 0 ? 0.0 : 2.0) - 0.12 * step;
+          // Centre of the turn at distance `ring` from the target.
+          const Eigen::Vector2d centre(ring * std::cos(a + 1.0),
+                                       ring * std::sin(a + 1.0));
+          const double b = a + 1.0 + kPi + 0.15 * std::sin(1.3 * step);
+          const Eigen::Vector2d p =
+              centre + radius * Eigen::Vector2d(std::cos(b), std::sin(b));
+          o.sensor_state << p.x(), p.y(), h, bank, 0.0, b - kPi / 2;
+        } else {
+          const double r = 50.0 * std::sqrt(unit(rng)), a = 2 * kPi * unit(rng);
+          o.sensor_state << r * std::cos(a), r * std::sin(a), h, 0.0, 0.0,
+              kPi * (2 * unit(rng) - 1);
+        }
         if (!UavCameraSees(o.sensor_state, truth, kPi / 12)) continue;
         const Eigen::Vector2d z =
             ObserveUavCamera<double>(o.sensor_state, truth);
@@ -312,6 +416,35 @@ TEST(UavEifTest, NeesWithTheScenarioPriorIsAtMostSlightlyOverconfident) {
   const double anees = UavAnees(Eigen::Vector3d(30, 15, 15), runs, 23, &seen);
   EXPECT_GT(anees, ChiSquareQuantile(0.025, 3.0 * runs) / runs);
   EXPECT_LT(anees, 1.25 * 3.0) << "ANEES " << anees;
+}
+
+// The statistically linearised update with the scenario's prior (seed 23,
+// 300 runs of 30 steps). Banked circles, the geometry of the planned
+// missions (their observations are >= 60 m from nadir): not over-confident,
+// ANEES below the 97.5 % chi2 bound (measured 2.57 for 3 dof, against 3.45
+// for the standard update in NeesWithTheScenarioPriorIsAtMostSlightly
+// Overconfident: the fitted Omega is conservative, pinned at >= 0.8 x 3).
+// Level flight over the target, nadir inside the footprint: the standard
+// update is off by two orders of magnitude (measured 559 for 3 dof), the
+// statistical one keeps it to ~1.5 per dof (measured 4.54 for 3 dof; the
+// azimuth wraps over the belief there, which no Gaussian captures).
+TEST(UavEifTest, StatisticalLinearisationRemovesTheOverconfidence) {
+  const int runs = 300;
+  const double high = ChiSquareQuantile(0.975, 3.0 * runs) / runs;
+  const Eigen::Vector3d prior_sd(30, 15, 15);
+  int seen = 0;
+  const double banked = UavAnees(prior_sd, runs, 23, &seen,
+                                 UavGeometry::kBankedCircles, Statistical());
+  EXPECT_GT(seen, runs * 10) << "the geometry must put the target in view";
+  EXPECT_LT(banked, high) << "ANEES " << banked << ", 97.5 % bound " << high;
+  EXPECT_GT(banked, 0.8 * 3.0) << "ANEES " << banked;
+  const double level = UavAnees(prior_sd, runs, 23, &seen,
+                                UavGeometry::kLevelOverhead, Statistical());
+  EXPECT_GT(seen, runs * 10) << "the geometry must put the target in view";
+  EXPECT_LT(level, 1.75 * 3.0) << "ANEES " << level;
+  const double standard = UavAnees(prior_sd, runs, 23, &seen,
+                                   UavGeometry::kLevelOverhead, EifOptions());
+  EXPECT_GT(standard, 30.0 * level) << "ANEES " << standard;
 }
 
 TEST(UavEifTest, BadInputIsAnErrorAndChangesNothing) {
