@@ -6,6 +6,7 @@
 #include <cstdio>
 #include <filesystem>
 #include <iostream>
+#include <optional>
 #include <sstream>
 #include <string>
 #include <vector>
@@ -36,6 +37,9 @@ DEFINE_int32(threads, 2, "EETS threads");
 DEFINE_int32(max_doublings, -1,
              "how often EETS may double the hold when nothing gains "
              "(Fig 3-3); -1: 1 for 2d, 3 for uav (hold up to 8 s)");
+DEFINE_string(eif, "default",
+              "EIF linearisation: estimate (eq. 3.12) | statistical | "
+              "default (estimate for 2d, statistical for uav)");
 DEFINE_bool(clustered_start, false,
             "robots after the first start 1.5 m beside it, same heading");
 DEFINE_string(compare, "",
@@ -69,7 +73,8 @@ Each trial is a random world (datasets/target_scenario.h) of thesis section
        ellipse major semi-axis + 30 m (shrinks as the targets become certain),
        600 m x 600 m.
 At every step the planner picks controls from the EIF belief, the first is
-applied (10 sub-steps), measurements of the true targets are fused by the EIF.
+applied (10 sub-steps), measurements of the true targets are fused by the EIF
+(--eif: linearised at the estimate in 2d, statistically linearised for uav).
 Planner names may carry :N to override --options (eets:9).
 --compare runs more planners on exactly the beliefs the first planner sees
 (they do not move the robots) and tabulates their predicted information
@@ -265,6 +270,16 @@ int TargetsCommand(int argc, char** argv) {
   if (FLAGS_clustered_start && uav) {
     return Fail("--clustered_start is for --scenario 2d", 2);
   }
+  std::optional<EifLinearisation> eif_linearisation;
+  if (FLAGS_eif == "estimate") {
+    eif_linearisation = EifLinearisation::kAtEstimate;
+  } else if (FLAGS_eif == "statistical") {
+    eif_linearisation = EifLinearisation::kStatistical;
+  } else if (FLAGS_eif != "default") {
+    return Fail(
+        "--eif " + FLAGS_eif + ": expected estimate, statistical or default",
+        2);
+  }
   if (steps < 1 || FLAGS_trials < 1 || FLAGS_robots < 1 || num_targets < 1 ||
       num_targets > BearingTargetModel::kMaxTargets) {
     return Fail("--steps, --trials, --robots >= 1 and --targets in [1, 16]", 2);
@@ -352,6 +367,7 @@ int TargetsCommand(int argc, char** argv) {
       options.num_options = c.options;
       options.setup = base;
       options.seed = static_cast<uint64_t>(FLAGS_seed + k) * 7919u + 13u;
+      options.eif_linearisation = eif_linearisation;
       if (&c == &columns.front()) {
         for (const PlannerColumn& x : compare) {
           options.shadow_planners.emplace_back(x.name, x.options);

@@ -64,6 +64,7 @@ struct GroundMission {
   using Scenario = TargetScenario2d;
   using Eif = TargetEif;
   using Observation = BearingObservation;
+  static constexpr EifLinearisation kEif = EifLinearisation::kAtEstimate;
   static double NoGoRadius(const Scenario& s, const Eif&, int) {
     return s.nogo_radius_m;
   }
@@ -85,6 +86,7 @@ struct UavMission {
   using Scenario = TargetScenarioUav;
   using Eif = UavTargetEif;
   using Observation = CameraObservation;
+  static constexpr EifLinearisation kEif = EifLinearisation::kStatistical;
   static double NoGoRadius(const Scenario& s, const Eif& eif, int j) {
     return s.NoGoRadius(eif.Covariance(j));
   }
@@ -131,7 +133,10 @@ Status RunMission(const typename Mission::Scenario& scenario,
     status = TargetPlanners().Create(name, shadow_setup, &shadows.back());
     if (!status.ok()) return status;
   }
-  typename Mission::Eif eif;
+  EifOptions eif_options;
+  eif_options.linearisation = options.eif_linearisation.value_or(Mission::kEif);
+  if (!eif_options.IsValid(&error)) return Status::Error(error);
+  typename Mission::Eif eif(eif_options);
   for (size_t j = 0; j < scenario.targets.size(); ++j) {
     int id;
     status = eif.AddTarget(scenario.prior_means[j],

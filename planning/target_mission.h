@@ -9,6 +9,7 @@
 
 #include <Eigen/Core>
 #include <functional>
+#include <optional>
 #include <string>
 #include <utility>
 #include <vector>
@@ -16,6 +17,7 @@
 #include "datasets/target_scenario.h"
 #include "factors/status.h"
 #include "planning/target_planning.h"
+#include "solvers/eif.h"
 
 namespace splam {
 
@@ -25,6 +27,12 @@ struct TargetMissionOptions {
   int num_options = 3;
   TargetPlanningSetup setup;  ///< robots are filled from the scenario
   uint64_t seed = 1;          ///< measurement noise
+  /// How the EIF linearises (solvers/eif.h); empty: the scenario's
+  /// default, kAtEstimate (the thesis' eq. 3.12) in 2D, kStatistical for
+  /// UAVs (linearised at the estimate, the camera's elevation cone at the
+  /// footprint centre, where the planner puts the targets, left the filter
+  /// over-confident: README, UAV scenario).
+  std::optional<EifLinearisation> eif_linearisation;
   /// Planners run on the same belief at every step without driving the
   /// robots (Table 3-1 compares optimisers on identical problems): name and
   /// N_omega.

@@ -58,13 +58,21 @@ TEST(TargetMissionTest, BadOptionsAreErrors) {
   options.planner = "eets";
   options.setup.eets.horizon = 0;
   EXPECT_FALSE(RunTargetMission(world, options, &r).ok());
+  options.setup.eets.horizon = 3;
+  options.eif_linearisation = static_cast<EifLinearisation>(7);
+  const Status s = RunTargetMission(world, options, &r);
+  EXPECT_FALSE(s.ok());
+  EXPECT_NE(s.message().find("linearisation"), std::string::npos)
+      << s.message();
 }
 
 // The UAV world of 3.8.2: the planner never flies into a no-go zone unless
 // no feasible control existed, the zones shrink as targets are observed,
 // MPC beats the fixed bank, and the size of the 3D EIF's over-confidence in
 // these missions is pinned (see README: ANEES ~1.8 per dof, the filter
-// linearised where the planner looks, at the footprint centre).
+// linearised where the planner looks, at the footprint centre). This pins
+// the thesis' EIF (linearised at the estimate); the missions' default, the
+// statistically linearised EIF, is checked in the next test.
 TEST(TargetMissionTest, UavScenarioLocalisesTargets) {
   const int trials = 10, steps = 50;
   double eets_info = 0, fixed_info = 0, nees_sum = 0, prior_info = 0;
@@ -80,6 +88,7 @@ TEST(TargetMissionTest, UavScenarioLocalisesTargets) {
       options.setup.eets.horizon = 3;
       options.setup.eets.max_doublings = 3;
       options.seed = 900 + k;
+      options.eif_linearisation = EifLinearisation::kAtEstimate;
       TargetMissionResult r;
       const Status s = RunTargetMission(world, options, &r);
       ASSERT_TRUE(s.ok()) << s.message();
@@ -112,6 +121,51 @@ TEST(TargetMissionTest, UavScenarioLocalisesTargets) {
   EXPECT_GT(anees_per_dof,
             ChiSquareQuantile(0.005, 9.0 * trials) / (9.0 * trials));
   EXPECT_LT(anees_per_dof, 2.5) << "ANEES per dof " << anees_per_dof;
+}
+
+// The same missions with the UAV default, the statistically linearised EIF
+// (solvers/eif.h): consistent, final NEES of 3 targets x 3D over 10 trials
+// within the two-sided 95 % chi2(90) / 90 bounds (measured 1.035 per dof;
+// 1.138 with the EIF linearised at the estimate above), and still well
+// above the prior and the fixed bank. Its more cautious covariances make
+// the no-go zones larger: 10 of 500 plans had no feasible control left
+// (9 with the estimate-linearised EIF; trial 3 adds one).
+TEST(TargetMissionTest, UavScenarioStatisticalEifIsConsistent) {
+  const int trials = 10, steps = 50;
+  double eets_info = 0, fixed_info = 0, nees_sum = 0, prior_info = 0;
+  int no_feasible = 0, plans = 0;
+  for (int k = 0; k < trials; ++k) {
+    const TargetScenarioUav world = MakeTargetScenarioUav({}, 40 + k);
+    for (const char* planner : {"eets", "fixed"}) {
+      TargetMissionOptions options;
+      options.planner = planner;
+      options.steps = steps;
+      options.setup.eets.horizon = 3;
+      options.setup.eets.max_doublings = 3;
+      options.seed = 900 + k;
+      TargetMissionResult r;
+      const Status s = RunTargetMission(world, options, &r);
+      ASSERT_TRUE(s.ok()) << s.message();
+      if (std::string(planner) == "eets") {
+        no_feasible +=
+            r.stops[static_cast<int>(StopReason::kNoFeasibleControl)];
+        plans += r.plans;
+        eets_info += r.final_info;
+        prior_info += r.info_per_step.front();
+        nees_sum += r.final_nees;
+      } else {
+        fixed_info += r.final_info;
+      }
+    }
+  }
+  const double dof = 9.0 * trials;
+  const double anees_per_dof = nees_sum / dof;
+  EXPECT_GT(anees_per_dof, ChiSquareQuantile(0.025, dof) / dof);
+  EXPECT_LT(anees_per_dof, ChiSquareQuantile(0.975, dof) / dof)
+      << "ANEES per dof " << anees_per_dof;
+  EXPECT_GT(eets_info, 2.0 * prior_info);
+  EXPECT_GT(eets_info, 1.5 * fixed_info);
+  EXPECT_LE(no_feasible, plans / 50);
 }
 
 TEST(TargetMissionTest, UavScenarioNeedsOneAltitudePerUav) {
