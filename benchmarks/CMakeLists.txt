@@ -16,6 +16,9 @@ target_compile_definitions(outlier_driver PRIVATE SPLAM_SOURCE_DIR="${PROJECT_SO
 add_executable(planning_benchmark planning_benchmark.cc)
 target_link_libraries(planning_benchmark PRIVATE splam::planning_mission splam_warnings)
 
+add_executable(uav_eif_nees_driver uav_eif_nees_driver.cc)
+target_link_libraries(uav_eif_nees_driver PRIVATE splam::solvers splam_warnings)
+
 add_executable(active_planning_driver active_planning_driver.cc)
 target_link_libraries(active_planning_driver PRIVATE splam::planning_active splam_warnings)
 

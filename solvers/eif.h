@@ -21,8 +21,9 @@
 // the footprint centre, a cone |u|, and its azimuth near nadir) Omega
 // discounts the measurement instead of trusting a tangent that is wrong a
 // sigma away (README, UAV scenario: one update with the scenario's prior,
-// NEES per dof 1.2-1.9 banked and 10-3500 in level flight with the
-// standard update, 0.9-1.4 with this one).
+// NEES per dof 1.2-1.8 banked and 13-3500 in level flight with the
+// standard update, 0.9-1.3 with this one;
+// benchmarks/uav_eif_nees_driver).
 //
 // One filter, two measurement models:
 //   TargetEif     2D targets, one bearing (factors/bearing_factor.h
