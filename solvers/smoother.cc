@@ -33,6 +33,10 @@ struct Smoother::Variable {
   bool marginalised = false;  ///< removed; `value` is the estimate at removal.
   std::vector<int> factors;   ///< indices into factors_ (live factors only).
   std::vector<LandmarkId> observed;  ///< filled at marginalisation (history).
+  /// Scratch for MarginalCovariance: the first column of this variable in
+  /// the information matrix, -1 for none. A hash map from variable to column
+  /// cost 3.5 ms per 21k lookups on victoria_park (cache misses).
+  int column = -1;
   int size() const { return type == Type::kPose ? 3 : 2; }
 };
 
@@ -782,33 +786,48 @@ SolveSummary Smoother::SolveWindow(int radius, int max_iterations,
 // ambient and tangent Jacobians coincide.
 bool Smoother::Linearise(const Factor& f, Eigen::VectorXd* residual,
                          std::vector<Eigen::MatrixXd>* jacobians) const {
-  using RowMajor =
-      Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
-  std::vector<const double*> blocks;
-  std::vector<RowMajor> storage;
-  std::vector<double*> pointers;
-  for (const Variable* v : f.variables) {
-    blocks.push_back(v->value);
-    storage.emplace_back(f.dim, v->size());
+  LinearBuffers b;
+  if (!LineariseInto(f, &b)) return false;
+  *residual = Eigen::Map<const Eigen::VectorXd>(b.residual.data(), f.dim);
+  jacobians->clear();
+  for (size_t i = 0; i < f.variables.size(); ++i) {
+    jacobians->emplace_back(b.Jacobian(i, f.dim, f.variables[i]->size()));
   }
-  for (RowMajor& m : storage) pointers.push_back(m.data());
-  residual->resize(f.dim);
-  if (!f.cost->Evaluate(blocks.data(), residual->data(), pointers.data())) {
+  return true;
+}
+
+bool Smoother::LineariseInto(const Factor& f, LinearBuffers* b) const {
+  const size_t nv = f.variables.size();
+  b->params.resize(nv);
+  b->offset.resize(nv + 1);
+  b->offset[0] = 0;
+  for (size_t i = 0; i < nv; ++i) {
+    b->params[i] = f.variables[i]->value;
+    b->offset[i + 1] = b->offset[i] + f.dim * f.variables[i]->size();
+  }
+  b->residual.resize(f.dim);
+  b->jacobian.resize(b->offset[nv]);
+  b->blocks.resize(nv);
+  for (size_t i = 0; i < nv; ++i)
+    b->blocks[i] = b->jacobian.data() + b->offset[i];
+  if (!f.cost->Evaluate(b->params.data(), b->residual.data(),
+                        b->blocks.data())) {
     return false;
   }
-  jacobians->clear();
-  for (const RowMajor& m : storage) jacobians->emplace_back(m);
+  Eigen::Map<Eigen::VectorXd> r(b->residual.data(), f.dim);
   if (f.loss != nullptr) {
     // Iteratively reweighted least squares: sqrt(rho') scales residual and
     // Jacobians, so the gradient J^T rho' r is exact and the Hessian is
     // rho' J^T J (the curvature term rho'' is dropped, which keeps it PSD).
+    // Every loss here has rho'' <= 0, where this is exactly what
+    // ceres::Problem::Evaluate's corrector does.
     double rho[3];
-    f.loss->Evaluate(residual->squaredNorm(), rho);
+    f.loss->Evaluate(r.squaredNorm(), rho);
     const double w = std::sqrt(std::max(rho[1], 0.0));
-    *residual *= w;
-    for (Eigen::MatrixXd& j : *jacobians) j *= w;
+    r *= w;
+    for (double& x : b->jacobian) x *= w;
   }
-  return residual->allFinite();
+  return r.allFinite();
 }
 
 bool Smoother::PriorGradient(const Factor& f, Eigen::VectorXd* gradient,
@@ -1019,15 +1038,17 @@ Status Smoother::MarginalCovariance(const std::vector<PoseId>& poses,
   FixGaugeIfNeeded();
   if (backend == CovarianceBackend::kCholmodColumns) {
     // Free blocks in a fixed order; the requested ones map to columns.
-    std::vector<double*> free_blocks;
-    std::unordered_map<const double*, int> column_of;
+    for (const std::unique_ptr<Factor>& fp : factors_) {
+      if (fp == nullptr) continue;
+      for (Variable* v : fp->variables) v->column = -1;
+    }
+    for (Variable* v : vars) v->column = -1;
     int columns = 0;
     auto add = [&](Variable* v) {
       // Unobserved variables have no column in J (and no information).
       if (v->constant || v->marginalised || v->factors.empty()) return;
-      column_of[v->value] = columns;
+      v->column = columns;
       columns += v->size();
-      free_blocks.push_back(v->value);
     };
     for (int o : active_orders_) add(pose_order_[o]);
     for (auto& [id, v] : landmarks_) add(v.get());
@@ -1042,22 +1063,68 @@ Status Smoother::MarginalCovariance(const std::vector<PoseId>& poses,
                    v->id) +
             " has no factors: its covariance is unbounded");
       }
-      auto it = column_of.find(v->value);
       for (int i = 0; i < v->size(); ++i) {
-        if (it != column_of.end()) wanted.push_back(it->second + i);
-        wanted_rows.push_back(it != column_of.end() ? total + i : -1);
+        if (v->column >= 0) wanted.push_back(v->column + i);
+        wanted_rows.push_back(v->column >= 0 ? total + i : -1);
       }
       total += v->size();
     }
-    ceres::Problem::EvaluateOptions eo;
-    eo.parameter_blocks = free_blocks;
-    eo.apply_loss_function = true;
-    ceres::CRSMatrix jacobian;
-    if (!problem_->Evaluate(eo, nullptr, nullptr, nullptr, &jacobian)) {
-      return Status::Error("MarginalCovariance: the problem does not evaluate");
+    // H = J^T J assembled blockwise from the live factors, upper triangle
+    // only; a marginalisation prior adds its stored U^T U.
+    std::vector<Eigen::Triplet<double, int>> triplets;
+    LinearBuffers lin;
+    std::vector<int> at;
+    for (const std::unique_ptr<Factor>& fp : factors_) {
+      if (fp == nullptr) continue;
+      const Factor& f = *fp;
+      const bool prior = f.marginal_prior && f.prior_information.size() > 0;
+      if (!prior && !LineariseInto(f, &lin)) {
+        return Status::Error(
+            "MarginalCovariance: a factor does not evaluate to a finite "
+            "residual at the current estimate");
+      }
+      at.clear();
+      int o = 0;
+      for (const Variable* v : f.variables) {
+        at.push_back(o);
+        o += v->size();
+      }
+      for (size_t i = 0; i < f.variables.size(); ++i) {
+        const int ci = f.variables[i]->column;
+        if (ci < 0) continue;
+        const int si = f.variables[i]->size();
+        for (size_t j = 0; j < f.variables.size(); ++j) {
+          const int cj = f.variables[j]->column;
+          if (cj < 0 || ci > cj) continue;
+          const int sj = f.variables[j]->size();
+          for (int bj = 0; bj < sj; ++bj) {
+            for (int ai = 0; ai < si; ++ai) {
+              const int row = ci + ai;
+              const int col = cj + bj;
+              if (row > col) continue;
+              double value;
+              if (prior) {
+                value = f.prior_information(at[i] + ai, at[j] + bj);
+              } else {
+                // (J_i^T J_j)(ai, bj) with the row-major dim x s blocks.
+                const double* ji = lin.blocks[i];
+                const double* jj = lin.blocks[j];
+                value = 0.0;
+                for (int d = 0; d < f.dim; ++d) {
+                  value += ji[d * si + ai] * jj[d * sj + bj];
+                }
+              }
+              triplets.emplace_back(row, col, value);
+            }
+          }
+        }
+      }
     }
+    Eigen::SparseMatrix<double, Eigen::ColMajor, int> information(columns,
+                                                                  columns);
+    information.setFromTriplets(triplets.begin(), triplets.end());
     Eigen::MatrixXd reduced;
-    Status st = CholmodCovariance(jacobian, wanted, &reduced);
+    Status st = CholmodCovariance(information, wanted, &reduced);
     if (!st.ok()) return Status::Error("MarginalCovariance: " + st.message());
     covariance->setZero(total, total);
     std::vector<int> rows;

@@ -329,6 +329,22 @@ class Smoother {
   };
   SolveSummary SolveWindow(int radius, int max_iterations,
                            WindowResult* result);
+  /// A factor's whitened, loss-weighted residual and Jacobian blocks
+  /// (row-major dim x size of each variable), in buffers reused from one
+  /// factor to the next (no allocation once they are large enough).
+  struct LinearBuffers {
+    std::vector<double> residual;
+    std::vector<double> jacobian;
+    std::vector<double*> blocks;  ///< into `jacobian`, one per variable.
+    std::vector<const double*> params;
+    std::vector<int> offset;
+    Eigen::Map<const Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic,
+                                   Eigen::RowMajor>>
+    Jacobian(size_t i, int rows, int cols) const {
+      return {blocks[i], rows, cols};
+    }
+  };
+  bool LineariseInto(const Factor& f, LinearBuffers* buffers) const;
   bool Linearise(const Factor& f, Eigen::VectorXd* residual,
                  std::vector<Eigen::MatrixXd>* jacobians) const;
   double BoundaryDecrease(const std::vector<int>& window_factors,

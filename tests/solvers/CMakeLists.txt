@@ -8,3 +8,4 @@ splam_add_test(eif_real_bearings_test SOURCES eif_real_bearings_test.cc LIBS spl
 splam_add_test(ekf_test SOURCES ekf_test.cc LIBS splam::solvers splam::datasets)
 splam_add_test(estimator_comparison_test SOURCES estimator_comparison_test.cc LIBS splam::solvers splam::datasets)
 splam_add_test(line_slam_test SOURCES line_slam_test.cc LIBS splam::solvers splam::datasets)
+splam_add_test(cholmod_covariance_test SOURCES cholmod_covariance_test.cc LIBS splam::solvers)

@@ -414,6 +414,44 @@ TEST(CovarianceBackendTest, BackendsAgree) {
   EXPECT_GT(eig.eigenvalues().minCoeff(), 0.0);
 }
 
+// With robust losses in their robust region, the CHOLMOD back-end's
+// blockwise information matrix (sqrt(rho') weights) matches
+// ceres::Problem::Evaluate's corrected Jacobian that SPARSE_QR uses. The
+// covariance is taken at a perturbed initial guess, not solved: at an
+// optimum with small robust scales most residuals are exactly zero (L1-like)
+// and the losses would be inactive.
+TEST(CovarianceBackendTest, RobustLossesAgreeWithCeresEvaluate) {
+  testing_sim::Simulated sim = testing_sim::Simulate(40, 1, 4, 23);
+  for (size_t i = 1; i < sim.graph.poses.size(); ++i) {
+    PoseVertex& p = sim.graph.poses[i];
+    p.has_initial = true;
+    p.initial = sim.truth[i] + Eigen::Vector3d(0.3 * std::sin(1.7 * i),
+                                               0.3 * std::cos(2.3 * i),
+                                               0.1 * std::sin(0.9 * i));
+  }
+  SmootherOptions options;
+  ASSERT_TRUE(ParseFamilyLosses("odom=huber:1,loop=dcs:1", &options).ok());
+  Smoother s(options);
+  int components = 0;
+  ASSERT_TRUE(LoadGraph(sim.graph, &s, &components).ok());
+  int down_weighted = 0;
+  for (FactorFamily family : {FactorFamily::kOdometry, FactorFamily::kLoop}) {
+    for (const FactorWeight& w : s.RelativePoseWeights(family)) {
+      if (w.weight < 0.9) ++down_weighted;
+    }
+  }
+  ASSERT_GT(down_weighted, 10) << "the losses must be active for this test";
+  // (Landmark factors are added at the first solve, so only poses here.)
+  Eigen::MatrixXd cholmod, qr;
+  Status st = s.MarginalCovariance({5, 20, 39}, {}, &cholmod,
+                                   CovarianceBackend::kCholmodColumns);
+  ASSERT_TRUE(st.ok()) << st.message();
+  st = s.MarginalCovariance({5, 20, 39}, {}, &qr,
+                            CovarianceBackend::kCeresSparseQr);
+  ASSERT_TRUE(st.ok()) << st.message();
+  EXPECT_LT((cholmod - qr).norm(), 1e-8 * qr.norm());
+}
+
 TEST(CovarianceBackendTest, RankDeficiencyIsAnErrorInEveryBackend) {
   for (CovarianceBackend b :
        {CovarianceBackend::kCholmodColumns, CovarianceBackend::kCeresSparseQr,
