@@ -1037,21 +1037,30 @@ Status Smoother::MarginalCovariance(const std::vector<PoseId>& poses,
   }
   FixGaugeIfNeeded();
   if (backend == CovarianceBackend::kCholmodColumns) {
-    // Free blocks in a fixed order; the requested ones map to columns.
-    for (const std::unique_ptr<Factor>& fp : factors_) {
-      if (fp == nullptr) continue;
-      for (Variable* v : fp->variables) v->column = -1;
+    // Free blocks in a fixed order; the requested ones map to columns. Only
+    // the live variables and their factor lists are visited: factors_ keeps
+    // a null slot per removed factor, so walking it would make every query
+    // (once a step with the opportunistic policy and in the planners) grow
+    // with the length of the run under fixed-lag marginalisation.
+    std::vector<Variable*> live;
+    for (int o : active_orders_) live.push_back(pose_order_[o]);
+    for (auto& [id, v] : landmarks_) {
+      if (!v->marginalised) live.push_back(v.get());
+    }
+    for (Variable* v : live) {
+      v->column = -1;
+      for (int fi : v->factors) {
+        for (Variable* u : factors_[fi]->variables) u->column = -1;
+      }
     }
     for (Variable* v : vars) v->column = -1;
     int columns = 0;
-    auto add = [&](Variable* v) {
+    for (Variable* v : live) {
       // Unobserved variables have no column in J (and no information).
-      if (v->constant || v->marginalised || v->factors.empty()) return;
+      if (v->constant || v->factors.empty()) continue;
       v->column = columns;
       columns += v->size();
-    };
-    for (int o : active_orders_) add(pose_order_[o]);
-    for (auto& [id, v] : landmarks_) add(v.get());
+    }
     std::vector<int> wanted;
     std::vector<int> wanted_rows;  // row in the output, -1 = constant
     int total = 0;
@@ -1074,9 +1083,22 @@ Status Smoother::MarginalCovariance(const std::vector<PoseId>& poses,
     std::vector<Eigen::Triplet<double, int>> triplets;
     LinearBuffers lin;
     std::vector<int> at;
-    for (const std::unique_ptr<Factor>& fp : factors_) {
-      if (fp == nullptr) continue;
-      const Factor& f = *fp;
+    std::vector<int> live_factors;
+    for (Variable* v : live) {
+      if (v->column < 0) continue;
+      for (int fi : v->factors) {
+        // Each factor once: at the first of its variables with a column.
+        for (const Variable* u : factors_[fi]->variables) {
+          if (u->column < 0) continue;
+          if (u == v) live_factors.push_back(fi);
+          break;
+        }
+      }
+    }
+    // In storage order: the walk over the factors stays sequential.
+    std::sort(live_factors.begin(), live_factors.end());
+    for (int fi : live_factors) {
+      const Factor& f = *factors_[fi];
       const bool prior = f.marginal_prior && f.prior_information.size() > 0;
       if (!prior && !LineariseInto(f, &lin)) {
         return Status::Error(
