@@ -4,6 +4,7 @@
 // last 1000 steps, for 1k, 10k and 100k steps.
 //
 //   build/benchmarks/latency_driver [--policy lag:50] [--window 15] [--max_steps 100000]
+//       [--drift_tolerance 1] [--csv PREFIX]   (per-step records: PREFIX<steps>.csv)
 #include <algorithm>
 #include <cstdio>
 #include <cstdlib>
@@ -45,9 +46,11 @@ double ThreadCpuMs() {
 int main(int argc, char** argv) {
   std::string policy = "lag:50";
   int max_steps = 100000;
+  std::string csv_prefix;  // --csv P: per-step records to P<steps>.csv
   for (int i = 1; i + 1 < argc; i += 2) {
     if (std::strcmp(argv[i], "--policy") == 0) policy = argv[i + 1];
     if (std::strcmp(argv[i], "--max_steps") == 0) max_steps = std::atoi(argv[i + 1]);
+    if (std::strcmp(argv[i], "--csv") == 0) csv_prefix = argv[i + 1];
   }
   splam::RunOptions options;
   for (int i = 1; i + 1 < argc; i += 2) {
@@ -89,6 +92,10 @@ int main(int argc, char** argv) {
       bool full;
       double update_ms;
       int window_poses;
+      int iterations;  // LM iterations of the accepted window or full solve.
+      bool drift;      // a full solve because the drift budget ran out.
+      int residual_blocks;  // factors in that solve.
+      int tangent;          // its free tangent dimensions.
     };
     std::vector<StepRecord> updates;
     updates.reserve(steps + 1);
@@ -103,8 +110,11 @@ int main(int argc, char** argv) {
       const double now = ThreadCpuMs();
       cpu_ms.push_back(now - last_cpu);
       last_cpu = now;
-      updates.push_back({u.escalations, u.kind == splam::UpdateSummary::Kind::kFull,
-                         u.milliseconds, u.window_poses});
+      const bool full = u.kind == splam::UpdateSummary::Kind::kFull;
+      updates.push_back({u.escalations, full, u.milliseconds, u.window_poses,
+                         full ? u.full.iterations : u.window.iterations, u.drift_solve,
+                         full ? u.full.residual_blocks : u.window.residual_blocks,
+                         full ? u.full.tangent_size : u.window.tangent_size});
       if (k + 1 == n / 10) rss_10 = ResidentMiB();
       if ((k + 1) % 10000 == 0 || k + 1 == n) std::fprintf(stderr, "\r%d/%d", k + 1, n);
     };
@@ -145,6 +155,39 @@ int main(int argc, char** argv) {
                      "mean marginalisation %.2f ms, mean free poses %.1f\n",
                      slow, escalated, full, update_ms / slow, marg_ms / slow,
                      window_poses / slow);
+      }
+      if (!csv_prefix.empty()) {
+        const std::string path = csv_prefix + std::to_string(ms.size()) + ".csv";
+        std::ofstream csv(path);
+        csv << "step,ms,cpu_ms,update_ms,full,drift,escalations,free_poses,iterations,residual_blocks,tangent\n";
+        for (size_t i = 0; i < ms.size(); ++i) {
+          const StepRecord& r = updates[i];
+          csv << i << ',' << ms[i] << ',' << cpu_ms[i] << ',' << r.update_ms << ',' << r.full
+              << ',' << r.drift << ',' << r.escalations << ',' << r.window_poses << ','
+              << r.iterations << ',' << r.residual_blocks << ',' << r.tangent << '\n';
+        }
+        if (!csv) std::fprintf(stderr, "cannot write %s\n", path.c_str());
+      }
+      // Each kind of step on its own: which kind sets the tail, and how long
+      // its solves iterate.
+      struct Kind {
+        const char* name;
+        std::vector<double> ms;
+        double iterations = 0;
+      } kinds[] = {{"window", {}}, {"window, escalated", {}}, {"full, drift budget", {}},
+                   {"full, escalated", {}}};
+      for (size_t i = 0; i < ms.size(); ++i) {
+        const StepRecord& r = updates[i];
+        if (r.iterations == 0 && !r.full) continue;  // composed / nothing
+        Kind& k = kinds[r.full ? (r.drift ? 2 : 3) : (r.escalations > 0 ? 1 : 0)];
+        k.ms.push_back(ms[i]);
+        k.iterations += r.iterations;
+      }
+      for (const Kind& k : kinds) {
+        if (k.ms.empty()) continue;
+        std::fprintf(stderr, "  %-18s %6zu steps: p50 %.3f ms, p99 %.3f ms, mean %.1f iterations\n",
+                     k.name, k.ms.size(), Percentile(k.ms, 0.5), Percentile(k.ms, 0.99),
+                     k.iterations / k.ms.size());
       }
     }
     std::fflush(stdout);

@@ -85,6 +85,8 @@ SolveSummary ToSummary(const ceres::Solver::Summary& s) {
   out.final_cost = s.final_cost;
   out.iterations = static_cast<int>(s.iterations.size()) - 1;
   out.seconds = s.total_time_in_seconds;
+  out.residual_blocks = s.num_residual_blocks_reduced;
+  out.tangent_size = s.num_effective_parameters_reduced;
   return out;
 }
 

@@ -142,6 +142,8 @@ struct SolveSummary {
   double final_cost = 0.0;
   int iterations = 0;
   double seconds = 0.0;
+  int residual_blocks = 0;  ///< factors in the solved (reduced) problem.
+  int tangent_size = 0;     ///< free tangent dimensions solved for.
 };
 
 struct UpdateSummary {
