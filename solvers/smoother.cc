@@ -872,6 +872,7 @@ double Smoother::BoundaryDecrease(
   // gradient is computed once, and its Hessian block read from U^T U.
   std::unordered_map<int, std::pair<Eigen::VectorXd, std::vector<int>>>
       prior_gradients;
+  LinearBuffers lin;
   for (Variable* b : boundary) {
     const int k = b->size();
     Eigen::Matrix3d h = Eigen::Matrix3d::Zero();
@@ -893,18 +894,25 @@ double Smoother::BoundaryDecrease(
         }
         continue;
       }
-      Eigen::VectorXd r;
-      std::vector<Eigen::MatrixXd> jac;
-      if (!Linearise(f, &r, &jac)) continue;
+      if (!LineariseInto(f, &lin)) continue;
+      const Eigen::Map<const Eigen::VectorXd> r(lin.residual.data(), f.dim);
       for (size_t i = 0; i < f.variables.size(); ++i) {
         if (f.variables[i] != b) continue;
-        g.head(k) += jac[i].transpose() * r;
-        h.topLeftCorner(k, k) += jac[i].transpose() * jac[i];
+        const auto j = lin.Jacobian(i, f.dim, k);
+        g.head(k) += j.transpose() * r;
+        h.topLeftCorner(k, k) += j.transpose() * j;
       }
     }
-    const Eigen::MatrixXd hk =
-        h.topLeftCorner(k, k) + 1e-9 * Eigen::MatrixXd::Identity(k, k);
-    decrease += 0.5 * g.head(k).dot(hk.ldlt().solve(g.head(k)));
+    // Fixed-size LDLT (no allocation): one per boundary variable per window.
+    if (k == 3) {
+      const Eigen::Matrix3d hk = h + 1e-9 * Eigen::Matrix3d::Identity();
+      decrease += 0.5 * g.dot(hk.ldlt().solve(g));
+    } else {
+      const Eigen::Matrix2d hk =
+          h.topLeftCorner<2, 2>() + 1e-9 * Eigen::Matrix2d::Identity();
+      const Eigen::Vector2d g2 = g.head<2>();
+      decrease += 0.5 * g2.dot(hk.ldlt().solve(g2));
+    }
   }
   return decrease;
 }
