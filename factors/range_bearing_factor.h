@@ -8,6 +8,7 @@
 #pragma once
 
 #include <ceres/autodiff_cost_function.h>
+#include <ceres/sized_cost_function.h>
 
 #include <cmath>
 #include <memory>
@@ -37,6 +38,67 @@ Vector2<T> RangeBearingToWorld(const Vector3<T>& T_w_a, const T& range,
                         Vector2<T>(range * cos(bearing), range * sin(bearing)));
 }
 
+/// The same residual with hand-written Jacobians. Range-bearing factors are
+/// most of a point-landmark window's residuals, and each is evaluated by
+/// every solve and by the smoother's boundary test: the autodiff version
+/// (dual numbers through atan2, sqrt and sincos) was a fifth of the per-step
+/// time. With d = p_w - t_a and p = R^T d (robot frame), r = |p|:
+///   dp/dt_a = -R^T,  dp/dtheta = (p_y, -p_x),  dp/dp_w = R^T,
+///   d(range, bearing)/dp = [p^T / r; (-p_y, p_x) / r^2].
+/// A landmark at the sensor (r = 0) has no bearing: the evaluation fails.
+/// tests/factors/landmark_factors_test.cc checks these against numeric
+/// differentiation and against the autodiff functor below.
+class RangeBearingCostFunction : public ceres::SizedCostFunction<2, 3, 2> {
+ public:
+  RangeBearingCostFunction(double range_m, double bearing_rad,
+                           const Eigen::Matrix2d& sqrt_information)
+      : range_m_(range_m),
+        bearing_rad_(bearing_rad),
+        sqrt_information_(sqrt_information) {}
+
+  bool Evaluate(double const* const* parameters, double* residuals,
+                double** jacobians) const override {
+    const double* a = parameters[0];
+    const double* l = parameters[1];
+    const double c = std::cos(a[2]);
+    const double s = std::sin(a[2]);
+    const double dx = l[0] - a[0];
+    const double dy = l[1] - a[1];
+    const double px = c * dx + s * dy;
+    const double py = -s * dx + c * dy;
+    const double r2 = px * px + py * py;
+    if (!(r2 > 0.0) || !std::isfinite(r2)) return false;
+    const double r = std::sqrt(r2);
+    const Eigen::Vector2d e(r - range_m_,
+                            WrapAngle(std::atan2(py, px) - bearing_rad_));
+    Eigen::Map<Eigen::Vector2d> r_out(residuals);
+    r_out = sqrt_information_ * e;
+    if (jacobians == nullptr) return true;
+    Eigen::Matrix2d dh_dp;
+    dh_dp << px / r, py / r, -py / r2, px / r2;
+    const Eigen::Matrix2d uh = sqrt_information_ * dh_dp;
+    Eigen::Matrix2d rt;  // R^T
+    rt << c, s, -s, c;
+    if (jacobians[0] != nullptr) {
+      Eigen::Map<Eigen::Matrix<double, 2, 3, Eigen::RowMajor>> j(jacobians[0]);
+      j.leftCols<2>() = -uh * rt;
+      j.col(2) = uh * Eigen::Vector2d(py, -px);
+    }
+    if (jacobians[1] != nullptr) {
+      Eigen::Map<Eigen::Matrix<double, 2, 2, Eigen::RowMajor>> j(jacobians[1]);
+      j = uh * rt;
+    }
+    return true;
+  }
+
+ private:
+  double range_m_;
+  double bearing_rad_;
+  Eigen::Matrix2d sqrt_information_;
+};
+
+/// The autodiff functor: the model's reference definition (kept for the
+/// Jacobian test of RangeBearingCostFunction and for users who compose it).
 class RangeBearingFactor {
  public:
   RangeBearingFactor(double range_m, double bearing_rad,
@@ -56,7 +118,15 @@ class RangeBearingFactor {
     return true;
   }
 
+  /// The analytic cost function (RangeBearingCostFunction).
   static std::unique_ptr<ceres::CostFunction> Create(
+      double range_m, double bearing_rad,
+      const Eigen::Matrix2d& sqrt_information) {
+    return std::make_unique<RangeBearingCostFunction>(range_m, bearing_rad,
+                                                      sqrt_information);
+  }
+  /// The autodiff cost function of this functor.
+  static std::unique_ptr<ceres::CostFunction> CreateAutoDiff(
       double range_m, double bearing_rad,
       const Eigen::Matrix2d& sqrt_information) {
     return std::make_unique<

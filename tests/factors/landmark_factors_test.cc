@@ -444,6 +444,57 @@ TEST(RangeBearingFactor, BearingResidualAcrossTheSeamIsSmall) {
   EXPECT_NEAR(r(1), -2e-3, 1e-12);
 }
 
+// The analytic cost function against the autodiff functor it replaces, with
+// a dense (non-diagonal) square-root information, behind the robot (across
+// the bearing seam) and close to the sensor.
+TEST(RangeBearingFactor, AnalyticJacobiansMatchAutoDiff) {
+  std::mt19937 rng(testing::kSeed + 7);
+  int evaluated = 0;
+  for (int i = 0; i < kNumProbes; ++i) {
+    const Eigen::Vector3d a = testing::RandomPose(rng, i);
+    const double range = i % 10 == 0 ? Uniform(rng, 1e-3, 1e-2) : Uniform(rng, 0.2, 30.0);
+    const Eigen::Vector2d p = RangeBearingToWorld(a, range, testing::RandomAngle(rng, i + 1));
+    Eigen::Matrix2d u;
+    u << Uniform(rng, 0.5, 20.0), Uniform(rng, -2.0, 2.0), 0.0, Uniform(rng, 1.0, 50.0);
+    const double z_range = range + Gaussian(rng, 0.1);
+    const double z_bearing = Wrap(testing::RandomAngle(rng, i + 2));
+    const auto analytic = RangeBearingFactor::Create(z_range, z_bearing, u);
+    const auto autodiff = RangeBearingFactor::CreateAutoDiff(z_range, z_bearing, u);
+    const double* params[] = {a.data(), p.data()};
+    Eigen::Vector2d r_a, r_d;
+    Eigen::Matrix<double, 2, 3, Eigen::RowMajor> ja_pose, jd_pose;
+    Eigen::Matrix<double, 2, 2, Eigen::RowMajor> ja_lm, jd_lm;
+    double* ja[] = {ja_pose.data(), ja_lm.data()};
+    double* jd[] = {jd_pose.data(), jd_lm.data()};
+    ASSERT_TRUE(analytic->Evaluate(params, r_a.data(), ja)) << i;
+    ASSERT_TRUE(autodiff->Evaluate(params, r_d.data(), jd)) << i;
+    const double scale = 1.0 + jd_pose.norm() + jd_lm.norm();
+    EXPECT_NEAR((r_a - r_d).norm(), 0.0, 1e-12 * (1.0 + r_d.norm())) << i;
+    EXPECT_NEAR((ja_pose - jd_pose).norm(), 0.0, 1e-12 * scale) << i;
+    EXPECT_NEAR((ja_lm - jd_lm).norm(), 0.0, 1e-12 * scale) << i;
+    // Only some Jacobians requested (Ceres asks for the free blocks only).
+    double* only_lm[] = {nullptr, ja_lm.data()};
+    ja_lm.setZero();
+    ASSERT_TRUE(analytic->Evaluate(params, r_a.data(), only_lm)) << i;
+    EXPECT_NEAR((ja_lm - jd_lm).norm(), 0.0, 1e-12 * scale) << i;
+    ++evaluated;
+  }
+  EXPECT_EQ(evaluated, kNumProbes);
+}
+
+TEST(RangeBearingFactor, LandmarkAtTheSensorFailsToEvaluate) {
+  const Eigen::Vector3d a(1.0, 2.0, 0.3);
+  const Eigen::Vector2d p(1.0, 2.0);
+  const auto cost = RangeBearingFactor::Create(1.0, 0.0, Eigen::Matrix2d::Identity());
+  const double* params[] = {a.data(), p.data()};
+  Eigen::Vector2d r;
+  Eigen::Matrix<double, 2, 3, Eigen::RowMajor> j_pose;
+  Eigen::Matrix<double, 2, 2, Eigen::RowMajor> j_lm;
+  double* j[] = {j_pose.data(), j_lm.data()};
+  EXPECT_FALSE(cost->Evaluate(params, r.data(), j));
+  EXPECT_FALSE(cost->Evaluate(params, r.data(), nullptr));
+}
+
 TEST(BearingFactor, ResidualAcrossTheSeamIsSmallAndScaled) {
   const Eigen::Vector3d a(1.0, 2.0, kPi / 2);
   // Landmark 1 m behind the robot, 1 mm to its right: bearing pi - 1e-3.
