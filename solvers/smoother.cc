@@ -655,6 +655,7 @@ SolveSummary Smoother::SolveFull(bool incremental) {
 SolveSummary Smoother::Solve() {
   InitialiseLandmarks();
   accepted_drift_ = 0.0;
+  drift_solve_pending_ = false;
   SolveSummary s = SolveFull(/*incremental=*/false);
   first_new_factor_ = factors_.size();
   first_new_pose_ = pose_order_.size();
@@ -948,7 +949,8 @@ UpdateSummary Smoother::Update() {
     int radius = 0;
     int iterations = options_.window_max_iterations;
     out.kind = UpdateSummary::Kind::kFull;
-    for (;;) {
+    out.drift_solve = drift_solve_pending_;
+    while (!drift_solve_pending_) {
       WindowResult w;
       out.window = SolveWindow(radius, iterations, &w);
       if (w.covers_all) break;
@@ -960,8 +962,12 @@ UpdateSummary Smoother::Update() {
         const double drift = accepted_drift_ + w.boundary_decrease;
         if (options_.drift_tolerance > 0.0 &&
             drift > options_.drift_tolerance) {
-          out.drift_solve = true;  // keep the window's result as the start
-          break;
+          if (options_.defer_drift_solve) {
+            drift_solve_pending_ = true;  // the next step is a full solve
+          } else {
+            out.drift_solve = true;  // keep the window's result as the start
+            break;
+          }
         }
         accepted_drift_ = drift;
         out.kind = UpdateSummary::Kind::kWindow;
@@ -982,6 +988,7 @@ UpdateSummary Smoother::Update() {
       out.full = SolveFull(/*incremental=*/true);
       out.window_poses = static_cast<int>(pose_order_.size());
       accepted_drift_ = 0.0;
+      drift_solve_pending_ = false;
     }
   }
   first_new_factor_ = factors_.size();

@@ -114,6 +114,15 @@ struct SmootherOptions {
   /// final-state NEES per dimension was 1.15 with no budget against 1.06
   /// when every step is a full solve (100 trials).
   double drift_tolerance = 1.0;
+  /// When a window passes its own tests but takes the drift sum past
+  /// drift_tolerance: true = accept it and make the next Update() (that is
+  /// not pure odometry) a full solve instead of a window; false = solve the
+  /// full problem in this step, from the window's result. Deferring costs one
+  /// step of the (bounded, already-tested) drift and saves a window solve on
+  /// every drift step: the full solve is then the step's only solve, which
+  /// is what keeps these steps, the slowest regular ones, near the median
+  /// (benchmarks/latency_driver). Solve() clears a pending one.
+  bool defer_drift_solve = true;
   /// Full solve when the window cost rises by more than this chi-square
   /// quantile of the new residual dimensions (2 * delta cost > chi2(p, m)).
   double full_solve_chi2_probability = 0.9999;
@@ -155,7 +164,8 @@ struct UpdateSummary {
   double cost_rise = 0;   ///< cost rise of the last window tried.
   double rise_bound = 0;  ///< its chi-square bound.
   double boundary_decrease = 0;  ///< predicted gain of freeing its boundary.
-  /// A full solve because the drift budget ran out (the window itself passed).
+  /// A full solve because the drift budget ran out (the window itself
+  /// passed, in this step or, with defer_drift_solve, in the previous one).
   bool drift_solve = false;
   SolveSummary window;  ///< valid for kWindow and kFull.
   SolveSummary full;    ///< valid for kFull.
@@ -378,6 +388,7 @@ class Smoother {
   bool gauge_fixed_ = false;
   int num_full_solves_ = 0;
   double accepted_drift_ = 0.0;  // sum of accepted windows' boundary decrease
+  bool drift_solve_pending_ = false;  // defer_drift_solve: next step is full
   int num_marginalised_ = 0;
   int num_removed_factors_ = 0;
   int num_marginalised_landmarks_ = 0;

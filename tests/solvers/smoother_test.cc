@@ -36,39 +36,62 @@ TEST(SmootherTest, OptionsValidation) {
 // The drift budget: with none (0) the accepted windows are never followed by
 // a full solve; with a tiny budget every window that passed with a boundary
 // decrease above it becomes a full solve, flagged as such (windows with no
-// force on their boundary stay windows).
+// force on their boundary stay windows): in the same step, or, with
+// defer_drift_solve, in the next step that is not pure odometry.
 TEST(SmootherTest, DriftBudgetTurnsPassedWindowsIntoFullSolves) {
   const Simulated sim = Simulate(120, 3, 12, 5);
-  int windows_without_budget = 0;
-  for (double budget : {0.0, 1e-12}) {
-    SmootherOptions o;
-    o.drift_tolerance = budget;
-    RunOptions options;
-    options.smoother = o;
-    options.final_full_solve = false;
-    int drift_solves = 0, windows = 0;
-    options.progress = [&](int, int, const UpdateSummary& u) {
-      drift_solves += u.drift_solve;
-      windows += u.kind == UpdateSummary::Kind::kWindow;
-      if (u.kind == UpdateSummary::Kind::kWindow) {
-        // Accepted: inside the budget (with none, inside the per-step test).
-        EXPECT_LE(u.boundary_decrease,
-                  budget > 0.0 ? budget : o.boundary_decrease_tolerance);
+  for (bool defer : {false, true}) {
+    SCOPED_TRACE(defer ? "deferred" : "same step");
+    int windows_without_budget = 0;
+    for (double budget : {0.0, 1e-12}) {
+      SmootherOptions o;
+      o.drift_tolerance = budget;
+      o.defer_drift_solve = defer;
+      RunOptions options;
+      options.smoother = o;
+      options.final_full_solve = false;
+      int drift_solves = 0, windows = 0;
+      bool full_due = false;  // the previous window took the sum past budget
+      options.progress = [&](int k, int, const UpdateSummary& u) {
+        drift_solves += u.drift_solve;
+        if (u.kind != UpdateSummary::Kind::kWindow &&
+            u.kind != UpdateSummary::Kind::kFull) {
+          return;  // composed odometry: a pending full solve waits
+        }
+        if (full_due) {
+          EXPECT_EQ(u.kind, UpdateSummary::Kind::kFull) << "step " << k;
+          EXPECT_TRUE(u.drift_solve) << "step " << k;
+        }
+        full_due = false;
+        windows += u.kind == UpdateSummary::Kind::kWindow;
+        if (u.kind == UpdateSummary::Kind::kWindow) {
+          // Accepted: inside the per-step test, and inside the budget unless
+          // the full solve it calls for is deferred to the next step.
+          EXPECT_LE(u.boundary_decrease, o.boundary_decrease_tolerance);
+          if (budget > 0.0 && !defer) {
+            EXPECT_LE(u.boundary_decrease, budget);
+          }
+          full_due = budget > 0.0 && defer && u.boundary_decrease > budget;
+        }
+        if (u.drift_solve) {
+          EXPECT_EQ(u.kind, UpdateSummary::Kind::kFull);
+        }
+      };
+      Smoother inc(o);
+      RunSummary summary;
+      ASSERT_TRUE(RunIncremental(sim.graph, options, &inc, &summary).ok());
+      if (budget == 0.0) {
+        EXPECT_EQ(drift_solves, 0);
+        EXPECT_GT(windows, 20);
+        windows_without_budget = windows;
+      } else if (defer) {
+        // Windows and full solves alternate: one full per forced window.
+        EXPECT_GE(drift_solves, windows_without_budget / 3);
+        EXPECT_GT(summary.full_steps, windows_without_budget / 3);
+      } else {
+        EXPECT_GE(drift_solves, windows_without_budget / 2);
+        EXPECT_GT(summary.full_steps, windows_without_budget);
       }
-      if (u.drift_solve) {
-        EXPECT_EQ(u.kind, UpdateSummary::Kind::kFull);
-      }
-    };
-    Smoother inc(o);
-    RunSummary summary;
-    ASSERT_TRUE(RunIncremental(sim.graph, options, &inc, &summary).ok());
-    if (budget == 0.0) {
-      EXPECT_EQ(drift_solves, 0);
-      EXPECT_GT(windows, 20);
-      windows_without_budget = windows;
-    } else {
-      EXPECT_GE(drift_solves, windows_without_budget / 2);
-      EXPECT_GT(summary.full_steps, windows_without_budget);
     }
   }
 }
