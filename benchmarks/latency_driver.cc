@@ -3,8 +3,10 @@
 // grows? Prints p50 / p99 / max step times over the whole run and over its
 // last 1000 steps, for 1k, 10k and 100k steps.
 //
-//   build/benchmarks/latency_driver [--policy lag:50] [--window 15] [--max_steps 100000]
-//       [--drift_tolerance 1] [--csv PREFIX]   (per-step records: PREFIX<steps>.csv)
+//   build/benchmarks/latency_driver [--policy lag:50] [--window 15]
+//   [--max_steps 100000]
+//       [--drift_tolerance 1] [--csv PREFIX]   (per-step records:
+//       PREFIX<steps>.csv)
 #include <algorithm>
 #include <cstdio>
 #include <cstdlib>
@@ -24,7 +26,8 @@ double ResidentMiB() {
   std::ifstream in("/proc/self/status");
   std::string line;
   while (std::getline(in, line)) {
-    if (line.rfind("VmRSS:", 0) == 0) return std::atof(line.c_str() + 6) / 1024.0;
+    if (line.rfind("VmRSS:", 0) == 0)
+      return std::atof(line.c_str() + 6) / 1024.0;
   }
   return 0.0;
 }
@@ -32,7 +35,8 @@ double ResidentMiB() {
 double Percentile(std::vector<double> v, double q) {
   if (v.empty()) return 0.0;
   std::sort(v.begin(), v.end());
-  return v[std::min(v.size() - 1, static_cast<size_t>(q * (v.size() - 1) + 0.5))];
+  return v[std::min(v.size() - 1,
+                    static_cast<size_t>(q * (v.size() - 1) + 0.5))];
 }
 
 double ThreadCpuMs() {
@@ -49,26 +53,35 @@ int main(int argc, char** argv) {
   std::string csv_prefix;  // --csv P: per-step records to P<steps>.csv
   for (int i = 1; i + 1 < argc; i += 2) {
     if (std::strcmp(argv[i], "--policy") == 0) policy = argv[i + 1];
-    if (std::strcmp(argv[i], "--max_steps") == 0) max_steps = std::atoi(argv[i + 1]);
+    if (std::strcmp(argv[i], "--max_steps") == 0)
+      max_steps = std::atoi(argv[i + 1]);
     if (std::strcmp(argv[i], "--csv") == 0) csv_prefix = argv[i + 1];
   }
   splam::RunOptions options;
   for (int i = 1; i + 1 < argc; i += 2) {
-    if (std::strcmp(argv[i], "--window") == 0) options.smoother.window_poses = std::atoi(argv[i + 1]);
+    if (std::strcmp(argv[i], "--window") == 0)
+      options.smoother.window_poses = std::atoi(argv[i + 1]);
     if (std::strcmp(argv[i], "--drift_tolerance") == 0) {
       options.smoother.drift_tolerance = std::atof(argv[i + 1]);
     }
   }
-  splam::Status s = splam::ParseMarginalizationPolicy(policy, &options.marginalization);
+  splam::Status s =
+      splam::ParseMarginalizationPolicy(policy, &options.marginalization);
   if (!s.ok()) {
     std::fprintf(stderr, "%s\n", s.message().c_str());
     return 2;
   }
   options.final_full_solve = false;
-  std::printf("policy %s, window %d, drift tolerance %g; a step = one graph pose (5 controls, odometry + range-bearing)\n\n",
-              policy.c_str(), options.smoother.window_poses, options.smoother.drift_tolerance);
-  std::printf("| steps | p50 ms | p99 ms | max ms | last 1000: p50 | p99 | max | CPU p50 ms | CPU p99 ms | active poses at end | window / full steps | seconds | RSS MiB: start / 10 %% / end |\n"
-              "|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|\n");
+  std::printf(
+      "policy %s, window %d, drift tolerance %g; a step = one graph pose (5 "
+      "controls, odometry + range-bearing)\n\n",
+      policy.c_str(), options.smoother.window_poses,
+      options.smoother.drift_tolerance);
+  std::printf(
+      "| steps | p50 ms | p99 ms | max ms | last 1000: p50 | p99 | max | CPU "
+      "p50 ms | CPU p99 ms | active poses at end | window / full steps | "
+      "seconds | RSS MiB: start / 10 %% / end |\n"
+      "|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|\n");
   for (int steps = 1000; steps <= max_steps; steps *= 10) {
     splam::PointWorldOptions world;
     world.steps = 5 * steps;
@@ -111,12 +124,14 @@ int main(int argc, char** argv) {
       cpu_ms.push_back(now - last_cpu);
       last_cpu = now;
       const bool full = u.kind == splam::UpdateSummary::Kind::kFull;
-      updates.push_back({u.escalations, full, u.milliseconds, u.window_poses,
-                         full ? u.full.iterations : u.window.iterations, u.drift_solve,
-                         full ? u.full.residual_blocks : u.window.residual_blocks,
-                         full ? u.full.tangent_size : u.window.tangent_size});
+      updates.push_back(
+          {u.escalations, full, u.milliseconds, u.window_poses,
+           full ? u.full.iterations : u.window.iterations, u.drift_solve,
+           full ? u.full.residual_blocks : u.window.residual_blocks,
+           full ? u.full.tangent_size : u.window.tangent_size});
       if (k + 1 == n / 10) rss_10 = ResidentMiB();
-      if ((k + 1) % 10000 == 0 || k + 1 == n) std::fprintf(stderr, "\r%d/%d", k + 1, n);
+      if ((k + 1) % 10000 == 0 || k + 1 == n)
+        std::fprintf(stderr, "\r%d/%d", k + 1, n);
     };
     s = splam::RunIncremental(sim.graph, options, &smoother, &run);
     std::fprintf(stderr, "\n");
@@ -125,15 +140,18 @@ int main(int argc, char** argv) {
       return 1;
     }
     const std::vector<double>& ms = run.step_ms;
-    const std::vector<double> tail(ms.end() - std::min<size_t>(1000, ms.size()), ms.end());
+    const std::vector<double> tail(ms.end() - std::min<size_t>(1000, ms.size()),
+                                   ms.end());
     const double rss_end = ResidentMiB();
-    std::printf("| %zu | %.3f | %.3f | %.2f | %.3f | %.3f | %.2f | %.3f | %.3f | %d | %d / %d | %.1f | %.1f / %.1f / %.1f |\n", ms.size(),
-                Percentile(ms, 0.5), Percentile(ms, 0.99),
-                *std::max_element(ms.begin(), ms.end()), Percentile(tail, 0.5),
-                Percentile(tail, 0.99), *std::max_element(tail.begin(), tail.end()),
-                Percentile(cpu_ms, 0.5), Percentile(cpu_ms, 0.99),
-                smoother.num_active_poses(), run.window_steps, run.full_steps, run.seconds,
-                rss_start, rss_10, rss_end);
+    std::printf(
+        "| %zu | %.3f | %.3f | %.2f | %.3f | %.3f | %.2f | %.3f | %.3f | %d | "
+        "%d / %d | %.1f | %.1f / %.1f / %.1f |\n",
+        ms.size(), Percentile(ms, 0.5), Percentile(ms, 0.99),
+        *std::max_element(ms.begin(), ms.end()), Percentile(tail, 0.5),
+        Percentile(tail, 0.99), *std::max_element(tail.begin(), tail.end()),
+        Percentile(cpu_ms, 0.5), Percentile(cpu_ms, 0.99),
+        smoother.num_active_poses(), run.window_steps, run.full_steps,
+        run.seconds, rss_start, rss_10, rss_end);
     // Where the slowest 1 % of steps spend their time: the Update() (window
     // or full solve, with its escalations) or the marginalisation after it.
     if (updates.size() == ms.size()) {
@@ -150,21 +168,25 @@ int main(int argc, char** argv) {
         window_poses += updates[i].window_poses;
       }
       if (slow > 0) {
-        std::fprintf(stderr,
-                     "steps >= p99 (%d): %d escalated, %d full; mean update %.2f ms, "
-                     "mean marginalisation %.2f ms, mean free poses %.1f\n",
-                     slow, escalated, full, update_ms / slow, marg_ms / slow,
-                     window_poses / slow);
+        std::fprintf(
+            stderr,
+            "steps >= p99 (%d): %d escalated, %d full; mean update %.2f ms, "
+            "mean marginalisation %.2f ms, mean free poses %.1f\n",
+            slow, escalated, full, update_ms / slow, marg_ms / slow,
+            window_poses / slow);
       }
       if (!csv_prefix.empty()) {
-        const std::string path = csv_prefix + std::to_string(ms.size()) + ".csv";
+        const std::string path =
+            csv_prefix + std::to_string(ms.size()) + ".csv";
         std::ofstream csv(path);
-        csv << "step,ms,cpu_ms,update_ms,full,drift,escalations,free_poses,iterations,residual_blocks,tangent\n";
+        csv << "step,ms,cpu_ms,update_ms,full,drift,escalations,free_poses,"
+               "iterations,residual_blocks,tangent\n";
         for (size_t i = 0; i < ms.size(); ++i) {
           const StepRecord& r = updates[i];
-          csv << i << ',' << ms[i] << ',' << cpu_ms[i] << ',' << r.update_ms << ',' << r.full
-              << ',' << r.drift << ',' << r.escalations << ',' << r.window_poses << ','
-              << r.iterations << ',' << r.residual_blocks << ',' << r.tangent << '\n';
+          csv << i << ',' << ms[i] << ',' << cpu_ms[i] << ',' << r.update_ms
+              << ',' << r.full << ',' << r.drift << ',' << r.escalations << ','
+              << r.window_poses << ',' << r.iterations << ','
+              << r.residual_blocks << ',' << r.tangent << '\n';
         }
         if (!csv) std::fprintf(stderr, "cannot write %s\n", path.c_str());
       }
@@ -174,20 +196,25 @@ int main(int argc, char** argv) {
         const char* name;
         std::vector<double> ms;
         double iterations = 0;
-      } kinds[] = {{"window", {}}, {"window, escalated", {}}, {"full, drift budget", {}},
+      } kinds[] = {{"window", {}},
+                   {"window, escalated", {}},
+                   {"full, drift budget", {}},
                    {"full, escalated", {}}};
       for (size_t i = 0; i < ms.size(); ++i) {
         const StepRecord& r = updates[i];
         if (r.iterations == 0 && !r.full) continue;  // composed / nothing
-        Kind& k = kinds[r.full ? (r.drift ? 2 : 3) : (r.escalations > 0 ? 1 : 0)];
+        Kind& k =
+            kinds[r.full ? (r.drift ? 2 : 3) : (r.escalations > 0 ? 1 : 0)];
         k.ms.push_back(ms[i]);
         k.iterations += r.iterations;
       }
       for (const Kind& k : kinds) {
         if (k.ms.empty()) continue;
-        std::fprintf(stderr, "  %-18s %6zu steps: p50 %.3f ms, p99 %.3f ms, mean %.1f iterations\n",
-                     k.name, k.ms.size(), Percentile(k.ms, 0.5), Percentile(k.ms, 0.99),
-                     k.iterations / k.ms.size());
+        std::fprintf(stderr,
+                     "  %-18s %6zu steps: p50 %.3f ms, p99 %.3f ms, mean %.1f "
+                     "iterations\n",
+                     k.name, k.ms.size(), Percentile(k.ms, 0.5),
+                     Percentile(k.ms, 0.99), k.iterations / k.ms.size());
       }
     }
     std::fflush(stdout);

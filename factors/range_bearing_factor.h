@@ -41,8 +41,8 @@ Vector2<T> RangeBearingToWorld(const Vector3<T>& T_w_a, const T& range,
 /// The same residual with hand-written Jacobians. Range-bearing factors are
 /// most of a point-landmark window's residuals, and each is evaluated by
 /// every solve and by the smoother's boundary test: the autodiff version
-/// (dual numbers through atan2, sqrt and sincos) was a fifth of the per-step
-/// time. With d = p_w - t_a and p = R^T d (robot frame), r = |p|:
+/// (dual numbers through atan2, sqrt and sincos) was about a tenth of the
+/// per-step time. With d = p_w - t_a and p = R^T d (robot frame), r = |p|:
 ///   dp/dt_a = -R^T,  dp/dtheta = (p_y, -p_x),  dp/dp_w = R^T,
 ///   d(range, bearing)/dp = [p^T / r; (-p_y, p_x) / r^2].
 /// A landmark at the sensor (r = 0) has no bearing: the evaluation fails.
@@ -52,9 +52,7 @@ class RangeBearingCostFunction : public ceres::SizedCostFunction<2, 3, 2> {
  public:
   RangeBearingCostFunction(double range_m, double bearing_rad,
                            const Eigen::Matrix2d& sqrt_information)
-      : range_m_(range_m),
-        bearing_rad_(bearing_rad),
-        sqrt_information_(sqrt_information) {}
+      : z_{range_m, bearing_rad, sqrt_information} {}
 
   bool Evaluate(double const* const* parameters, double* residuals,
                 double** jacobians) const override {
@@ -69,14 +67,14 @@ class RangeBearingCostFunction : public ceres::SizedCostFunction<2, 3, 2> {
     const double r2 = px * px + py * py;
     if (!(r2 > 0.0) || !std::isfinite(r2)) return false;
     const double r = std::sqrt(r2);
-    const Eigen::Vector2d e(r - range_m_,
-                            WrapAngle(std::atan2(py, px) - bearing_rad_));
+    const Eigen::Vector2d e(r - z_.range_m,
+                            WrapAngle(std::atan2(py, px) - z_.bearing_rad));
     Eigen::Map<Eigen::Vector2d> r_out(residuals);
-    r_out = sqrt_information_ * e;
+    r_out = z_.sqrt_information * e;
     if (jacobians == nullptr) return true;
     Eigen::Matrix2d dh_dp;
     dh_dp << px / r, py / r, -py / r2, px / r2;
-    const Eigen::Matrix2d uh = sqrt_information_ * dh_dp;
+    const Eigen::Matrix2d uh = z_.sqrt_information * dh_dp;
     Eigen::Matrix2d rt;  // R^T
     rt << c, s, -s, c;
     if (jacobians[0] != nullptr) {
@@ -92,9 +90,11 @@ class RangeBearingCostFunction : public ceres::SizedCostFunction<2, 3, 2> {
   }
 
  private:
-  double range_m_;
-  double bearing_rad_;
-  Eigen::Matrix2d sqrt_information_;
+  struct Measurement {
+    double range_m;
+    double bearing_rad;
+    Eigen::Matrix2d sqrt_information;
+  } z_;
 };
 
 /// The autodiff functor: the model's reference definition (kept for the
@@ -112,7 +112,8 @@ class RangeBearingFactor {
     const Vector2<T> h =
         ObserveRangeBearing(Vector3<T>(Eigen::Map<const Vector3<T>>(T_w_a)),
                             Vector2<T>(Eigen::Map<const Vector2<T>>(p_w)));
-    const Vector2<T> e(h(0) - T(range_m_), WrapAngle(T(h(1) - T(bearing_rad_))));
+    const Vector2<T> e(h(0) - T(range_m_),
+                       WrapAngle(T(h(1) - T(bearing_rad_))));
     Eigen::Map<Vector2<T>> r(residual);
     r = Whiten<T, 2>(sqrt_information_, e);
     return true;

@@ -452,14 +452,18 @@ TEST(RangeBearingFactor, AnalyticJacobiansMatchAutoDiff) {
   int evaluated = 0;
   for (int i = 0; i < kNumProbes; ++i) {
     const Eigen::Vector3d a = testing::RandomPose(rng, i);
-    const double range = i % 10 == 0 ? Uniform(rng, 1e-3, 1e-2) : Uniform(rng, 0.2, 30.0);
-    const Eigen::Vector2d p = RangeBearingToWorld(a, range, testing::RandomAngle(rng, i + 1));
+    const double range =
+        i % 10 == 0 ? Uniform(rng, 1e-3, 1e-2) : Uniform(rng, 0.2, 30.0);
+    const Eigen::Vector2d p =
+        RangeBearingToWorld(a, range, testing::RandomAngle(rng, i + 1));
     Eigen::Matrix2d u;
-    u << Uniform(rng, 0.5, 20.0), Uniform(rng, -2.0, 2.0), 0.0, Uniform(rng, 1.0, 50.0);
+    u << Uniform(rng, 0.5, 20.0), Uniform(rng, -2.0, 2.0), 0.0,
+        Uniform(rng, 1.0, 50.0);
     const double z_range = range + Gaussian(rng, 0.1);
     const double z_bearing = Wrap(testing::RandomAngle(rng, i + 2));
     const auto analytic = RangeBearingFactor::Create(z_range, z_bearing, u);
-    const auto autodiff = RangeBearingFactor::CreateAutoDiff(z_range, z_bearing, u);
+    const auto autodiff =
+        RangeBearingFactor::CreateAutoDiff(z_range, z_bearing, u);
     const double* params[] = {a.data(), p.data()};
     Eigen::Vector2d r_a, r_d;
     Eigen::Matrix<double, 2, 3, Eigen::RowMajor> ja_pose, jd_pose;
@@ -485,7 +489,8 @@ TEST(RangeBearingFactor, AnalyticJacobiansMatchAutoDiff) {
 TEST(RangeBearingFactor, LandmarkAtTheSensorFailsToEvaluate) {
   const Eigen::Vector3d a(1.0, 2.0, 0.3);
   const Eigen::Vector2d p(1.0, 2.0);
-  const auto cost = RangeBearingFactor::Create(1.0, 0.0, Eigen::Matrix2d::Identity());
+  const auto cost =
+      RangeBearingFactor::Create(1.0, 0.0, Eigen::Matrix2d::Identity());
   const double* params[] = {a.data(), p.data()};
   Eigen::Vector2d r;
   Eigen::Matrix<double, 2, 3, Eigen::RowMajor> j_pose;
