@@ -33,9 +33,11 @@
 // Test (b) is what keeps each step near the optimum: a window that absorbs a
 // loop closure by bending against its fixed boundary leaves large forces on
 // that boundary. The boundary decreases accepted since the last full solve
-// are also summed: past `drift_tolerance` the step is a full solve, so small
-// per-step forces cannot pile up unseen.
-// Solve() (and Finish(), at the end of a run) solve the whole problem.
+// are also summed: past `drift_tolerance` the next step that is not pure
+// odometry is a full solve (or this one, with defer_drift_solve off), so
+// small per-step forces cannot pile up unseen.
+// Solve() solves the whole problem (RunIncremental ends with it unless
+// RunOptions::final_full_solve is off).
 // Every solve re-uses the same cost functions: nothing is copied per step.
 #pragma once
 
