@@ -4,9 +4,8 @@
 // last 1000 steps, for 1k, 10k and 100k steps.
 //
 //   build/benchmarks/latency_driver [--policy lag:50] [--window 15]
-//   [--max_steps 100000]
-//       [--drift_tolerance 1] [--csv PREFIX]   (per-step records:
-//       PREFIX<steps>.csv)
+//       [--max_steps 100000] [--drift_tolerance 1] [--csv PREFIX]
+// --csv writes one record per step to PREFIX<steps>.csv.
 #include <algorithm>
 #include <cstdio>
 #include <cstdlib>
@@ -109,6 +108,7 @@ int main(int argc, char** argv) {
       bool drift;      // a full solve because the drift budget ran out.
       int residual_blocks;  // factors in that solve.
       int tangent;          // its free tangent dimensions.
+      bool solved;          // a window or full solve (not composed / nothing).
     };
     std::vector<StepRecord> updates;
     updates.reserve(steps + 1);
@@ -128,7 +128,8 @@ int main(int argc, char** argv) {
           {u.escalations, full, u.milliseconds, u.window_poses,
            full ? u.full.iterations : u.window.iterations, u.drift_solve,
            full ? u.full.residual_blocks : u.window.residual_blocks,
-           full ? u.full.tangent_size : u.window.tangent_size});
+           full ? u.full.tangent_size : u.window.tangent_size,
+           full || u.kind == splam::UpdateSummary::Kind::kWindow});
       if (k + 1 == n / 10) rss_10 = ResidentMiB();
       if ((k + 1) % 10000 == 0 || k + 1 == n)
         std::fprintf(stderr, "\r%d/%d", k + 1, n);
@@ -202,7 +203,7 @@ int main(int argc, char** argv) {
                    {"full, escalated", {}}};
       for (size_t i = 0; i < ms.size(); ++i) {
         const StepRecord& r = updates[i];
-        if (r.iterations == 0 && !r.full) continue;  // composed / nothing
+        if (!r.solved) continue;  // composed / nothing
         Kind& k =
             kinds[r.full ? (r.drift ? 2 : 3) : (r.escalations > 0 ? 1 : 0)];
         k.ms.push_back(ms[i]);
