@@ -40,6 +40,10 @@ DEFINE_int32(max_doublings, -1,
 DEFINE_string(eif, "default",
               "EIF linearisation: estimate (eq. 3.12) | statistical | "
               "default (estimate for 2d, statistical for uav)");
+DEFINE_bool(negative_information, true,
+            "uav: fuse the misses (a target the camera's footprint covered "
+            "but did not detect; EIF ApplyMiss). false: detections only, "
+            "the filter before 2026-12-17");
 DEFINE_bool(clustered_start, false,
             "robots after the first start 1.5 m beside it, same heading");
 DEFINE_string(compare, "",
@@ -368,6 +372,7 @@ int TargetsCommand(int argc, char** argv) {
       options.setup = base;
       options.seed = static_cast<uint64_t>(FLAGS_seed + k) * 7919u + 13u;
       options.eif_linearisation = eif_linearisation;
+      options.negative_information = FLAGS_negative_information;
       if (&c == &columns.front()) {
         for (const PlannerColumn& x : compare) {
           options.shadow_planners.emplace_back(x.name, x.options);
@@ -396,6 +401,7 @@ int TargetsCommand(int argc, char** argv) {
 
   JsonObject json;
   json.Set("scenario", FLAGS_scenario);
+  json.Set("negative_information", FLAGS_negative_information);
   json.Set("trials", FLAGS_trials);
   json.Set("steps", steps);
   json.Set("horizon", FLAGS_horizon);
@@ -439,6 +445,7 @@ int TargetsCommand(int argc, char** argv) {
     const PlannerColumn& c = columns[ci];
     double info = 0, ms = 0, predictions = 0, nees = 0, refine_gain = 0;
     int64_t violations = 0, true_violations = 0, plans = 0, refined = 0;
+    int64_t misses_fused = 0, misses_rejected = 0;
     int64_t stops[4] = {0, 0, 0, 0};
     std::vector<double> per_step(steps + 1, 0.0);
     for (const auto& r : c.trials) {
@@ -450,6 +457,8 @@ int TargetsCommand(int argc, char** argv) {
       violations += r.nogo_violations;
       true_violations += r.true_nogo_violations;
       refined += r.refined_plans;
+      misses_fused += r.misses_fused;
+      misses_rejected += r.misses_rejected;
       refine_gain += r.refine_relative_gain_sum;
       for (int i = 0; i < 4; ++i) stops[i] += r.stops[i];
       for (int i = 0; i <= steps; ++i) per_step[i] += r.info_per_step[i];
@@ -480,6 +489,8 @@ int TargetsCommand(int argc, char** argv) {
       json.Set("nogo_violations" + sfx, violations);
       json.Set("true_nogo_violations" + sfx, true_violations);
       json.Set("mean_nees" + sfx, nees / n);
+      json.Set("misses_fused" + sfx, misses_fused);
+      json.Set("misses_rejected" + sfx, misses_rejected);
       json.Set("info_ratio_vs_first" + sfx, info / first_mean);
       json.Set("plans_searched" + sfx, stops[0]);
       json.Set("plans_horizon_doubled" + sfx, stops[1]);

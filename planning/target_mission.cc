@@ -80,6 +80,11 @@ struct GroundMission {
     *o = {j, pose, z, s.bearing_sigma_rad};
     return true;
   }
+  static constexpr bool kNegativeInformation = false;
+  static bool WouldSee(const Scenario&, int, const Eigen::Vector3d&, double,
+                       const Eigen::Vector2d&) {
+    return false;
+  }
 };
 
 struct UavMission {
@@ -108,6 +113,15 @@ struct UavMission {
     o->z = z;
     o->sigma_rad = s.bearing_sigma_rad;
     return true;
+  }
+  static constexpr bool kNegativeInformation = true;
+  /// Would the camera of `robot` at `pose` and bank angle have seen a target
+  /// at x (ApplyMiss's detection model: the simulator's, without noise)?
+  static bool WouldSee(const Scenario& s, int robot, const Eigen::Vector3d& pose,
+                       double bank, const Eigen::Vector3d& x) {
+    const Vector6<double> uav =
+        UavState<double>(pose, s.altitudes_m[robot], bank, s.pitch_rad);
+    return UavCameraSees(uav, x, s.fov_half_angle_rad);
   }
 };
 
@@ -207,6 +221,13 @@ Status RunMission(const typename Mission::Scenario& scenario,
           std::max(std::abs(plan.summary.eets_value), 1e-12);
     }
     std::vector<typename Mission::Observation> observations;
+    struct Miss {
+      int target;
+      int robot;
+      Eigen::Vector3d pose;
+      double bank;
+    };
+    std::vector<Miss> misses;
     for (size_t a = 0; a < poses.size(); ++a) {
       const double control = plan.controls[a](1);
       const double omega = setup.robots[a].TurnRate(control);
@@ -233,6 +254,9 @@ Status RunMission(const typename Mission::Scenario& scenario,
         if (Mission::Observe(scenario, static_cast<int>(a), poses[a], control,
                              static_cast<int>(j), &rng, &o)) {
           observations.push_back(o);
+        } else {
+          misses.push_back({static_cast<int>(j), static_cast<int>(a), poses[a],
+                            control});
         }
       }
     }
@@ -240,6 +264,20 @@ Status RunMission(const typename Mission::Scenario& scenario,
     if (!status.ok()) {
       return Status::Error("step " + std::to_string(step) +
                            ": EIF update: " + status.message());
+    }
+    if (Mission::kNegativeInformation && options.negative_information) {
+      for (const Miss& m : misses) {
+        const typename Mission::Eif::Vector before = eif.mean(m.target);
+        const Status miss = eif.ApplyMiss(
+            m.target, [&](const typename Mission::Eif::Vector& x) {
+              return Mission::WouldSee(scenario, m.robot, m.pose, m.bank, x);
+            });
+        if (!miss.ok()) {
+          ++r.misses_rejected;
+        } else if (eif.mean(m.target) != before) {
+          ++r.misses_fused;
+        }
+      }
     }
     r.info_per_step.push_back(info_now());
     if (options.progress) options.progress(step + 1, options.steps);

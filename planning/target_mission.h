@@ -33,6 +33,10 @@ struct TargetMissionOptions {
   /// footprint centre, where the planner puts the targets, left the filter
   /// over-confident: README, UAV scenario).
   std::optional<EifLinearisation> eif_linearisation;
+  /// Fuse the misses (EIF ApplyMiss) where the scenario's sensor has a
+  /// footprint that decides detection: the UAV camera. Ground robots' bearing
+  /// sensors keep the thesis' detections-only filter whatever this says.
+  bool negative_information = true;
   /// Planners run on the same belief at every step without driving the
   /// robots (Table 3-1 compares optimisers on identical problems): name and
   /// N_omega.
@@ -56,6 +60,10 @@ struct TargetMissionResult {
   double final_info = 0.0;
   /// Sum over targets of the final NEES e^T I e (chi2 with dim J dof).
   double final_nees = 0.0;
+  /// Misses fused (ApplyMiss changed the belief) and misses rejected as
+  /// contradicting it (ApplyMiss's error; the belief is left as it was).
+  int misses_fused = 0;
+  int misses_rejected = 0;
   int plans = 0;
   double total_plan_ms = 0.0;
   int64_t total_predictions = 0;

@@ -7,6 +7,7 @@
 #include <Eigen/Eigenvalues>
 #include <Eigen/LU>
 #include <cmath>
+#include <random>
 #include <string>
 
 #include "factors/angle.h"
@@ -166,6 +167,11 @@ bool EifOptions::IsValid(std::string* error) const {
     *error = "EifOptions: unknown linearisation";
     return false;
   }
+  if (miss_samples < 100 || miss_samples % 2 != 0) {
+    *error = "EifOptions: miss_samples must be even and >= 100, got " +
+             std::to_string(miss_samples);
+    return false;
+  }
   return true;
 }
 
@@ -174,6 +180,62 @@ TargetEifT<Observation>::TargetEifT(const EifOptions& options)
     : options_(options) {
   std::string error;
   CHECK(options_.IsValid(&error)) << error;
+  // Antithetic pairs (u, -u): the sample mean of the untruncated set is
+  // exactly zero, so a miss that removes nothing moves nothing.
+  const int n = options_.miss_samples;
+  miss_units_.resize(n);
+  std::mt19937_64 rng(20261217);
+  std::normal_distribution<double> n01(0.0, 1.0);
+  for (int k = 0; k < n / 2; ++k) {
+    for (int d = 0; d < kDim; ++d) miss_units_[k](d) = n01(rng);
+    miss_units_[n / 2 + k] = -miss_units_[k];
+  }
+}
+
+template <class Observation>
+Status TargetEifT<Observation>::ApplyMiss(
+    int j, const std::function<bool(const Vector&)>& would_detect) {
+  if (j < 0 || j >= num_targets()) {
+    return Status::Error("ApplyMiss: unknown target id " + std::to_string(j));
+  }
+  const Matrix P = Covariance(j);
+  Eigen::LLT<Matrix> llt_P(P);
+  if (llt_P.info() != Eigen::Success) {
+    return Status::Error("ApplyMiss: target " + std::to_string(j) +
+                         ": covariance is not positive definite");
+  }
+  const Matrix L = llt_P.matrixL();
+  Vector sum = Vector::Zero();
+  Matrix outer = Matrix::Zero();  // about the old mean, for stability
+  int kept = 0;
+  for (const Vector& u : miss_units_) {
+    const Vector d = L * u;
+    if (would_detect(Vector(means_[j] + d))) continue;
+    sum += d;
+    outer += d * d.transpose();
+    ++kept;
+  }
+  const int n = static_cast<int>(miss_units_.size());
+  if (kept == n) return Status::Ok();  // the sensor looked elsewhere
+  if (kept < n / 100) {
+    return Status::Error(
+        "ApplyMiss: target " + std::to_string(j) + ": only " +
+        std::to_string(kept) + " of " + std::to_string(n) +
+        " samples of its belief are outside the sensor's view, yet it was "
+        "not detected (detection model or association error)");
+  }
+  const Vector shift = sum / kept;
+  const Matrix covariance = outer / kept - shift * shift.transpose();
+  Eigen::LLT<Matrix> llt(covariance);
+  const Matrix information = covariance.inverse();
+  if (llt.info() != Eigen::Success || !information.allFinite() ||
+      !shift.allFinite()) {
+    return Status::Error("ApplyMiss: target " + std::to_string(j) +
+                         ": truncated covariance is not positive definite");
+  }
+  means_[j] += shift;
+  information_[j] = 0.5 * (information + information.transpose());
+  return Status::Ok();
 }
 
 template <class Observation>

@@ -30,9 +30,22 @@
 //                 ObserveBearing, eq. 3.28; Jacobian by autodiff);
 //   UavTargetEif  3D targets, azimuth + elevation of a UAV's downward camera
 //                 (factors/uav_camera.h ObserveUavCamera, eq. 3.35-3.36).
+//
+// Negative information (ApplyMiss): a sensor that would have detected the
+// target wherever would_detect(x) holds, and did not. The belief becomes the
+// Gaussian with the moments of N(mean, P) truncated to where would_detect is
+// false, estimated on `miss_samples` fixed antithetic standard-normal samples
+// (x_k = mean + L u_k). Where detection depends on where the target really is
+// and the planner points the sensor at the estimate, ignoring the misses is a
+// selection effect that leaves the filter over-confident: 100 UAV missions
+// gave ANEES 1.163 per dof with detections alone and 1.000 with the misses
+// (README, UAV scenario), and the exact posterior on detections alone
+// (importance sampling) 1.154, so the misses and not the linearisation were
+// the cause.
 #pragma once
 
 #include <Eigen/Core>
+#include <functional>
 #include <string>
 #include <vector>
 
@@ -70,6 +83,9 @@ enum class EifLinearisation {
 
 struct EifOptions {
   EifLinearisation linearisation = EifLinearisation::kAtEstimate;
+  /// Samples for ApplyMiss's truncated moments (even, >= 100). With 2000 the
+  /// Monte Carlo error of the new mean is about 2 % of a sigma.
+  int miss_samples = 2000;
 
   bool IsValid(std::string* error) const;
 };
@@ -93,6 +109,16 @@ class TargetEifT {
   /// model's singularity); on error the estimate is unchanged.
   Status Update(const std::vector<Observation>& observations);
 
+  /// A miss (negative information): the sensor would have detected target
+  /// `j` wherever would_detect(x) is true, and did not. Replaces the target's
+  /// Gaussian by the moments of its truncation to where would_detect is
+  /// false (file comment). Leaves it unchanged, returning Ok, when no sample
+  /// is detectable (the sensor looked elsewhere). Errors, estimate unchanged:
+  /// unknown id; fewer than 1 % of the samples undetectable (the miss
+  /// contradicts the belief: a detection model or data association problem);
+  /// truncated moments that are not finite or not positive definite.
+  Status ApplyMiss(int j, const std::function<bool(const Vector&)>& would_detect);
+
   int num_targets() const { return static_cast<int>(means_.size()); }
   const Vector& mean(int j) const { return means_[j]; }
   const Matrix& information(int j) const { return information_[j]; }
@@ -100,6 +126,7 @@ class TargetEifT {
 
  private:
   EifOptions options_;
+  std::vector<Vector> miss_units_;  ///< ApplyMiss's standard-normal samples
   std::vector<Vector> means_;
   std::vector<Matrix> information_;
 };

@@ -257,6 +257,73 @@ TEST(EifTest, BadInputIsAnErrorAndChangesNothing) {
   }
 }
 
+// A miss by a sensor that would have seen everything right of the mean: the
+// belief becomes the half-Gaussian's moments. For N(mu, s^2) truncated to
+// x < mu: mean mu - s sqrt(2/pi), variance s^2 (1 - 2/pi); the other
+// coordinate (independent) keeps its moments. Tolerances: 4 Monte Carlo
+// standard errors of the ~1000 samples kept.
+TEST(EifTest, MissTruncatesTheBeliefToWhereTheSensorWouldNotHaveSeen) {
+  TargetEif eif;
+  int id;
+  Eigen::Matrix2d information = Eigen::Vector2d(1.0 / 4.0, 1.0).asDiagonal();
+  ASSERT_TRUE(eif.AddTarget(Eigen::Vector2d(1, 2), information, &id).ok());
+  ASSERT_TRUE(eif.ApplyMiss(id, [](const Eigen::Vector2d& x) {
+                   return x(0) > 1.0;
+                 }).ok());
+  const double kept = 1000.0;
+  const double var0 = 4.0 * (1.0 - 2.0 / kPi);
+  const Eigen::Matrix2d cov = eif.Covariance(id);
+  EXPECT_NEAR(eif.mean(id)(0), 1.0 - 2.0 * std::sqrt(2.0 / kPi),
+              4.0 * std::sqrt(var0 / kept));
+  EXPECT_NEAR(eif.mean(id)(1), 2.0, 4.0 * std::sqrt(1.0 / kept));
+  // Sample variances: standard error about var * sqrt(2 / n) (a little more
+  // for the half-normal's heavier relative tails; 5 of them).
+  EXPECT_NEAR(cov(0, 0), var0, 5.0 * var0 * std::sqrt(2.0 / kept));
+  EXPECT_NEAR(cov(1, 1), 1.0, 5.0 * std::sqrt(2.0 / kept));
+  EXPECT_NEAR(cov(0, 1), 0.0, 4.0 * std::sqrt(var0 / kept));
+  // The mean moved away from the region seen, and the belief narrowed.
+  EXPECT_LT(eif.mean(id)(0), 0.0);
+  EXPECT_LT(cov(0, 0), 0.5 * 4.0);
+}
+
+TEST(EifTest, MissWhereTheBeliefIsNotChangesNothing) {
+  TargetEif eif;
+  int id;
+  ASSERT_TRUE(
+      eif.AddTarget(Eigen::Vector2d(1, 2), Eigen::Matrix2d::Identity(), &id)
+          .ok());
+  const Status s =
+      eif.ApplyMiss(id, [](const Eigen::Vector2d& x) { return x(0) > 100.0; });
+  EXPECT_TRUE(s.ok()) << s.message();
+  EXPECT_EQ(eif.mean(id), Eigen::Vector2d(1, 2));
+  EXPECT_EQ(eif.information(id), Eigen::Matrix2d::Identity());
+}
+
+TEST(EifTest, MissThatContradictsTheBeliefIsAnErrorAndChangesNothing) {
+  TargetEif eif;
+  int id;
+  ASSERT_TRUE(
+      eif.AddTarget(Eigen::Vector2d(1, 2), Eigen::Matrix2d::Identity(), &id)
+          .ok());
+  Status s = eif.ApplyMiss(id, [](const Eigen::Vector2d&) { return true; });
+  EXPECT_FALSE(s.ok());
+  EXPECT_NE(s.message().find("not detected"), std::string::npos)
+      << s.message();
+  s = eif.ApplyMiss(id + 1, [](const Eigen::Vector2d&) { return false; });
+  EXPECT_FALSE(s.ok());
+  EXPECT_NE(s.message().find("unknown target id"), std::string::npos)
+      << s.message();
+  EXPECT_EQ(eif.mean(id), Eigen::Vector2d(1, 2));
+  EXPECT_EQ(eif.information(id), Eigen::Matrix2d::Identity());
+  EifOptions bad;
+  std::string error;
+  for (int n : {99, 1001, 0}) {
+    bad.miss_samples = n;
+    EXPECT_FALSE(bad.IsValid(&error)) << n;
+    EXPECT_NE(error.find("miss_samples"), std::string::npos) << error;
+  }
+}
+
 // The UAV camera (eq. 3.35): the filter's Jacobian is minus the derivative
 // of its innovation, checked by central differences.
 TEST(UavEifTest, CameraJacobianMatchesNumericDifferences) {
