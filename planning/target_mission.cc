@@ -1,6 +1,7 @@
 #include "planning/target_mission.h"
 
 #include <Eigen/LU>
+#include <algorithm>
 #include <memory>
 #include <random>
 #include <utility>
@@ -117,8 +118,9 @@ struct UavMission {
   static constexpr bool kNegativeInformation = true;
   /// Would the camera of `robot` at `pose` and bank angle have seen a target
   /// at x (ApplyMiss's detection model: the simulator's, without noise)?
-  static bool WouldSee(const Scenario& s, int robot, const Eigen::Vector3d& pose,
-                       double bank, const Eigen::Vector3d& x) {
+  static bool WouldSee(const Scenario& s, int robot,
+                       const Eigen::Vector3d& pose, double bank,
+                       const Eigen::Vector3d& x) {
     const Vector6<double> uav =
         UavState<double>(pose, s.altitudes_m[robot], bank, s.pitch_rad);
     return UavCameraSees(uav, x, s.fov_half_angle_rad);
@@ -177,6 +179,16 @@ Status RunMission(const typename Mission::Scenario& scenario,
   r.info_per_step.push_back(info_now());
   std::mt19937_64 rng(options.seed);
   const double dt = scenario.dt_s / scenario.substeps;
+  // One no-go zone per target, rebuilt from its belief before every plan
+  // unless the target's only news since the last plan were misses. A miss
+  // removes the camera's footprint from where the target may be, so the zone
+  // that covered the belief before it still covers what is left, whereas the
+  // moment-matched Gaussian of a belief with a hole in it is wider and its
+  // mean jumps away from the hole: rebuilt zones jumped onto the UAVs, and
+  // plans with no feasible control rose by 70 % (README, UAV scenario).
+  std::vector<NoGoZone> zones(eif.num_targets());
+  std::vector<char> keep_zone(eif.num_targets(), 0);
+  std::vector<char> detected(eif.num_targets(), 0);
   for (int step = 0; step < options.steps; ++step) {
     Belief belief;
     PlanningConstraints constraints;
@@ -184,8 +196,12 @@ Status RunMission(const typename Mission::Scenario& scenario,
     for (int j = 0; j < eif.num_targets(); ++j) {
       belief.feature_means.push_back(eif.mean(j));
       belief.feature_information.push_back(eif.information(j));
-      constraints.no_go.push_back({eif.mean(j).template head<2>(),
-                                   Mission::NoGoRadius(scenario, eif, j)});
+      if (!keep_zone[j]) {
+        zones[j] = {eif.mean(j).template head<2>(),
+                    Mission::NoGoRadius(scenario, eif, j)};
+      }
+      keep_zone[j] = 0;
+      constraints.no_go.push_back(zones[j]);
     }
     if (step == 0 || step + 1 == options.steps) {
       std::vector<double>& radii =
@@ -221,6 +237,7 @@ Status RunMission(const typename Mission::Scenario& scenario,
           std::max(std::abs(plan.summary.eets_value), 1e-12);
     }
     std::vector<typename Mission::Observation> observations;
+    std::fill(detected.begin(), detected.end(), 0);
     struct Miss {
       int target;
       int robot;
@@ -254,9 +271,10 @@ Status RunMission(const typename Mission::Scenario& scenario,
         if (Mission::Observe(scenario, static_cast<int>(a), poses[a], control,
                              static_cast<int>(j), &rng, &o)) {
           observations.push_back(o);
+          detected[j] = 1;
         } else {
-          misses.push_back({static_cast<int>(j), static_cast<int>(a), poses[a],
-                            control});
+          misses.push_back(
+              {static_cast<int>(j), static_cast<int>(a), poses[a], control});
         }
       }
     }
@@ -276,6 +294,7 @@ Status RunMission(const typename Mission::Scenario& scenario,
           ++r.misses_rejected;
         } else if (eif.mean(m.target) != before) {
           ++r.misses_fused;
+          if (!detected[m.target]) keep_zone[m.target] = 1;
         }
       }
     }
