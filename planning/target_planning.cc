@@ -4,6 +4,7 @@
 
 #include <algorithm>
 #include <chrono>
+#include <limits>
 #include <utility>
 
 namespace splam {
@@ -272,6 +273,59 @@ std::vector<std::vector<double>> ToControls(
   return rates;
 }
 
+// The fallback when every branch is pruned (StopReason::kNoFeasibleControl:
+// a zone moved onto a robot, or a UAV's loiter circles are blocked): each
+// robot on its own takes the `horizon`-step sequence of its options (hold 1)
+// whose worst margin is largest, the margin being min over sub-steps and
+// zones of (distance - radius) and, for UAVs, the loiter clearance at the end
+// of each step; ties go to the larger margin at the end. It leaves the zones
+// as fast as the turn rate allows instead of holding option 0 (which for a
+// UAV is a full bank that may circle inside a zone).
+std::vector<std::vector<int>> EscapeOptions(const BearingTargetModel& model,
+                                            int horizon) {
+  std::vector<std::vector<int>> best(horizon,
+                                     std::vector<int>(model.num_agents(), 0));
+  BearingTargetModel::Info scratch;
+  scratch.setZero(PackedSize(model.target_dim()), model.num_targets());
+  for (int a = 0; a < model.num_agents(); ++a) {
+    const BearingRobotSpec& spec = model.robots()[a];
+    const bool loiter = spec.kind == TargetRobotKind::kUav &&
+                        spec.require_loiter_circle && !model.zones().empty();
+    int64_t sequences = 1;
+    for (int d = 0; d < horizon; ++d) sequences *= spec.num_options;
+    double best_worst = -std::numeric_limits<double>::infinity();
+    double best_end = -std::numeric_limits<double>::infinity();
+    for (int64_t code = 0; code < sequences; ++code) {
+      Eigen::Vector3d pose = model.poses()[a];
+      double worst = std::numeric_limits<double>::infinity();
+      double end = worst;
+      int64_t c = code;
+      for (int d = 0; d < horizon; ++d, c /= spec.num_options) {
+        const int option = static_cast<int>(c % spec.num_options);
+        double clearance = std::numeric_limits<double>::infinity();
+        double gained = 0.0;
+        PredictBearingStep<double>(spec, spec.Control(option), model.targets(),
+                                   model.zones(), &pose, scratch.data(),
+                                   &gained, &clearance);
+        end = clearance;
+        if (loiter) {
+          end = std::min(end, LoiterClearance(spec, pose, model.zones()));
+        }
+        worst = std::min(worst, end);
+      }
+      if (worst > best_worst || (worst == best_worst && end > best_end)) {
+        best_worst = worst;
+        best_end = end;
+        int64_t digits = code;
+        for (int d = 0; d < horizon; ++d, digits /= spec.num_options) {
+          best[d][a] = static_cast<int>(digits % spec.num_options);
+        }
+      }
+    }
+  }
+  return best;
+}
+
 class EetsTargetPlanner : public Planner {
  public:
   EetsTargetPlanner(TargetPlanningSetup setup, bool refine)
@@ -288,7 +342,10 @@ class EetsTargetPlanner : public Planner {
     if (!made.ok()) return made;
     EetsOptions options = setup_.eets;
     options.seed = setup_.eets.seed + calls_++;
-    const EetsResult eets = RunEets(*model, options);
+    EetsResult eets = RunEets(*model, options);
+    if (eets.summary.stop_reason == StopReason::kNoFeasibleControl) {
+      eets.options = EscapeOptions(*model, options.horizon);
+    }
     std::vector<std::vector<double>> rates =
         ToControls(*model, eets.options, eets.summary.hold_steps);
     result->summary = eets.summary;
@@ -338,7 +395,10 @@ class DecentralisedTargetPlanner : public Planner {
       if (!m.ok()) return m;
       EetsOptions options = setup_.eets;
       options.seed = setup_.eets.seed + calls_ * agents + a;
-      const EetsResult r = RunEets(*own, options);
+      EetsResult r = RunEets(*own, options);
+      if (r.summary.stop_reason == StopReason::kNoFeasibleControl) {
+        r.options = EscapeOptions(*own, options.horizon);
+      }
       const std::vector<std::vector<double>> own_rates =
           ToControls(*own, r.options, r.summary.hold_steps);
       // Plans of different lengths (one robot doubled its horizon) are

@@ -79,16 +79,26 @@ TargetMissionOptions UavMissionOptions(const char* planner, int steps, int k) {
 }
 
 // The UAV world of 3.8.2: the planner never flies into a no-go zone unless
-// no feasible control existed, the zones shrink as targets are observed,
-// MPC beats the fixed bank, and the size of the 3D EIF's over-confidence in
-// these missions is pinned (see README: ANEES ~1.8 per dof, the filter
-// linearised where the planner looks, at the footprint centre). This pins
-// the thesis' EIF (linearised at the estimate); the missions' default, the
-// statistically linearised EIF, is checked in the next test.
+// no feasible control existed, no UAV passes within the safety distance of a
+// true target, the zones shrink as targets are observed, MPC beats the fixed
+// bank, and the 3D EIF's over-confidence in these missions stays bounded
+// (README: ANEES 1.6 per dof over 100 missions with the filter linearised
+// where the planner looks, at the footprint centre, and detections alone;
+// 0.96 on these 10 with the misses fused). This pins the thesis' EIF
+// (linearised at the estimate); the missions' default, the statistically
+// linearised EIF, is checked in the next test.
+//
+// Plans without a feasible control (a zone moved onto a UAV, or blocked both
+// loiter circles): 11 of 500 here, 75 of 5000 over 100 missions
+// (`splam targets --scenario uav --trials 100`). The bound is 2.5 %: before
+// the escape fallback (target_planning.cc EscapeOptions) and the zones kept
+// through misses (target_mission.cc) the 100 missions had 102 and true
+// safety-distance violations 136, and fusing the misses without those two
+// made it 172.
 TEST(TargetMissionTest, UavScenarioLocalisesTargets) {
   const int trials = 10, steps = 50;
   double eets_info = 0, fixed_info = 0, nees_sum = 0, prior_info = 0;
-  int shrank = 0, no_feasible = 0, plans = 0;
+  int shrank = 0, no_feasible = 0, plans = 0, true_violations = 0;
   for (int k = 0; k < trials; ++k) {
     const TargetScenarioUav world = MakeTargetScenarioUav({}, 40 + k);
     ASSERT_EQ(world.targets.size(), 3u);
@@ -106,6 +116,7 @@ TEST(TargetMissionTest, UavScenarioLocalisesTargets) {
             r.stops[static_cast<int>(StopReason::kNoFeasibleControl)];
         EXPECT_TRUE(r.nogo_violations == 0 || stuck > 0) << "trial " << k;
         no_feasible += stuck;
+        true_violations += r.true_nogo_violations;
         plans += r.plans;
         eets_info += r.final_info;
         prior_info += r.info_per_step.front();
@@ -119,7 +130,8 @@ TEST(TargetMissionTest, UavScenarioLocalisesTargets) {
       }
     }
   }
-  EXPECT_LT(no_feasible, plans / 50);
+  EXPECT_LE(no_feasible, plans / 40);
+  EXPECT_EQ(true_violations, 0);
   EXPECT_GT(eets_info, 2.0 * prior_info);
   EXPECT_GT(eets_info, 1.5 * fixed_info);
   EXPECT_GE(shrank, 2 * trials);  // of 3 * trials zones
@@ -132,15 +144,16 @@ TEST(TargetMissionTest, UavScenarioLocalisesTargets) {
 
 // The same missions with the UAV default, the statistically linearised EIF
 // (solvers/eif.h): consistent, final NEES of 3 targets x 3D over 10 trials
-// within the two-sided 95 % chi2(90) / 90 bounds (measured 1.035 per dof;
-// 1.138 with the EIF linearised at the estimate above), and still well
+// within the two-sided 95 % chi2(90) / 90 bounds (measured 0.853 per dof
+// with the misses fused, 1.035 with detections alone; over 100 missions
+// 0.931 and 1.155, the 97.5 % bound there being 1.09), and still well
 // above the prior and the fixed bank. Its more cautious covariances make
-// the no-go zones larger: 10 of 500 plans had no feasible control left
-// (9 with the estimate-linearised EIF; trial 3 adds one).
+// the no-go zones larger; plans without a feasible control are bounded as
+// in the test above (11 of 500 with either EIF).
 TEST(TargetMissionTest, UavScenarioStatisticalEifIsConsistent) {
   const int trials = 10, steps = 50;
   double eets_info = 0, fixed_info = 0, nees_sum = 0, prior_info = 0;
-  int no_feasible = 0, plans = 0;
+  int no_feasible = 0, plans = 0, true_violations = 0;
   for (int k = 0; k < trials; ++k) {
     const TargetScenarioUav world = MakeTargetScenarioUav({}, 40 + k);
     for (const char* planner : {"eets", "fixed"}) {
@@ -151,6 +164,7 @@ TEST(TargetMissionTest, UavScenarioStatisticalEifIsConsistent) {
       if (std::string(planner) == "eets") {
         no_feasible +=
             r.stops[static_cast<int>(StopReason::kNoFeasibleControl)];
+        true_violations += r.true_nogo_violations;
         plans += r.plans;
         eets_info += r.final_info;
         prior_info += r.info_per_step.front();
@@ -167,7 +181,8 @@ TEST(TargetMissionTest, UavScenarioStatisticalEifIsConsistent) {
       << "ANEES per dof " << anees_per_dof;
   EXPECT_GT(eets_info, 2.0 * prior_info);
   EXPECT_GT(eets_info, 1.5 * fixed_info);
-  EXPECT_LE(no_feasible, plans / 50);
+  EXPECT_LE(no_feasible, plans / 40);
+  EXPECT_EQ(true_violations, 0);
 }
 
 TEST(TargetMissionTest, UavScenarioNeedsOneAltitudePerUav) {

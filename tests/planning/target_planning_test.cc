@@ -7,6 +7,8 @@
 #include <gtest/gtest.h>
 
 #include <Eigen/Eigenvalues>
+#include <algorithm>
+#include <limits>
 #include <random>
 
 namespace splam {
@@ -377,6 +379,72 @@ TEST(UavTargetPlanningTest, NoGoPruningNeverYieldsAnInfeasibleControl) {
   }
   EXPECT_GE(checked, 20);
   EXPECT_GT(searched, 5);
+}
+
+// Worst margin of one UAV's option sequence (hold 1): min over the steps of
+// the zone clearance over the step's sub-steps and the loiter clearance at
+// its end; written out here as the brute-force oracle of EscapeOptions.
+double WorstMargin(const BearingRobotSpec& spec, Eigen::Vector3d pose,
+                   const std::vector<int>& options,
+                   const std::vector<Eigen::Vector3d>& targets,
+                   const std::vector<NoGoZone>& zones) {
+  double worst = std::numeric_limits<double>::infinity();
+  for (int option : options) {
+    double info[3 * 6] = {0}, gained = 0;
+    double clearance = std::numeric_limits<double>::infinity();
+    PredictBearingStep<double>(spec, spec.Control(option), targets, zones,
+                               &pose, info, &gained, &clearance);
+    worst = std::min({worst, clearance, LoiterClearance(spec, pose, zones)});
+  }
+  return worst;
+}
+
+// A UAV inside a zone, heading for its centre: every branch is pruned, and
+// the planners then take the sequence that leaves the zone with the largest
+// worst margin (checked against all 27 sequences), not option 0 (a full
+// bank to the left, towards the centre here), which the fallback used to be.
+TEST(UavTargetPlanningTest, TrappedUavTakesTheEscapeWithTheBestMargin) {
+  TargetPlanningSetup setup;
+  setup.robots = {UavSpec(200.0)};
+  setup.eets.horizon = 3;
+  Belief belief;
+  belief.feature_means = {Eigen::Vector3d(0, 0, 0)};
+  belief.feature_information = {Eigen::Matrix3d::Identity() * 1e-3};
+  belief.agent_states = {Eigen::Vector3d(60, 20, kPi)};
+  PlanningConstraints zones;
+  zones.no_go = {{Eigen::Vector2d(0, 0), 150.0}};
+  const std::vector<Eigen::Vector3d> targets = {Eigen::Vector3d(0, 0, 0)};
+  const BearingRobotSpec& spec = setup.robots[0];
+  double best = -std::numeric_limits<double>::infinity();
+  for (int code = 0; code < 27; ++code) {
+    best = std::max(best, WorstMargin(spec, belief.agent_states[0],
+                                      {code % 3, code / 3 % 3, code / 9},
+                                      targets, zones.no_go));
+  }
+  const double hold_left = WorstMargin(spec, belief.agent_states[0], {0, 0, 0},
+                                       targets, zones.no_go);
+  ASSERT_GT(best, hold_left + 10.0);  // the test can tell the two apart
+  for (const char* name : {"eets", "decentralised"}) {
+    std::unique_ptr<Planner> planner;
+    ASSERT_TRUE(TargetPlanners().Create(name, setup, &planner).ok());
+    PlanResult plan;
+    ASSERT_TRUE(planner->Plan(belief, zones, &plan).ok()) << name;
+    EXPECT_EQ(plan.summary.stop_reason, StopReason::kNoFeasibleControl) << name;
+    ASSERT_EQ(plan.sequence.size(), 3u) << name;
+    std::vector<int> options;
+    for (const auto& step : plan.sequence) {
+      int option = -1;
+      for (int k = 0; k < spec.num_options; ++k) {
+        if (std::abs(spec.Control(k) - step[0](1)) < 1e-12) option = k;
+      }
+      ASSERT_GE(option, 0) << name << ": not one of the options";
+      options.push_back(option);
+    }
+    EXPECT_NEAR(WorstMargin(spec, belief.agent_states[0], options, targets,
+                            zones.no_go),
+                best, 1e-9)
+        << name;
+  }
 }
 
 TEST(UavTargetPlanningTest, MixedTargetDimensionsAreAnError) {
