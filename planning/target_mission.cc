@@ -65,7 +65,10 @@ struct GroundMission {
   using Scenario = TargetScenario2d;
   using Eif = TargetEif;
   using Observation = BearingObservation;
-  static constexpr EifLinearisation kEif = EifLinearisation::kAtEstimate;
+  // Statistical, not the thesis' eq. 3.12 (kAtEstimate): with the 4 m prior
+  // an early close-range bearing linearised at the estimate left 100 missions
+  // at mean NEES 12.8 for 4 dof; statistically linearised 3.90 (README).
+  static constexpr EifLinearisation kEif = EifLinearisation::kStatistical;
   static double NoGoRadius(const Scenario& s, const Eif&, int) {
     return s.nogo_radius_m;
   }

@@ -27,11 +27,12 @@ struct TargetMissionOptions {
   int num_options = 3;
   TargetPlanningSetup setup;  ///< robots are filled from the scenario
   uint64_t seed = 1;          ///< measurement noise
-  /// How the EIF linearises (solvers/eif.h); empty: the scenario's
-  /// default, kAtEstimate (the thesis' eq. 3.12) in 2D, kStatistical for
-  /// UAVs (linearised at the estimate, the camera's elevation cone at the
-  /// footprint centre, where the planner puts the targets, left the filter
-  /// over-confident: README, UAV scenario).
+  /// How the EIF linearises (solvers/eif.h); empty: kStatistical in both
+  /// scenarios. Linearised at the estimate (the thesis' eq. 3.12) the filter
+  /// was over-confident in the missions: in 2D from early close-range
+  /// bearings under the 4 m prior (mean NEES 12.8 for 4 dof over 100
+  /// missions), for UAVs at the camera's elevation cone at the footprint
+  /// centre, where the planner puts the targets (README).
   std::optional<EifLinearisation> eif_linearisation;
   /// Fuse the misses (EIF ApplyMiss) where the scenario's sensor has a
   /// footprint that decides detection: the UAV camera. Ground robots' bearing

@@ -4,8 +4,6 @@
 
 #include <gtest/gtest.h>
 
-#include <algorithm>
-
 #include "factors/chi_square.h"
 
 namespace splam {
@@ -40,13 +38,17 @@ TEST(TargetMissionTest, EetsLocalisesTargetsWithoutEnteringNoGoZones) {
     }
   }
   EXPECT_GT(eets_info, 3.0 * fixed_info);
-  // Final NEES of both targets ~ chi2(4) per trial if consistent. The EIF
-  // linearises each bearing once at the estimate, and with a 4 m prior some
-  // trials' first close-range bearings leave it over-confident (NEES > 100
-  // in 2 of 12 seeds, see README), so the check is on the median.
-  std::sort(nees.begin(), nees.end());
-  EXPECT_LT(0.5 * (nees[trials / 2 - 1] + nees[trials / 2]),
-            ChiSquareQuantile(0.99, 4.0));
+  // Final NEES of both targets ~ chi2(4) per trial if consistent: the sum
+  // over the trials within the two-sided 95 % chi2(4 trials) bounds. The
+  // missions' default EIF is statistically linearised; linearised once at
+  // the estimate (the thesis' eq. 3.12), the 4 m prior let the first
+  // close-range bearings leave some trials over-confident (NEES > 100 in 2
+  // of 12 seeds; mean 12.8 for 4 dof over 100 missions, see README).
+  double nees_sum = 0.0;
+  for (double e : nees) nees_sum += e;
+  const double dof = 4.0 * trials;
+  EXPECT_GT(nees_sum, ChiSquareQuantile(0.025, dof)) << nees_sum / dof;
+  EXPECT_LT(nees_sum, ChiSquareQuantile(0.975, dof)) << nees_sum / dof;
 }
 
 TEST(TargetMissionTest, BadOptionsAreErrors) {
