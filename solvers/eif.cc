@@ -26,6 +26,7 @@ Status TargetEifT<Observation>::AddTarget(const Vector& mean,
   if (!spd.ok()) return spd;
   means_.push_back(mean);
   information_.push_back(information);
+  misses_.emplace_back();
   *id = num_targets() - 1;
   return Status::Ok();
 }
@@ -198,31 +199,53 @@ Status TargetEifT<Observation>::ApplyMiss(
   if (j < 0 || j >= num_targets()) {
     return Status::Error("ApplyMiss: unknown target id " + std::to_string(j));
   }
-  const Matrix P = Covariance(j);
-  Eigen::LLT<Matrix> llt_P(P);
-  if (llt_P.info() != Eigen::Success) {
-    return Status::Error("ApplyMiss: target " + std::to_string(j) +
-                         ": covariance is not positive definite");
-  }
-  const Matrix L = llt_P.matrixL();
-  Vector sum = Vector::Zero();
-  Matrix outer = Matrix::Zero();  // about the old mean, for stability
-  int kept = 0;
-  for (const Vector& u : miss_units_) {
-    const Vector d = L * u;
-    if (would_detect(Vector(means_[j] + d))) continue;
-    sum += d;
-    outer += d * d.transpose();
-    ++kept;
-  }
+  // The samples are drawn from the belief before the first miss since the
+  // target's last detection, and stay excluded once a miss covered them:
+  // the same footprint missed twice removes nothing the second time.
+  MissMemory& memory = misses_[j];
   const int n = static_cast<int>(miss_units_.size());
-  if (kept == n) return Status::Ok();  // the sensor looked elsewhere
+  Vector base_mean = memory.base_mean;
+  Matrix L = memory.base_factor;
+  if (!memory.active) {
+    Eigen::LLT<Matrix> llt_P(Covariance(j));
+    if (llt_P.info() != Eigen::Success) {
+      return Status::Error("ApplyMiss: target " + std::to_string(j) +
+                           ": covariance is not positive definite");
+    }
+    base_mean = means_[j];
+    L = llt_P.matrixL();
+  }
+  auto excluded = [&](int k) {
+    return memory.active && memory.excluded[k] != 0;
+  };
+  std::vector<int> newly;
+  int kept = 0;
+  for (int k = 0; k < n; ++k) {
+    if (excluded(k)) continue;
+    if (would_detect(Vector(base_mean + L * miss_units_[k]))) {
+      newly.push_back(k);
+    } else {
+      ++kept;
+    }
+  }
+  if (newly.empty()) return Status::Ok();  // the sensor looked elsewhere
   if (kept < n / 100) {
     return Status::Error(
         "ApplyMiss: target " + std::to_string(j) + ": only " +
         std::to_string(kept) + " of " + std::to_string(n) +
         " samples of its belief are outside the sensor's view, yet it was "
         "not detected (detection model or association error)");
+  }
+  std::vector<char> mask =
+      memory.active ? memory.excluded : std::vector<char>(n, 0);
+  for (int k : newly) mask[k] = 1;
+  Vector sum = Vector::Zero();
+  Matrix outer = Matrix::Zero();  // about the base mean, for stability
+  for (int k = 0; k < n; ++k) {
+    if (mask[k]) continue;
+    const Vector d = L * miss_units_[k];
+    sum += d;
+    outer += d * d.transpose();
   }
   const Vector shift = sum / kept;
   const Matrix covariance = outer / kept - shift * shift.transpose();
@@ -233,7 +256,11 @@ Status TargetEifT<Observation>::ApplyMiss(
     return Status::Error("ApplyMiss: target " + std::to_string(j) +
                          ": truncated covariance is not positive definite");
   }
-  means_[j] += shift;
+  memory.active = true;
+  memory.base_mean = base_mean;
+  memory.base_factor = L;
+  memory.excluded = std::move(mask);
+  means_[j] = base_mean + shift;
   information_[j] = 0.5 * (information + information.transpose());
   return Status::Ok();
 }
@@ -290,6 +317,7 @@ Status TargetEifT<Observation>::Update(
     }
     information_ = std::move(new_information);
     means_ = std::move(new_means);
+    ForgetMisses(by_target);
     return Status::Ok();
   }
   for (int j = 0; j < num_targets(); ++j) {
@@ -303,7 +331,16 @@ Status TargetEifT<Observation>::Update(
   }
   information_ = std::move(new_information);
   means_ = std::move(new_means);
+  ForgetMisses(by_target);
   return Status::Ok();
+}
+
+template <class Observation>
+void TargetEifT<Observation>::ForgetMisses(
+    const std::vector<std::vector<int>>& observed) {
+  for (int j = 0; j < num_targets(); ++j) {
+    if (!observed[j].empty()) misses_[j].active = false;
+  }
 }
 
 template <class Observation>

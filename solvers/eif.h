@@ -35,11 +35,17 @@
 // target wherever would_detect(x) holds, and did not. The belief becomes the
 // Gaussian with the moments of N(mean, P) truncated to where would_detect is
 // false, estimated on `miss_samples` fixed antithetic standard-normal samples
-// (x_k = mean + L u_k). Where detection depends on where the target really is
-// and the planner points the sensor at the estimate, ignoring the misses is a
-// selection effect that leaves the filter over-confident: 100 UAV missions
-// gave ANEES 1.163 per dof with detections alone and 1.000 with the misses
-// (README, UAV scenario), and the exact posterior on detections alone
+// (x_k = mean + L u_k). N(mean, P) is the belief before the first miss since
+// the target's last detection, and the truncation is to outside every view
+// missed since: a footprint missed again (a loitering or circling sensor)
+// adds nothing, where re-truncating the moment-matched Gaussian would count
+// it again (100 fixed-bank UAV missions: mean NEES 10.71 for 9 dof that way,
+// against 9.62 with detections alone). A detection of the target starts
+// afresh from the updated belief. Where detection depends on where the target
+// really is and the planner points the sensor at the estimate, ignoring the
+// misses is a selection effect that leaves the filter over-confident: 100 UAV
+// missions gave ANEES 1.163 per dof with detections alone and 1.000 with the
+// misses (README, UAV scenario), and the exact posterior on detections alone
 // (importance sampling) 1.154, so the misses and not the linearisation were
 // the cause.
 #pragma once
@@ -111,13 +117,16 @@ class TargetEifT {
 
   /// A miss (negative information): the sensor would have detected target
   /// `j` wherever would_detect(x) is true, and did not. Replaces the target's
-  /// Gaussian by the moments of its truncation to where would_detect is
-  /// false (file comment). Leaves it unchanged, returning Ok, when no sample
-  /// is detectable (the sensor looked elsewhere). Errors, estimate unchanged:
+  /// Gaussian by the moments of its truncation to where neither this nor any
+  /// miss since the target's last detection would detect it (file comment);
+  /// would_detect is called here only, not kept. Leaves it unchanged,
+  /// returning Ok, when no sample not already excluded is detectable (the
+  /// sensor looked elsewhere). Errors, estimate unchanged:
   /// unknown id; fewer than 1 % of the samples undetectable (the miss
   /// contradicts the belief: a detection model or data association problem);
   /// truncated moments that are not finite or not positive definite.
-  Status ApplyMiss(int j, const std::function<bool(const Vector&)>& would_detect);
+  Status ApplyMiss(int j,
+                   const std::function<bool(const Vector&)>& would_detect);
 
   int num_targets() const { return static_cast<int>(means_.size()); }
   const Vector& mean(int j) const { return means_[j]; }
@@ -126,7 +135,19 @@ class TargetEifT {
 
  private:
   EifOptions options_;
+  /// Per target: the belief before the first miss since its last detection
+  /// (mean, Cholesky factor of its covariance) and which of ApplyMiss's
+  /// samples drawn from it a miss has excluded since.
+  struct MissMemory {
+    bool active = false;
+    Vector base_mean = Vector::Zero();
+    Matrix base_factor = Matrix::Identity();
+    std::vector<char> excluded;
+  };
+  void ForgetMisses(const std::vector<std::vector<int>>& observed);
+
   std::vector<Vector> miss_units_;  ///< ApplyMiss's standard-normal samples
+  std::vector<MissMemory> misses_;
   std::vector<Vector> means_;
   std::vector<Matrix> information_;
 };

@@ -267,9 +267,9 @@ TEST(EifTest, MissTruncatesTheBeliefToWhereTheSensorWouldNotHaveSeen) {
   int id;
   Eigen::Matrix2d information = Eigen::Vector2d(1.0 / 4.0, 1.0).asDiagonal();
   ASSERT_TRUE(eif.AddTarget(Eigen::Vector2d(1, 2), information, &id).ok());
-  ASSERT_TRUE(eif.ApplyMiss(id, [](const Eigen::Vector2d& x) {
-                   return x(0) > 1.0;
-                 }).ok());
+  ASSERT_TRUE(
+      eif.ApplyMiss(id, [](const Eigen::Vector2d& x) { return x(0) > 1.0; })
+          .ok());
   const double kept = 1000.0;
   const double var0 = 4.0 * (1.0 - 2.0 / kPi);
   const Eigen::Matrix2d cov = eif.Covariance(id);
@@ -284,6 +284,43 @@ TEST(EifTest, MissTruncatesTheBeliefToWhereTheSensorWouldNotHaveSeen) {
   // The mean moved away from the region seen, and the belief narrowed.
   EXPECT_LT(eif.mean(id)(0), 0.0);
   EXPECT_LT(cov(0, 0), 0.5 * 4.0);
+}
+
+// Misses since the last detection truncate the belief before the first of
+// them: the same footprint missed again changes nothing (re-truncating the
+// moment-matched Gaussian would move it again), two footprints truncate to
+// outside both (here the quarter-Gaussian: each independent coordinate gets
+// its half-normal mean, 4 standard errors of the ~500 samples kept), and a
+// detection starts afresh, so the same miss counts again after it.
+TEST(EifTest, MissesSinceTheLastDetectionTruncateOnce) {
+  TargetEif eif;
+  int id;
+  Eigen::Matrix2d information = Eigen::Vector2d(1.0 / 4.0, 1.0).asDiagonal();
+  ASSERT_TRUE(eif.AddTarget(Eigen::Vector2d(1, 2), information, &id).ok());
+  auto right = [](const Eigen::Vector2d& x) { return x(0) > 1.0; };
+  auto above = [](const Eigen::Vector2d& x) { return x(1) > 2.0; };
+  ASSERT_TRUE(eif.ApplyMiss(id, right).ok());
+  const Eigen::Vector2d once_mean = eif.mean(id);
+  const Eigen::Matrix2d once_information = eif.information(id);
+  ASSERT_TRUE(eif.ApplyMiss(id, right).ok());
+  EXPECT_EQ(eif.mean(id), once_mean);
+  EXPECT_EQ(eif.information(id), once_information);
+  ASSERT_TRUE(eif.ApplyMiss(id, above).ok());
+  const double kept = 500.0;
+  EXPECT_NEAR(eif.mean(id)(0), 1.0 - 2.0 * std::sqrt(2.0 / kPi),
+              4.0 * std::sqrt(4.0 * (1.0 - 2.0 / kPi) / kept));
+  EXPECT_NEAR(eif.mean(id)(1), 2.0 - std::sqrt(2.0 / kPi),
+              4.0 * std::sqrt((1.0 - 2.0 / kPi) / kept));
+  // A bearing from far to the left along the x axis: informative in y only.
+  BearingObservation o;
+  o.target = id;
+  o.sensor_pose = Eigen::Vector3d(-100.0, eif.mean(id)(1), 0.0);
+  o.bearing_rad = 0.0;
+  o.sigma_rad = 0.01;
+  ASSERT_TRUE(eif.Update({o}).ok());
+  const Eigen::Vector2d detected_mean = eif.mean(id);
+  ASSERT_TRUE(eif.ApplyMiss(id, right).ok());
+  EXPECT_LT(eif.mean(id)(0), detected_mean(0) - 0.1);
 }
 
 TEST(EifTest, MissWhereTheBeliefIsNotChangesNothing) {
@@ -307,8 +344,7 @@ TEST(EifTest, MissThatContradictsTheBeliefIsAnErrorAndChangesNothing) {
           .ok());
   Status s = eif.ApplyMiss(id, [](const Eigen::Vector2d&) { return true; });
   EXPECT_FALSE(s.ok());
-  EXPECT_NE(s.message().find("not detected"), std::string::npos)
-      << s.message();
+  EXPECT_NE(s.message().find("not detected"), std::string::npos) << s.message();
   s = eif.ApplyMiss(id + 1, [](const Eigen::Vector2d&) { return false; });
   EXPECT_FALSE(s.ok());
   EXPECT_NE(s.message().find("unknown target id"), std::string::npos)
