@@ -290,7 +290,8 @@ Status RunMission(const typename Mission::Scenario& scenario,
       for (const Miss& m : misses) {
         const typename Mission::Eif::Vector before = eif.mean(m.target);
         const Status miss = eif.ApplyMiss(
-            m.target, [&](const typename Mission::Eif::Vector& x) {
+            // Kept by the EIF until the target's next detection: copies.
+            m.target, [&scenario, m](const typename Mission::Eif::Vector& x) {
               return Mission::WouldSee(scenario, m.robot, m.pose, m.bank, x);
             });
         if (!miss.ok()) {

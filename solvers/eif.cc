@@ -6,7 +6,9 @@
 #include <Eigen/Cholesky>
 #include <Eigen/Eigenvalues>
 #include <Eigen/LU>
+#include <algorithm>
 #include <cmath>
+#include <limits>
 #include <random>
 #include <string>
 
@@ -195,60 +197,77 @@ TargetEifT<Observation>::TargetEifT(const EifOptions& options)
 
 template <class Observation>
 Status TargetEifT<Observation>::ApplyMiss(
-    int j, const std::function<bool(const Vector&)>& would_detect) {
+    int j, std::function<bool(const Vector&)> would_detect) {
   if (j < 0 || j >= num_targets()) {
     return Status::Error("ApplyMiss: unknown target id " + std::to_string(j));
   }
-  // The samples are drawn from the belief before the first miss since the
-  // target's last detection, and stay excluded once a miss covered them:
-  // the same footprint missed twice removes nothing the second time.
   MissMemory& memory = misses_[j];
+  if (memory.views.size() >= static_cast<size_t>(kMaxMissViews)) {
+    memory.views.clear();  // the current belief becomes the base
+  }
+  const bool fresh = memory.views.empty();
+  const Vector base_mean = fresh ? means_[j] : memory.base_mean;
+  const Matrix base_information =
+      fresh ? information_[j] : memory.base_information;
+  // Samples from the current belief q = N(mean, P), weighted by
+  // base(x) / q(x) and by zero where this or an earlier view since the
+  // base would have detected the target: the base truncated to outside
+  // all of them, by importance sampling.
+  Eigen::LLT<Matrix> llt_P(Covariance(j));
+  if (llt_P.info() != Eigen::Success) {
+    return Status::Error("ApplyMiss: target " + std::to_string(j) +
+                         ": covariance is not positive definite");
+  }
+  const Matrix L = llt_P.matrixL();
   const int n = static_cast<int>(miss_units_.size());
-  Vector base_mean = memory.base_mean;
-  Matrix L = memory.base_factor;
-  if (!memory.active) {
-    Eigen::LLT<Matrix> llt_P(Covariance(j));
-    if (llt_P.info() != Eigen::Success) {
-      return Status::Error("ApplyMiss: target " + std::to_string(j) +
-                           ": covariance is not positive definite");
-    }
-    base_mean = means_[j];
-    L = llt_P.matrixL();
-  }
-  auto excluded = [&](int k) {
-    return memory.active && memory.excluded[k] != 0;
-  };
-  std::vector<int> newly;
-  int kept = 0;
+  std::vector<Vector> x(n);
+  std::vector<double> log_w(n, -std::numeric_limits<double>::infinity());
+  bool removes_something = false;
+  double max_log_w = -std::numeric_limits<double>::infinity();
   for (int k = 0; k < n; ++k) {
-    if (excluded(k)) continue;
-    if (would_detect(Vector(base_mean + L * miss_units_[k]))) {
-      newly.push_back(k);
-    } else {
-      ++kept;
+    const Vector& u = miss_units_[k];
+    x[k] = means_[j] + L * u;
+    const bool seen_now = would_detect(x[k]);
+    bool seen_before = false;
+    for (const auto& view : memory.views) {
+      if (view(x[k])) {
+        seen_before = true;
+        break;
+      }
     }
+    if (seen_now && !seen_before) removes_something = true;
+    if (seen_now || seen_before) continue;
+    const Vector e = x[k] - base_mean;
+    log_w[k] = -0.5 * e.dot(base_information * e) + 0.5 * u.squaredNorm();
+    max_log_w = std::max(max_log_w, log_w[k]);
   }
-  if (newly.empty()) return Status::Ok();  // the sensor looked elsewhere
-  if (kept < n / 100) {
+  if (!removes_something) return Status::Ok();  // the sensor looked elsewhere
+  double sum_w = 0.0, sum_w2 = 0.0;
+  Vector sum = Vector::Zero();
+  for (int k = 0; k < n; ++k) {
+    if (!std::isfinite(log_w[k])) continue;
+    const double w = std::exp(log_w[k] - max_log_w);
+    sum_w += w;
+    sum_w2 += w * w;
+    sum += w * (x[k] - means_[j]);
+  }
+  // Effective sample size of the weights left.
+  const double ess = sum_w > 0.0 ? sum_w * sum_w / sum_w2 : 0.0;
+  if (!(ess >= n / 100.0)) {
     return Status::Error(
         "ApplyMiss: target " + std::to_string(j) + ": only " +
-        std::to_string(kept) + " of " + std::to_string(n) +
-        " samples of its belief are outside the sensor's view, yet it was "
-        "not detected (detection model or association error)");
+        std::to_string(static_cast<int>(ess)) + " of " + std::to_string(n) +
+        " samples (effective) of its belief are outside the sensor's view, "
+        "yet it was not detected (detection model or association error)");
   }
-  std::vector<char> mask =
-      memory.active ? memory.excluded : std::vector<char>(n, 0);
-  for (int k : newly) mask[k] = 1;
-  Vector sum = Vector::Zero();
-  Matrix outer = Matrix::Zero();  // about the base mean, for stability
+  const Vector shift = sum / sum_w;
+  Matrix covariance = Matrix::Zero();
   for (int k = 0; k < n; ++k) {
-    if (mask[k]) continue;
-    const Vector d = L * miss_units_[k];
-    sum += d;
-    outer += d * d.transpose();
+    if (!std::isfinite(log_w[k])) continue;
+    const double w = std::exp(log_w[k] - max_log_w) / sum_w;
+    const Vector d = x[k] - means_[j] - shift;
+    covariance += w * d * d.transpose();
   }
-  const Vector shift = sum / kept;
-  const Matrix covariance = outer / kept - shift * shift.transpose();
   Eigen::LLT<Matrix> llt(covariance);
   const Matrix information = covariance.inverse();
   if (llt.info() != Eigen::Success || !information.allFinite() ||
@@ -256,11 +275,12 @@ Status TargetEifT<Observation>::ApplyMiss(
     return Status::Error("ApplyMiss: target " + std::to_string(j) +
                          ": truncated covariance is not positive definite");
   }
-  memory.active = true;
-  memory.base_mean = base_mean;
-  memory.base_factor = L;
-  memory.excluded = std::move(mask);
-  means_[j] = base_mean + shift;
+  if (fresh) {
+    memory.base_mean = base_mean;
+    memory.base_information = base_information;
+  }
+  memory.views.push_back(std::move(would_detect));
+  means_[j] += shift;
   information_[j] = 0.5 * (information + information.transpose());
   return Status::Ok();
 }
@@ -339,7 +359,7 @@ template <class Observation>
 void TargetEifT<Observation>::ForgetMisses(
     const std::vector<std::vector<int>>& observed) {
   for (int j = 0; j < num_targets(); ++j) {
-    if (!observed[j].empty()) misses_[j].active = false;
+    if (!observed[j].empty()) misses_[j].views.clear();
   }
 }
 

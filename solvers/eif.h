@@ -33,15 +33,17 @@
 //
 // Negative information (ApplyMiss): a sensor that would have detected the
 // target wherever would_detect(x) holds, and did not. The belief becomes the
-// Gaussian with the moments of N(mean, P) truncated to where would_detect is
-// false, estimated on `miss_samples` fixed antithetic standard-normal samples
-// (x_k = mean + L u_k). N(mean, P) is the belief before the first miss since
-// the target's last detection, and the truncation is to outside every view
-// missed since: a footprint missed again (a loitering or circling sensor)
-// adds nothing, where re-truncating the moment-matched Gaussian would count
-// it again (100 fixed-bank UAV missions: mean NEES 10.71 for 9 dof that way,
-// against 9.62 with detections alone). A detection of the target starts
-// afresh from the updated belief. Where detection depends on where the target
+// Gaussian with the moments of the base belief N(mean_b, P_b) truncated to
+// where neither this nor any view missed since would detect it; the base is
+// the belief before the first miss since the target's last detection (or
+// since 32 misses). The moments are estimated by importance sampling on
+// `miss_samples` fixed antithetic standard-normal samples of the current
+// belief (x_k = mean + L u_k, weights N_b(x_k) / N(x_k)). A footprint missed
+// again (a loitering or circling sensor) thus adds nothing, where
+// re-truncating the moment-matched Gaussian would count it again (100
+// fixed-bank UAV missions: mean NEES 10.71 for 9 dof that way, 9.62 with
+// detections alone). A detection starts afresh from the updated belief.
+// Where detection depends on where the target
 // really is and the planner points the sensor at the estimate, ignoring the
 // misses is a selection effect that leaves the filter over-confident: 100 UAV
 // missions gave ANEES 1.163 per dof with detections alone and 1.000 with the
@@ -117,16 +119,18 @@ class TargetEifT {
 
   /// A miss (negative information): the sensor would have detected target
   /// `j` wherever would_detect(x) is true, and did not. Replaces the target's
-  /// Gaussian by the moments of its truncation to where neither this nor any
-  /// miss since the target's last detection would detect it (file comment);
-  /// would_detect is called here only, not kept. Leaves it unchanged,
-  /// returning Ok, when no sample not already excluded is detectable (the
-  /// sensor looked elsewhere). Errors, estimate unchanged:
-  /// unknown id; fewer than 1 % of the samples undetectable (the miss
-  /// contradicts the belief: a detection model or data association problem);
-  /// truncated moments that are not finite or not positive definite.
-  Status ApplyMiss(int j,
-                   const std::function<bool(const Vector&)>& would_detect);
+  /// Gaussian by the moments of the base belief truncated to where neither
+  /// this nor any miss since the target's last detection would detect it
+  /// (file comment). would_detect is kept until the target's next detection
+  /// (or 32 misses), so what it captures must outlive that; capture by
+  /// value. Leaves the belief unchanged, returning Ok, when no sample that
+  /// an earlier miss did not already exclude is detectable (the sensor looked
+  /// elsewhere, or at the same place again). Errors, estimate unchanged:
+  /// unknown id; an effective sample size below 1 % after the truncation
+  /// (the miss contradicts the belief: a detection model or data association
+  /// problem); truncated moments that are not finite or not positive
+  /// definite.
+  Status ApplyMiss(int j, std::function<bool(const Vector&)> would_detect);
 
   int num_targets() const { return static_cast<int>(means_.size()); }
   const Vector& mean(int j) const { return means_[j]; }
@@ -136,14 +140,14 @@ class TargetEifT {
  private:
   EifOptions options_;
   /// Per target: the belief before the first miss since its last detection
-  /// (mean, Cholesky factor of its covariance) and which of ApplyMiss's
-  /// samples drawn from it a miss has excluded since.
+  /// (the base) and the views missed since (at most kMaxMissViews; then the
+  /// current belief becomes the base).
   struct MissMemory {
-    bool active = false;
     Vector base_mean = Vector::Zero();
-    Matrix base_factor = Matrix::Identity();
-    std::vector<char> excluded;
+    Matrix base_information = Matrix::Identity();
+    std::vector<std::function<bool(const Vector&)>> views;
   };
+  static constexpr int kMaxMissViews = 32;
   void ForgetMisses(const std::vector<std::vector<int>>& observed);
 
   std::vector<Vector> miss_units_;  ///< ApplyMiss's standard-normal samples

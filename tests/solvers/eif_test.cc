@@ -289,16 +289,17 @@ TEST(EifTest, MissTruncatesTheBeliefToWhereTheSensorWouldNotHaveSeen) {
 // Misses since the last detection truncate the belief before the first of
 // them: the same footprint missed again changes nothing (re-truncating the
 // moment-matched Gaussian would move it again), two footprints truncate to
-// outside both (here the quarter-Gaussian: each independent coordinate gets
-// its half-normal mean, 4 standard errors of the ~500 samples kept), and a
-// detection starts afresh, so the same miss counts again after it.
+// outside both (x < 1 and y < 2.5: each independent coordinate gets its
+// truncated-normal mean, mu - s phi(a) / Phi(a) with a = 0 and 0.5, within 4
+// standard errors of the ~690 samples kept), and a detection starts afresh,
+// so the same miss counts again after it.
 TEST(EifTest, MissesSinceTheLastDetectionTruncateOnce) {
   TargetEif eif;
   int id;
   Eigen::Matrix2d information = Eigen::Vector2d(1.0 / 4.0, 1.0).asDiagonal();
   ASSERT_TRUE(eif.AddTarget(Eigen::Vector2d(1, 2), information, &id).ok());
   auto right = [](const Eigen::Vector2d& x) { return x(0) > 1.0; };
-  auto above = [](const Eigen::Vector2d& x) { return x(1) > 2.0; };
+  auto above = [](const Eigen::Vector2d& x) { return x(1) > 2.5; };
   ASSERT_TRUE(eif.ApplyMiss(id, right).ok());
   const Eigen::Vector2d once_mean = eif.mean(id);
   const Eigen::Matrix2d once_information = eif.information(id);
@@ -306,11 +307,13 @@ TEST(EifTest, MissesSinceTheLastDetectionTruncateOnce) {
   EXPECT_EQ(eif.mean(id), once_mean);
   EXPECT_EQ(eif.information(id), once_information);
   ASSERT_TRUE(eif.ApplyMiss(id, above).ok());
-  const double kept = 500.0;
+  const double kept = 690.0;
+  const double phi = std::exp(-0.125) / std::sqrt(2.0 * kPi);  // phi(0.5)
+  const double Phi = 0.5 * std::erfc(-0.5 / std::sqrt(2.0));   // Phi(0.5)
+  const double var1 = 1.0 - 0.5 * phi / Phi - (phi / Phi) * (phi / Phi);
   EXPECT_NEAR(eif.mean(id)(0), 1.0 - 2.0 * std::sqrt(2.0 / kPi),
               4.0 * std::sqrt(4.0 * (1.0 - 2.0 / kPi) / kept));
-  EXPECT_NEAR(eif.mean(id)(1), 2.0 - std::sqrt(2.0 / kPi),
-              4.0 * std::sqrt((1.0 - 2.0 / kPi) / kept));
+  EXPECT_NEAR(eif.mean(id)(1), 2.0 - phi / Phi, 4.0 * std::sqrt(var1 / kept));
   // A bearing from far to the left along the x axis: informative in y only.
   BearingObservation o;
   o.target = id;
@@ -321,6 +324,34 @@ TEST(EifTest, MissesSinceTheLastDetectionTruncateOnce) {
   const Eigen::Vector2d detected_mean = eif.mean(id);
   ASSERT_TRUE(eif.ApplyMiss(id, right).ok());
   EXPECT_LT(eif.mean(id)(0), detected_mean(0) - 0.1);
+}
+
+// A sensor sweeping the belief from the right, further left at each step:
+// with nothing detected the belief stays the prior truncated to x < edge,
+// whose mean -phi(e) / Phi(e) and standard deviation are checked to 0.2 of
+// that standard deviation at every step, down to 2.5 prior sigmas (0.6 % of
+// the prior left). Re-truncating the moment-matched Gaussian instead counts
+// each strip again: at e = -2 it gave a mean 0.8 sigma too close and a
+// standard deviation 5x too small.
+TEST(EifTest, SweepingMissesKeepTheExactTruncation) {
+  TargetEif eif;
+  int id;
+  ASSERT_TRUE(
+      eif.AddTarget(Eigen::Vector2d(0, 0), Eigen::Matrix2d::Identity(), &id)
+          .ok());
+  for (double e : {1.0, 0.0, -1.0, -1.5, -2.0, -2.5}) {
+    const Status s =
+        eif.ApplyMiss(id, [e](const Eigen::Vector2d& x) { return x(0) > e; });
+    ASSERT_TRUE(s.ok()) << "edge " << e << ": " << s.message();
+    const double phi = std::exp(-0.5 * e * e) / std::sqrt(2.0 * kPi);
+    const double Phi = 0.5 * std::erfc(-e / std::sqrt(2.0));
+    const double lambda = phi / Phi;
+    const double sd = std::sqrt(1.0 - e * lambda - lambda * lambda);
+    EXPECT_NEAR(eif.mean(id)(0), -lambda, 0.2 * sd) << "edge " << e;
+    EXPECT_NEAR(std::sqrt(eif.Covariance(id)(0, 0)), sd, 0.2 * sd)
+        << "edge " << e;
+    EXPECT_NEAR(eif.mean(id)(1), 0.0, 0.2) << "edge " << e;
+  }
 }
 
 TEST(EifTest, MissWhereTheBeliefIsNotChangesNothing) {
