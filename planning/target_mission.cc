@@ -290,7 +290,7 @@ Status RunMission(const typename Mission::Scenario& scenario,
       for (const Miss& m : misses) {
         const typename Mission::Eif::Vector before = eif.mean(m.target);
         const Status miss = eif.ApplyMiss(
-            // Kept by the EIF until the target's next detection: copies.
+            // Kept by the EIF for up to 32 views: copies (and the scenario).
             m.target, [&scenario, m](const typename Mission::Eif::Vector& x) {
               return Mission::WouldSee(scenario, m.robot, m.pose, m.bank, x);
             });

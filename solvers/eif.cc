@@ -196,25 +196,18 @@ TargetEifT<Observation>::TargetEifT(const EifOptions& options)
 }
 
 template <class Observation>
-Status TargetEifT<Observation>::ApplyMiss(
-    int j, std::function<bool(const Vector&)> would_detect) {
-  if (j < 0 || j >= num_targets()) {
-    return Status::Error("ApplyMiss: unknown target id " + std::to_string(j));
-  }
-  MissMemory& memory = misses_[j];
-  if (memory.views.size() >= static_cast<size_t>(kMaxMissViews)) {
-    memory.views.clear();  // the current belief becomes the base
-  }
-  const bool fresh = memory.views.empty();
-  const Vector base_mean = fresh ? means_[j] : memory.base_mean;
-  const Matrix base_information =
-      fresh ? information_[j] : memory.base_information;
-  // Samples from the current belief q = N(mean, P), weighted by
-  // base(x) / q(x) and by zero where this or an earlier view since the
-  // base would have detected the target: the base truncated to outside
-  // all of them, by importance sampling.
-  Eigen::LLT<Matrix> llt_P(Covariance(j));
+Status TargetEifT<Observation>::Truncate(int j, const Vector& proposal_mean,
+                                         const Matrix& proposal_covariance,
+                                         const MissMemory& memory,
+                                         const View* extra,
+                                         bool* removes_something, Vector* mean,
+                                         Matrix* information) const {
+  // Samples from the proposal q = N(proposal_mean, proposal_covariance),
+  // weighted by base(x) / q(x) and by zero where a view would have detected
+  // the target: the base truncated to outside all of them.
+  Eigen::LLT<Matrix> llt_P(proposal_covariance);
   if (llt_P.info() != Eigen::Success) {
+    *removes_something = true;  // not known: the error must be reported
     return Status::Error("ApplyMiss: target " + std::to_string(j) +
                          ": covariance is not positive definite");
   }
@@ -222,12 +215,12 @@ Status TargetEifT<Observation>::ApplyMiss(
   const int n = static_cast<int>(miss_units_.size());
   std::vector<Vector> x(n);
   std::vector<double> log_w(n, -std::numeric_limits<double>::infinity());
-  bool removes_something = false;
+  *removes_something = false;
   double max_log_w = -std::numeric_limits<double>::infinity();
   for (int k = 0; k < n; ++k) {
     const Vector& u = miss_units_[k];
-    x[k] = means_[j] + L * u;
-    const bool seen_now = would_detect(x[k]);
+    x[k] = proposal_mean + L * u;
+    const bool seen_now = extra != nullptr && (*extra)(x[k]);
     bool seen_before = false;
     for (const auto& view : memory.views) {
       if (view(x[k])) {
@@ -235,13 +228,13 @@ Status TargetEifT<Observation>::ApplyMiss(
         break;
       }
     }
-    if (seen_now && !seen_before) removes_something = true;
+    if (seen_now && !seen_before) *removes_something = true;
     if (seen_now || seen_before) continue;
-    const Vector e = x[k] - base_mean;
-    log_w[k] = -0.5 * e.dot(base_information * e) + 0.5 * u.squaredNorm();
+    const Vector e = x[k] - memory.base_mean;
+    log_w[k] =
+        -0.5 * e.dot(memory.base_information * e) + 0.5 * u.squaredNorm();
     max_log_w = std::max(max_log_w, log_w[k]);
   }
-  if (!removes_something) return Status::Ok();  // the sensor looked elsewhere
   double sum_w = 0.0, sum_w2 = 0.0;
   Vector sum = Vector::Zero();
   for (int k = 0; k < n; ++k) {
@@ -249,7 +242,7 @@ Status TargetEifT<Observation>::ApplyMiss(
     const double w = std::exp(log_w[k] - max_log_w);
     sum_w += w;
     sum_w2 += w * w;
-    sum += w * (x[k] - means_[j]);
+    sum += w * (x[k] - proposal_mean);
   }
   // Effective sample size of the weights left.
   const double ess = sum_w > 0.0 ? sum_w * sum_w / sum_w2 : 0.0;
@@ -265,23 +258,97 @@ Status TargetEifT<Observation>::ApplyMiss(
   for (int k = 0; k < n; ++k) {
     if (!std::isfinite(log_w[k])) continue;
     const double w = std::exp(log_w[k] - max_log_w) / sum_w;
-    const Vector d = x[k] - means_[j] - shift;
+    const Vector d = x[k] - proposal_mean - shift;
     covariance += w * d * d.transpose();
   }
   Eigen::LLT<Matrix> llt(covariance);
-  const Matrix information = covariance.inverse();
-  if (llt.info() != Eigen::Success || !information.allFinite() ||
+  const Matrix inverse = covariance.inverse();
+  if (llt.info() != Eigen::Success || !inverse.allFinite() ||
       !shift.allFinite()) {
     return Status::Error("ApplyMiss: target " + std::to_string(j) +
                          ": truncated covariance is not positive definite");
   }
-  if (fresh) {
-    memory.base_mean = base_mean;
-    memory.base_information = base_information;
+  *mean = proposal_mean + shift;
+  *information = 0.5 * (inverse + inverse.transpose());
+  return Status::Ok();
+}
+
+template <class Observation>
+Status TargetEifT<Observation>::ApplyMiss(int j, View would_detect) {
+  if (j < 0 || j >= num_targets()) {
+    return Status::Error("ApplyMiss: unknown target id " + std::to_string(j));
+  }
+  MissMemory& memory = misses_[j];
+  if (memory.views.size() >= static_cast<size_t>(kMaxMissViews)) {
+    memory.views.clear();  // the current belief becomes the base
+  }
+  MissMemory fresh;
+  if (memory.views.empty()) {
+    fresh.base_mean = means_[j];
+    fresh.base_information = information_[j];
+  }
+  const MissMemory& base = memory.views.empty() ? fresh : memory;
+  bool removes_something = false;
+  Vector mean;
+  Matrix information;
+  const Status s = Truncate(j, means_[j], Covariance(j), base, &would_detect,
+                            &removes_something, &mean, &information);
+  if (!removes_something) return Status::Ok();  // the sensor looked elsewhere
+  if (!s.ok()) return s;
+  if (memory.views.empty()) {
+    memory.base_mean = fresh.base_mean;
+    memory.base_information = fresh.base_information;
   }
   memory.views.push_back(std::move(would_detect));
-  means_[j] += shift;
-  information_[j] = 0.5 * (information + information.transpose());
+  means_[j] = mean;
+  information_[j] = information;
+  return Status::Ok();
+}
+
+template <class Observation>
+Status TargetEifT<Observation>::Fuse(
+    const std::vector<Observation>& observations, const std::vector<int>& ks,
+    Vector* mean, Matrix* information) const {
+  constexpr int kMeas = Observation::kMeasurementDim;
+  if (options_.linearisation == EifLinearisation::kStatistical) {
+    for (int k : ks) {
+      if (!FuseStatisticallyLinearised<Observation, kDim>(observations[k], mean,
+                                                          information)) {
+        return Status::Error(
+            "observation " + std::to_string(k) +
+            ": the statistically linearised update of target " +
+            std::to_string(observations[k].target) +
+            " is not finite or not positive definite");
+      }
+    }
+    return Status::Ok();
+  }
+  // Eq. 3.12: every observation of the step linearised at the same estimate.
+  Matrix added = Matrix::Zero();
+  Vector vector = Vector::Zero();
+  for (int k : ks) {
+    const Observation& o = observations[k];
+    Eigen::Matrix<double, kMeas, kDim> H;
+    Eigen::Matrix<double, kMeas, 1> innovation;
+    JacobianAndInnovation(o, *mean, &H, &innovation);
+    if (!H.allFinite() || !innovation.allFinite() || H.squaredNorm() > 1e18) {
+      return Status::Error("observation " + std::to_string(k) +
+                           ": sensor is on the target estimate (the "
+                           "measurement model is singular there)");
+    }
+    const double w = 1.0 / (o.sigma_rad * o.sigma_rad);
+    added += w * H.transpose() * H;
+    vector += w * H.transpose() * innovation;
+  }
+  const Matrix new_information = *information + added;
+  Eigen::LLT<Matrix> llt(new_information);
+  if (llt.info() != Eigen::Success || !new_information.allFinite()) {
+    return Status::Error("target " +
+                         std::to_string(observations[ks[0]].target) +
+                         ": information lost positive definiteness");
+  }
+  *mean += llt.solve(vector);
+  *information = new_information;
   return Status::Ok();
 }
 
@@ -289,10 +356,6 @@ template <class Observation>
 Status TargetEifT<Observation>::Update(
     const std::vector<Observation>& observations) {
   constexpr int kMeas = Observation::kMeasurementDim;
-  using Jacobian = Eigen::Matrix<double, kMeas, kDim>;
-  using Innovation = Eigen::Matrix<double, kMeas, 1>;
-  std::vector<Matrix> added(num_targets(), Matrix::Zero());
-  std::vector<Vector> vector(num_targets(), Vector::Zero());
   std::vector<std::vector<int>> by_target(num_targets());
   for (size_t k = 0; k < observations.size(); ++k) {
     const Observation& o = observations[k];
@@ -307,60 +370,65 @@ Status TargetEifT<Observation>::Update(
     if (!(std::isfinite(o.sigma_rad) && o.sigma_rad > 0.0)) {
       return Status::Error(where + ": sigma must be finite and > 0");
     }
-    Jacobian H;
-    Innovation innovation;
+    Eigen::Matrix<double, kMeas, kDim> H;
+    Eigen::Matrix<double, kMeas, 1> innovation;
     JacobianAndInnovation(o, means_[o.target], &H, &innovation);
     if (!H.allFinite() || !innovation.allFinite() || H.squaredNorm() > 1e18) {
       return Status::Error(where +
                            ": sensor is on the target estimate (the "
                            "measurement model is singular there)");
     }
-    const double w = 1.0 / (o.sigma_rad * o.sigma_rad);
-    added[o.target] += w * H.transpose() * H;
-    vector[o.target] += w * H.transpose() * innovation;
     by_target[o.target].push_back(static_cast<int>(k));
   }
   std::vector<Matrix> new_information = information_;
   std::vector<Vector> new_means = means_;
-  if (options_.linearisation == EifLinearisation::kStatistical) {
-    for (int j = 0; j < num_targets(); ++j) {
-      for (int k : by_target[j]) {
-        if (!FuseStatisticallyLinearised<Observation, kDim>(
-                observations[k], &new_means[j], &new_information[j])) {
-          return Status::Error("observation " + std::to_string(k) +
-                               ": the statistically linearised update of "
-                               "target " +
-                               std::to_string(j) +
-                               " is not finite or not positive definite");
-        }
-      }
-    }
-    information_ = std::move(new_information);
-    means_ = std::move(new_means);
-    ForgetMisses(by_target);
-    return Status::Ok();
-  }
   for (int j = 0; j < num_targets(); ++j) {
-    new_information[j] += added[j];
-    Eigen::LLT<Matrix> llt(new_information[j]);
-    if (llt.info() != Eigen::Success || !new_information[j].allFinite()) {
-      return Status::Error("target " + std::to_string(j) +
-                           ": information lost positive definiteness");
+    if (by_target[j].empty()) continue;
+    const Status s =
+        Fuse(observations, by_target[j], &new_means[j], &new_information[j]);
+    if (!s.ok()) return s;
+  }
+  // A target missed since its base: the detections fused into the base, the
+  // result truncated by the views again (the update of the truncated belief
+  // is the proposal). Where that fails (the detection contradicts the
+  // misses) the plain update stands and the misses are forgotten.
+  std::vector<MissMemory> new_bases(num_targets());
+  std::vector<bool> keep_views(num_targets(), false);
+  for (int j = 0; j < num_targets(); ++j) {
+    if (by_target[j].empty() || misses_[j].views.empty()) continue;
+    MissMemory& base = new_bases[j];
+    base.base_mean = misses_[j].base_mean;
+    base.base_information = misses_[j].base_information;
+    if (!Fuse(observations, by_target[j], &base.base_mean,
+              &base.base_information)
+             .ok()) {
+      continue;
     }
-    new_means[j] += llt.solve(vector[j]);
+    // The views are borrowed for the truncation, then handed back.
+    base.views.swap(misses_[j].views);
+    bool unused = false;
+    Vector mean;
+    Matrix information;
+    const Status s = Truncate(j, new_means[j], new_information[j].inverse(),
+                              base, nullptr, &unused, &mean, &information);
+    base.views.swap(misses_[j].views);
+    if (!s.ok()) continue;
+    new_means[j] = mean;
+    new_information[j] = information;
+    keep_views[j] = true;
   }
   information_ = std::move(new_information);
   means_ = std::move(new_means);
-  ForgetMisses(by_target);
-  return Status::Ok();
-}
-
-template <class Observation>
-void TargetEifT<Observation>::ForgetMisses(
-    const std::vector<std::vector<int>>& observed) {
   for (int j = 0; j < num_targets(); ++j) {
-    if (!observed[j].empty()) misses_[j].views.clear();
+    if (by_target[j].empty()) continue;
+    if (keep_views[j]) {
+      misses_[j].base_mean = new_bases[j].base_mean;
+      misses_[j].base_information = new_bases[j].base_information;
+    } else {
+      misses_[j].views.clear();
+    }
   }
+  return Status::Ok();
 }
 
 template <class Observation>

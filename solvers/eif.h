@@ -34,19 +34,23 @@
 // Negative information (ApplyMiss): a sensor that would have detected the
 // target wherever would_detect(x) holds, and did not. The belief becomes the
 // Gaussian with the moments of the base belief N(mean_b, P_b) truncated to
-// where neither this nor any view missed since would detect it; the base is
-// the belief before the first miss since the target's last detection (or
-// since 32 misses). The moments are estimated by importance sampling on
-// `miss_samples` fixed antithetic standard-normal samples of the current
-// belief (x_k = mean + L u_k, weights N_b(x_k) / N(x_k)). A footprint missed
-// again (a loitering or circling sensor) thus adds nothing, where
-// re-truncating the moment-matched Gaussian would count it again (100
-// fixed-bank UAV missions: mean NEES 10.71 for 9 dof that way, 9.62 with
-// detections alone). A detection starts afresh from the updated belief.
+// where none of the views missed since the base would detect it. The base is
+// the belief before the first of those misses with every later detection
+// fused into it (so the belief is prior x detections x misses, whatever
+// their order); after 32 views the current belief becomes the base. The
+// moments are estimated by importance sampling on `miss_samples` fixed
+// antithetic standard-normal samples of a proposal: the current belief for
+// a miss, the current belief updated by the detection for a detection
+// (x_k = mean + L u_k, weights N_b(x_k) / N(x_k)). A footprint missed again
+// (a loitering or circling sensor) thus adds nothing, before or after a
+// detection, where re-truncating the moment-matched Gaussian would count it
+// again (100 fixed-bank UAV missions, mean NEES for 9 dof: 10.71 that way,
+// 10.13 forgetting the misses at each detection, 9.92 keeping them, 9.62
+// with detections alone).
 // Where detection depends on where the target
 // really is and the planner points the sensor at the estimate, ignoring the
 // misses is a selection effect that leaves the filter over-confident: 100 UAV
-// missions gave ANEES 1.163 per dof with detections alone and 1.000 with the
+// missions gave ANEES 1.163 per dof with detections alone and 1.025 with the
 // misses (README, UAV scenario), and the exact posterior on detections alone
 // (importance sampling) 1.154, so the misses and not the linearisation were
 // the cause.
@@ -114,23 +118,27 @@ class TargetEifT {
 
   /// One time step (eq. 3.12). All observations are validated first (known
   /// target, finite values, sigma > 0, a finite Jacobian: not at the
-  /// model's singularity); on error the estimate is unchanged.
+  /// model's singularity); on error the estimate is unchanged. A target
+  /// with misses kept: the observations are fused into the base too and the
+  /// belief is the base truncated by the views again; where that fails (too
+  /// few samples left: the detection contradicts the misses) the plain
+  /// update stands and the views are dropped.
   Status Update(const std::vector<Observation>& observations);
 
   /// A miss (negative information): the sensor would have detected target
   /// `j` wherever would_detect(x) is true, and did not. Replaces the target's
   /// Gaussian by the moments of the base belief truncated to where neither
-  /// this nor any miss since the target's last detection would detect it
-  /// (file comment). would_detect is kept until the target's next detection
-  /// (or 32 misses), so what it captures must outlive that; capture by
-  /// value. Leaves the belief unchanged, returning Ok, when no sample that
-  /// an earlier miss did not already exclude is detectable (the sensor looked
-  /// elsewhere, or at the same place again). Errors, estimate unchanged:
-  /// unknown id; an effective sample size below 1 % after the truncation
-  /// (the miss contradicts the belief: a detection model or data association
-  /// problem); truncated moments that are not finite or not positive
-  /// definite.
-  Status ApplyMiss(int j, std::function<bool(const Vector&)> would_detect);
+  /// this nor any view kept would detect it (file comment). would_detect is
+  /// kept until 32 views have gathered (or a detection contradicts the
+  /// views), so what it captures must outlive that; capture by value. Leaves
+  /// the belief unchanged, returning Ok, when no sample that an earlier miss
+  /// did not already exclude is detectable (the sensor looked elsewhere, or at
+  /// the same place again). Errors, estimate unchanged: unknown id; an
+  /// effective sample size below 1 % after the truncation (the miss contradicts
+  /// the belief: a detection model or data association problem); truncated
+  /// moments that are not finite or not positive definite.
+  using View = std::function<bool(const Vector&)>;
+  Status ApplyMiss(int j, View would_detect);
 
   int num_targets() const { return static_cast<int>(means_.size()); }
   const Vector& mean(int j) const { return means_[j]; }
@@ -139,16 +147,28 @@ class TargetEifT {
 
  private:
   EifOptions options_;
-  /// Per target: the belief before the first miss since its last detection
-  /// (the base) and the views missed since (at most kMaxMissViews; then the
-  /// current belief becomes the base).
+  /// Per target: the belief before the first view kept, with the
+  /// detections since fused in (the base), and the views missed since (at
+  /// most kMaxMissViews; then the current belief becomes the base).
   struct MissMemory {
     Vector base_mean = Vector::Zero();
     Matrix base_information = Matrix::Identity();
-    std::vector<std::function<bool(const Vector&)>> views;
+    std::vector<View> views;
   };
   static constexpr int kMaxMissViews = 32;
-  void ForgetMisses(const std::vector<std::vector<int>>& observed);
+  /// The moments of memory's base truncated to outside its views and
+  /// `extra` (if not null), by importance sampling from the proposal
+  /// N(proposal_mean, proposal_covariance) on miss_units_.
+  /// *removes_something: a sample no view of memory's excludes is in extra.
+  Status Truncate(int j, const Vector& proposal_mean,
+                  const Matrix& proposal_covariance, const MissMemory& memory,
+                  const View* extra, bool* removes_something, Vector* mean,
+                  Matrix* information) const;
+  /// Fuses observations[k], k in ks (all of one target), into mean and
+  /// information, by options_.linearisation.
+  Status Fuse(const std::vector<Observation>& observations,
+              const std::vector<int>& ks, Vector* mean,
+              Matrix* information) const;
 
   std::vector<Vector> miss_units_;  ///< ApplyMiss's standard-normal samples
   std::vector<MissMemory> misses_;

@@ -286,14 +286,14 @@ TEST(EifTest, MissTruncatesTheBeliefToWhereTheSensorWouldNotHaveSeen) {
   EXPECT_LT(cov(0, 0), 0.5 * 4.0);
 }
 
-// Misses since the last detection truncate the belief before the first of
-// them: the same footprint missed again changes nothing (re-truncating the
-// moment-matched Gaussian would move it again), two footprints truncate to
-// outside both (x < 1 and y < 2.5: each independent coordinate gets its
+// Misses truncate the base belief (the prior with the detections fused in)
+// once each: the same footprint missed again changes nothing (re-truncating
+// the moment-matched Gaussian would move it again), two footprints truncate
+// to outside both (x < 1 and y < 2.5: each independent coordinate gets its
 // truncated-normal mean, mu - s phi(a) / Phi(a) with a = 0 and 0.5, within 4
-// standard errors of the ~690 samples kept), and a detection starts afresh,
-// so the same miss counts again after it.
-TEST(EifTest, MissesSinceTheLastDetectionTruncateOnce) {
+// standard errors of the ~690 samples kept), and the misses outlive a
+// detection, so the same miss after it changes nothing either.
+TEST(EifTest, MissesTruncateOnceAcrossDetections) {
   TargetEif eif;
   int id;
   Eigen::Matrix2d information = Eigen::Vector2d(1.0 / 4.0, 1.0).asDiagonal();
@@ -322,8 +322,47 @@ TEST(EifTest, MissesSinceTheLastDetectionTruncateOnce) {
   o.sigma_rad = 0.01;
   ASSERT_TRUE(eif.Update({o}).ok());
   const Eigen::Vector2d detected_mean = eif.mean(id);
+  const Eigen::Matrix2d detected_information = eif.information(id);
+  // x keeps its truncated moments (the bearing says nothing about x).
+  EXPECT_NEAR(detected_mean(0), 1.0 - 2.0 * std::sqrt(2.0 / kPi),
+              4.0 * std::sqrt(4.0 * (1.0 - 2.0 / kPi) / kept));
   ASSERT_TRUE(eif.ApplyMiss(id, right).ok());
-  EXPECT_LT(eif.mean(id)(0), detected_mean(0) - 0.1);
+  EXPECT_EQ(eif.mean(id), detected_mean);
+  EXPECT_EQ(eif.information(id), detected_information);
+}
+
+// A miss, then a detection of the part the miss excluded: the posterior is
+// the prior times the detection's likelihood, truncated. Prior x ~ N(0, 1),
+// miss of x > 0, then a bearing from (0, -100) whose x is 0.5 with sigma
+// 0.5 m: prior times likelihood N(0.4, 0.2), truncated to x < 0, has mean
+// 0.4 - s lambda(a) and sd s sqrt(1 - a lambda - lambda^2), a = -0.4 / s,
+// lambda = phi(a) / Phi(a) (-0.245, 0.205). Updating the moment-matched
+// half-normal instead gives mean -0.03, sd 0.39 (the detection pulls the
+// belief over the edge the miss set).
+TEST(EifTest, DetectionAfterAMissKeepsTheTruncation) {
+  TargetEif eif;
+  int id;
+  ASSERT_TRUE(
+      eif.AddTarget(Eigen::Vector2d(0, 0), Eigen::Matrix2d::Identity(), &id)
+          .ok());
+  ASSERT_TRUE(
+      eif.ApplyMiss(id, [](const Eigen::Vector2d& x) { return x(0) > 0.0; })
+          .ok());
+  BearingObservation o;
+  o.target = id;
+  o.sensor_pose = Eigen::Vector3d(0.0, -100.0, 0.0);
+  o.bearing_rad = std::atan2(100.0, 0.5);
+  o.sigma_rad = 0.005;
+  ASSERT_TRUE(eif.Update({o}).ok());
+  const double s = std::sqrt(0.2);
+  const double a = -0.4 / s;
+  const double phi = std::exp(-0.5 * a * a) / std::sqrt(2.0 * kPi);
+  const double Phi = 0.5 * std::erfc(-a / std::sqrt(2.0));
+  const double lambda = phi / Phi;
+  const double sd = s * std::sqrt(1.0 - a * lambda - lambda * lambda);
+  EXPECT_NEAR(eif.mean(id)(0), 0.4 - s * lambda, 0.2 * sd);
+  EXPECT_NEAR(std::sqrt(eif.Covariance(id)(0, 0)), sd, 0.2 * sd);
+  EXPECT_NEAR(eif.mean(id)(1), 0.0, 0.2);
 }
 
 // A sensor sweeping the belief from the right, further left at each step:
