@@ -107,12 +107,14 @@ struct EetsOptions {
 };
 
 struct PlanSummary {
-  int64_t tree_nodes = 0;         ///< joint nodes fused (all attempts)
-  int64_t agent_predictions = 0;  ///< per-agent control predictions
-  int64_t predictions = 0;        ///< tree_nodes + agent_predictions
-  int64_t leaves = 0;             ///< feasible leaves evaluated
-  int64_t pruned = 0;             ///< joint branches cut at an infeasible step
-  double root_value = 0.0;        ///< objective of the current belief
+  int64_t tree_nodes = 0;  ///< joint nodes fused (all attempts)
+  /// Per-agent control predictions (tree nodes; with refinement also its
+  /// agent-step predictions, refine_predictions).
+  int64_t agent_predictions = 0;
+  int64_t predictions = 0;  ///< tree_nodes + agent_predictions
+  int64_t leaves = 0;       ///< feasible leaves evaluated
+  int64_t pruned = 0;       ///< joint branches cut at an infeasible step
+  double root_value = 0.0;  ///< objective of the current belief
   double best_value = -std::numeric_limits<double>::infinity();
   double best_gain = 0.0;  ///< largest Gain over feasible leaves
   int hold_steps = 1;      ///< unit steps per control of the plan
@@ -123,6 +125,7 @@ struct PlanSummary {
   /// Filled by planners that refine the EETS answer.
   double eets_value = std::numeric_limits<double>::quiet_NaN();
   bool refined = false;
+  int64_t refine_predictions = 0;  ///< included in agent_predictions
 };
 
 struct EetsResult {

@@ -12,6 +12,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdint>
 
 #include "planning/target_planning.h"
 
@@ -24,16 +25,18 @@ using Jet = ceres::Jet<double, kMaxParameters>;
 class RefineCost : public ceres::FirstOrderFunction {
  public:
   RefineCost(const BearingTargetModel& model, int steps, double temperature,
-             double penalty)
+             double penalty, int64_t* evaluations)
       : model_(model),
         steps_(steps),
         temperature_(temperature),
-        penalty_(penalty) {}
+        penalty_(penalty),
+        evaluations_(evaluations) {}
 
   int NumParameters() const override { return steps_ * model_.num_agents(); }
 
   bool Evaluate(const double* s, double* cost,
                 double* gradient) const override {
+    ++*evaluations_;
     const int n = NumParameters();
     const int agents = model_.num_agents();
     const int targets = model_.num_targets();
@@ -95,6 +98,7 @@ class RefineCost : public ceres::FirstOrderFunction {
   int steps_;
   double temperature_;
   double penalty_;
+  int64_t* evaluations_;  ///< Evaluate calls, counted for PlanSummary
 };
 
 }  // namespace
@@ -102,12 +106,16 @@ class RefineCost : public ceres::FirstOrderFunction {
 double RefineControls(const BearingTargetModel& model,
                       const RefineOptions& options,
                       std::vector<std::vector<double>>* controls,
-                      int* iterations) {
+                      int* iterations, int64_t* predictions) {
   if (iterations != nullptr) *iterations = 0;
+  int64_t unused_predictions = 0;
+  if (predictions == nullptr) predictions = &unused_predictions;
+  *predictions = 0;
   BearingTargetModel::JointNode node;
-  const double start_value = SimulateControls(model, *controls, &node)
-                                 ? model.Value(node)
-                                 : -std::numeric_limits<double>::infinity();
+  const double start_value =
+      SimulateControls(model, *controls, &node, predictions)
+          ? model.Value(node)
+          : -std::numeric_limits<double>::infinity();
   const int steps = static_cast<int>(controls->size());
   const int agents = model.num_agents();
   if (steps * agents > kMaxParameters || steps == 0 ||
@@ -124,9 +132,10 @@ double RefineControls(const BearingTargetModel& model,
     }
   }
   const double scale = std::max(std::abs(start_value), 1e-12);
+  int64_t evaluations = 0;
   ceres::GradientProblem problem(
       new RefineCost(model, steps, options.softmin_fraction * scale,
-                     options.nogo_penalty * scale));
+                     options.nogo_penalty * scale, &evaluations));
   ceres::GradientProblemSolver::Options solver_options;
   solver_options.line_search_direction_type = ceres::LBFGS;
   solver_options.max_num_iterations = options.max_iterations;
@@ -136,6 +145,8 @@ double RefineControls(const BearingTargetModel& model,
   if (iterations != nullptr) {
     *iterations = static_cast<int>(summary.iterations.size());
   }
+  // Each evaluation predicts every agent's every unit step.
+  *predictions += evaluations * steps * agents;
   std::vector<std::vector<double>> refined(steps, std::vector<double>(agents));
   for (int step = 0; step < steps; ++step) {
     for (int a = 0; a < agents; ++a) {
@@ -143,7 +154,9 @@ double RefineControls(const BearingTargetModel& model,
           model.robots()[a].MaxControl() * std::tanh(s[step * agents + a]);
     }
   }
-  if (!SimulateControls(model, refined, &node)) return start_value;
+  if (!SimulateControls(model, refined, &node, predictions)) {
+    return start_value;
+  }
   const double value = model.Value(node);
   if (!(value > start_value)) return start_value;
   *controls = refined;

@@ -143,7 +143,8 @@ bool SimulateOptions(const BearingTargetModel& model,
 
 bool SimulateControls(const BearingTargetModel& model,
                       const std::vector<std::vector<double>>& controls,
-                      BearingTargetModel::JointNode* final_node) {
+                      BearingTargetModel::JointNode* final_node,
+                      int64_t* predictions) {
   BearingTargetModel::JointNode joint = model.RootJoint();
   std::vector<Eigen::Vector3d> poses = model.poses();
   for (const std::vector<double>& step : controls) {
@@ -152,6 +153,7 @@ bool SimulateControls(const BearingTargetModel& model,
       const BearingRobotSpec& spec = model.robots()[a];
       const double u =
           std::clamp(step[a], -spec.MaxControl(), spec.MaxControl());
+      if (predictions != nullptr) ++*predictions;
       if (!PredictBearingStep<double>(spec, u, model.targets(), model.zones(),
                                       &poses[a], joint.info.data(),
                                       &joint.gained)) {
@@ -352,7 +354,12 @@ class EetsTargetPlanner : public Planner {
     result->summary.eets_value = eets.summary.best_value;
     if (refine_ && eets.summary.stop_reason == StopReason::kSearched) {
       const auto start = std::chrono::steady_clock::now();
-      const double refined = RefineControls(*model, setup_.refine, &rates);
+      int64_t predictions = 0;
+      const double refined =
+          RefineControls(*model, setup_.refine, &rates, nullptr, &predictions);
+      result->summary.refine_predictions = predictions;
+      result->summary.agent_predictions += predictions;
+      result->summary.predictions += predictions;
       result->summary.refined = refined > eets.summary.best_value;
       result->summary.best_value = refined;
       result->summary.plan_ms += std::chrono::duration<double, std::milli>(

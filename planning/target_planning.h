@@ -412,10 +412,12 @@ bool SimulateOptions(const BearingTargetModel& model,
                      BearingTargetModel::JointNode* final_node);
 
 /// Same with continuous controls ([unit step][agent]: turn rates, or bank
-/// angles for UAVs), each clamped to the robot's MaxControl().
+/// angles for UAVs), each clamped to the robot's MaxControl(). Adds the
+/// agent-step predictions made to *predictions when it is not null.
 bool SimulateControls(const BearingTargetModel& model,
                       const std::vector<std::vector<double>>& controls,
-                      BearingTargetModel::JointNode* final_node);
+                      BearingTargetModel::JointNode* final_node,
+                      int64_t* predictions = nullptr);
 
 struct RefineOptions {
   int max_iterations = 40;
@@ -432,10 +434,14 @@ struct RefineOptions {
 /// starts from `controls` ([unit step][agent]) and replaces them when the
 /// refined sequence is feasible and has a strictly larger exact objective.
 /// Returns the exact objective of the sequence it leaves in `controls`.
+/// *predictions (if not null): the agent-step predictions it made (each
+/// cost evaluation predicts every agent's every unit step; so does each
+/// check of a sequence).
 double RefineControls(const BearingTargetModel& model,
                       const RefineOptions& options,
                       std::vector<std::vector<double>>* controls,
-                      int* iterations = nullptr);
+                      int* iterations = nullptr,
+                      int64_t* predictions = nullptr);
 
 struct TargetPlanningSetup {
   std::vector<BearingRobotSpec> robots;

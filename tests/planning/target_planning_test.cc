@@ -179,6 +179,14 @@ TEST(TargetPlanningTest, CentralisedBeatsDecentralisedAndRefinementNeverLoses) {
     ASSERT_TRUE(refine->Plan(belief, zones, &r).ok());
     ASSERT_TRUE(decentralised->Plan(belief, zones, &d).ok());
     if (e.summary.stop_reason != StopReason::kSearched) continue;
+    // Refinement's predictions are counted on top of the same search's: the
+    // start sequence (3 steps x 2 robots), at least one cost evaluation (as
+    // many) and the check of the end sequence.
+    EXPECT_EQ(r.summary.predictions,
+              e.summary.predictions + r.summary.refine_predictions);
+    EXPECT_EQ(r.summary.agent_predictions,
+              e.summary.agent_predictions + r.summary.refine_predictions);
+    EXPECT_GT(r.summary.refine_predictions, 2 * 3 * 2) << trial;
     // The decentralised joint sequence is one leaf of the joint tree.
     EXPECT_GE(e.summary.best_value, d.summary.best_value) << trial;
     EXPECT_GE(r.summary.best_value, e.summary.best_value) << trial;
