@@ -184,14 +184,18 @@ TargetEifT<Observation>::TargetEifT(const EifOptions& options)
   std::string error;
   CHECK(options_.IsValid(&error)) << error;
   // Antithetic pairs (u, -u): the sample mean of the untruncated set is
-  // exactly zero, so a miss that removes nothing moves nothing.
+  // exactly zero, so a miss that removes nothing moves nothing. Two
+  // independent sets: the proposal's and the base's (Truncate), so the
+  // mixture's halves do not share their Monte Carlo error.
   const int n = options_.miss_samples;
-  miss_units_.resize(n);
   std::mt19937_64 rng(20261217);
   std::normal_distribution<double> n01(0.0, 1.0);
-  for (int k = 0; k < n / 2; ++k) {
-    for (int d = 0; d < kDim; ++d) miss_units_[k](d) = n01(rng);
-    miss_units_[n / 2 + k] = -miss_units_[k];
+  for (std::vector<Vector>* units : {&miss_units_, &base_units_}) {
+    units->resize(n);
+    for (int k = 0; k < n / 2; ++k) {
+      for (int d = 0; d < kDim; ++d) (*units)[k](d) = n01(rng);
+      (*units)[n / 2 + k] = -(*units)[k];
+    }
   }
 }
 
@@ -202,24 +206,45 @@ Status TargetEifT<Observation>::Truncate(int j, const Vector& proposal_mean,
                                          const View* extra,
                                          bool* removes_something, Vector* mean,
                                          Matrix* information) const {
-  // Samples from the proposal q = N(proposal_mean, proposal_covariance),
-  // weighted by base(x) / q(x) and by zero where a view would have detected
-  // the target: the base truncated to outside all of them.
+  // Samples from the defensive mixture q = (N(proposal) + N(base)) / 2,
+  // weighted by base(x) / q(x) (at most 2: the base's tails, where the
+  // truncated mass may lie far from the proposal, are sampled too) and by
+  // zero where a view would have detected the target: the base truncated to
+  // outside all of them. Where the base is the proposal, n samples of it.
   Eigen::LLT<Matrix> llt_P(proposal_covariance);
-  if (llt_P.info() != Eigen::Success) {
+  const Matrix base_covariance = memory.base_information.inverse();
+  Eigen::LLT<Matrix> llt_B(base_covariance);
+  if (llt_P.info() != Eigen::Success || llt_B.info() != Eigen::Success) {
     *removes_something = true;  // not known: the error must be reported
     return Status::Error("ApplyMiss: target " + std::to_string(j) +
                          ": covariance is not positive definite");
   }
-  const Matrix L = llt_P.matrixL();
-  const int n = static_cast<int>(miss_units_.size());
+  const Matrix L_P = llt_P.matrixL();
+  const Matrix L_B = llt_B.matrixL();
+  const bool same = proposal_mean == memory.base_mean &&
+                    proposal_covariance.isApprox(base_covariance, 1e-12);
+  // log N(x) up to the shared constant, for both components.
+  const double log_det_P = 2.0 * L_P.diagonal().array().log().sum();
+  const double log_det_B = 2.0 * L_B.diagonal().array().log().sum();
+  auto log_base = [&](const Vector& x) {
+    const Vector e = x - memory.base_mean;
+    return -0.5 * e.dot(memory.base_information * e) - 0.5 * log_det_B;
+  };
+  auto log_proposal = [&](const Vector& x) {
+    const Vector v = L_P.template triangularView<Eigen::Lower>().solve(
+        Vector(x - proposal_mean));
+    return -0.5 * v.squaredNorm() - 0.5 * log_det_P;
+  };
+  const int units = static_cast<int>(miss_units_.size());
+  const int n = same ? units : 2 * units;
   std::vector<Vector> x(n);
   std::vector<double> log_w(n, -std::numeric_limits<double>::infinity());
   *removes_something = false;
   double max_log_w = -std::numeric_limits<double>::infinity();
   for (int k = 0; k < n; ++k) {
-    const Vector& u = miss_units_[k];
-    x[k] = proposal_mean + L * u;
+    const Vector& u = k < units ? miss_units_[k] : base_units_[k - units];
+    x[k] = k < units ? Vector(proposal_mean + L_P * u)
+                     : Vector(memory.base_mean + L_B * u);
     const bool seen_now = extra != nullptr && (*extra)(x[k]);
     bool seen_before = false;
     for (const auto& view : memory.views) {
@@ -230,9 +255,14 @@ Status TargetEifT<Observation>::Truncate(int j, const Vector& proposal_mean,
     }
     if (seen_now && !seen_before) *removes_something = true;
     if (seen_now || seen_before) continue;
-    const Vector e = x[k] - memory.base_mean;
-    log_w[k] =
-        -0.5 * e.dot(memory.base_information * e) + 0.5 * u.squaredNorm();
+    if (same) {
+      log_w[k] = 0.0;
+    } else {
+      // base / ((proposal + base) / 2) = 2 / (1 + proposal / base).
+      const double r = log_proposal(x[k]) - log_base(x[k]);
+      log_w[k] = r > 0.0 ? std::log(2.0) - r - std::log1p(std::exp(-r))
+                         : std::log(2.0) - std::log1p(std::exp(r));
+    }
     max_log_w = std::max(max_log_w, log_w[k]);
   }
   double sum_w = 0.0, sum_w2 = 0.0;

@@ -158,7 +158,8 @@ class TargetEifT {
   static constexpr int kMaxMissViews = 32;
   /// The moments of memory's base truncated to outside its views and
   /// `extra` (if not null), by importance sampling from the proposal
-  /// N(proposal_mean, proposal_covariance) on miss_units_.
+  /// mixture of N(proposal_mean, proposal_covariance) and the base, on
+  /// miss_units_ and base_units_.
   /// *removes_something: a sample no view of memory's excludes is in extra.
   Status Truncate(int j, const Vector& proposal_mean,
                   const Matrix& proposal_covariance, const MissMemory& memory,
@@ -171,6 +172,7 @@ class TargetEifT {
               Matrix* information) const;
 
   std::vector<Vector> miss_units_;  ///< ApplyMiss's standard-normal samples
+  std::vector<Vector> base_units_;  ///< the same, for the base's half
   std::vector<MissMemory> misses_;
   std::vector<Vector> means_;
   std::vector<Matrix> information_;

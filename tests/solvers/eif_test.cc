@@ -393,6 +393,130 @@ TEST(EifTest, SweepingMissesKeepTheExactTruncation) {
   }
 }
 
+// Monte Carlo with misses: a target drawn from the prior (3 m x 1.5 m), a
+// sensor whose 2 m disc is pointed each step near the estimate (as a
+// planner does, so what is detected depends on where the target is); a
+// target inside the disc gives a bearing from 50 m away (0.01 rad), one
+// outside a miss of the disc (ignored when use_misses is false). Returns
+// the ANEES over 400 runs of 12 steps.
+struct MissRunCounts {
+  int misses = 0, detections = 0, rejected = 0;
+};
+double AneesWithMisses2d(bool use_misses, MissRunCounts* counts) {
+  std::mt19937_64 rng(11);
+  std::normal_distribution<double> n01(0.0, 1.0);
+  std::uniform_real_distribution<double> angle(-kPi, kPi);
+  const int runs = 400, steps = 12;
+  const double radius = 2.0, sigma = 0.01;
+  const Eigen::Vector2d sd_prior(3.0, 1.5);
+  double nees_sum = 0.0;
+  for (int run = 0; run < runs; ++run) {
+    const Eigen::Vector2d truth(sd_prior(0) * n01(rng), sd_prior(1) * n01(rng));
+    TargetEif eif(Statistical());
+    int id;
+    const Eigen::Matrix2d prior =
+        sd_prior.cwiseInverse().cwiseAbs2().asDiagonal();
+    EXPECT_TRUE(eif.AddTarget(Eigen::Vector2d::Zero(), prior, &id).ok());
+    for (int step = 0; step < steps; ++step) {
+      const Eigen::Vector2d centre =
+          eif.mean(id) + 1.5 * Eigen::Vector2d(n01(rng), n01(rng));
+      if ((truth - centre).norm() < radius) {
+        const double a = angle(rng);
+        const Eigen::Vector3d pose(centre(0) + 50.0 * std::cos(a),
+                                   centre(1) + 50.0 * std::sin(a), a + kPi);
+        BearingObservation o{
+            id, pose,
+            WrapAngle(ObserveBearing<double>(pose, truth) + sigma * n01(rng)),
+            sigma};
+        EXPECT_TRUE(eif.Update({o}).ok());
+        ++counts->detections;
+      } else if (use_misses) {
+        const Status s =
+            eif.ApplyMiss(id, [centre, radius](const Eigen::Vector2d& x) {
+              return (x - centre).norm() < radius;
+            });
+        s.ok() ? ++counts->misses : ++counts->rejected;
+      }
+    }
+    const Eigen::Vector2d e = eif.mean(id) - truth;
+    nees_sum += e.dot(eif.information(id) * e);
+  }
+  return nees_sum / runs;
+}
+
+// With the misses the ANEES lies within the two-sided 95 % chi-square
+// bounds of 800 dof; with the detections alone the same runs are
+// over-confident (the selection effect of pointing the sensor at the
+// estimate: measured 2.49 against the upper bound 2.20; 1.89 with them,
+// bounds 1.81-2.20).
+TEST(EifTest, NeesWithMissesWithinChiSquareBoundsAndOverconfidentWithout) {
+  const double low = ChiSquareQuantile(0.025, 800.0) / 400.0;
+  const double high = ChiSquareQuantile(0.975, 800.0) / 400.0;
+  MissRunCounts with, without;
+  const double anees = AneesWithMisses2d(true, &with);
+  EXPECT_GT(anees, low) << "ANEES " << anees;
+  EXPECT_LT(anees, high) << "ANEES " << anees << " bounds [" << low << ", "
+                         << high << "]";
+  // Both kinds of news happened often, and the misses were almost never
+  // rejected as contradicting the belief.
+  EXPECT_GT(with.misses, 400 * 12 / 4) << with.misses;
+  EXPECT_GT(with.detections, 400 * 12 / 8) << with.detections;
+  EXPECT_LE(with.rejected, 10) << with.rejected;
+  const double detections_only = AneesWithMisses2d(false, &without);
+  RecordProperty("anees_with_misses", std::to_string(anees));
+  RecordProperty("anees_detections_only", std::to_string(detections_only));
+  EXPECT_GT(detections_only, high)
+      << "detections only: ANEES " << detections_only;
+}
+
+// Two misses whose second takes the core of the first's truncated belief:
+// prior N(0, I), miss of x < 0, then of the disc of radius R around the
+// half-normal's mean (sqrt(2 / pi), 0). What is left (44 % and 19 % of the
+// half-plane's mass) lies mostly where the moment-matched half-normal (the
+// proposal) is thin. Checked against quadrature of the prior
+// over what is left (a 0.01 grid over [-8, 8]^2), to 0.15 of the exact
+// standard deviation (mean) and 15 % (standard deviations).
+TEST(EifTest, MissOfTheTruncatedCoreKeepsTheExactMoments) {
+  for (double R : {1.0, 1.5}) {
+    TargetEif eif;
+    int id;
+    ASSERT_TRUE(
+        eif.AddTarget(Eigen::Vector2d(0, 0), Eigen::Matrix2d::Identity(), &id)
+            .ok());
+    ASSERT_TRUE(
+        eif.ApplyMiss(id, [](const Eigen::Vector2d& x) { return x(0) < 0.0; })
+            .ok());
+    const Eigen::Vector2d core(std::sqrt(2.0 / kPi), 0.0);  // half-normal
+    auto disc = [core, R](const Eigen::Vector2d& x) {
+      return (x - core).norm() < R;
+    };
+    const Status s = eif.ApplyMiss(id, disc);
+    ASSERT_TRUE(s.ok()) << "R " << R << ": " << s.message();
+    double w = 0.0;
+    Eigen::Vector2d m = Eigen::Vector2d::Zero();
+    Eigen::Matrix2d second = Eigen::Matrix2d::Zero();
+    for (double x = -8.0; x <= 8.0; x += 0.01) {
+      for (double y = -8.0; y <= 8.0; y += 0.01) {
+        const Eigen::Vector2d p(x, y);
+        if (x < 0.0 || disc(p)) continue;
+        const double d = std::exp(-0.5 * p.squaredNorm());
+        w += d;
+        m += d * p;
+        second += d * p * p.transpose();
+      }
+    }
+    m /= w;
+    const Eigen::Matrix2d cov = second / w - m * m.transpose();
+    const Eigen::Matrix2d estimate = eif.Covariance(id);
+    for (int k = 0; k < 2; ++k) {
+      const double sd = std::sqrt(cov(k, k));
+      EXPECT_NEAR(eif.mean(id)(k), m(k), 0.15 * sd) << "R " << R << " k " << k;
+      EXPECT_NEAR(std::sqrt(estimate(k, k)), sd, 0.15 * sd)
+          << "R " << R << " k " << k;
+    }
+  }
+}
+
 TEST(EifTest, MissWhereTheBeliefIsNotChangesNothing) {
   TargetEif eif;
   int id;
