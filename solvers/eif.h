@@ -38,10 +38,13 @@
 // the belief before the first of those misses with every later detection
 // fused into it (so the belief is prior x detections x misses, whatever
 // their order); after 32 views the current belief becomes the base. The
-// moments are estimated by importance sampling on `miss_samples` fixed
-// antithetic standard-normal samples of a proposal: the current belief for
-// a miss, the current belief updated by the detection for a detection
-// (x_k = mean + L u_k, weights N_b(x_k) / N(x_k)). A footprint missed again
+// moments are estimated by importance sampling on 2 x `miss_samples` fixed
+// antithetic standard-normal samples of the defensive mixture (q + N_b) / 2
+// of a proposal q (the current belief for a miss, the current belief
+// updated by the detection for a detection) and the base, weights
+// N_b / (q + N_b) * 2 <= 2: the base's tails are sampled too (q alone left
+// 100 UAV missions at D = 1 over-confident, ANEES 1.24 per dof against
+// 1.07 with the mixture). A footprint missed again
 // (a loitering or circling sensor) thus adds nothing, before or after a
 // detection, where re-truncating the moment-matched Gaussian would count it
 // again (100 fixed-bank UAV missions, mean NEES for 9 dof: 10.71 that way,
@@ -95,8 +98,10 @@ enum class EifLinearisation {
 
 struct EifOptions {
   EifLinearisation linearisation = EifLinearisation::kAtEstimate;
-  /// Samples for ApplyMiss's truncated moments (even, >= 100). With 2000 the
-  /// Monte Carlo error of the new mean is about 2 % of a sigma.
+  /// Samples per mixture component for ApplyMiss's truncated moments (even,
+  /// >= 100; one component where the base is the proposal). With 2000 the
+  /// Monte Carlo error of the new mean is about 2 % of a sigma where little
+  /// is truncated, more where little is left.
   int miss_samples = 2000;
 
   bool IsValid(std::string* error) const;
