@@ -339,15 +339,23 @@ TEST(EifTest, MissesTruncateOnceAcrossDetections) {
 // lambda = phi(a) / Phi(a) (-0.245, 0.205). Updating the moment-matched
 // half-normal instead gives mean -0.03, sd 0.39 (the detection pulls the
 // belief over the edge the miss set).
-TEST(EifTest, DetectionAfterAMissKeepsTheTruncation) {
+// A N(0, I) target (id 0) after a miss of the half-plane sign * x > 0.
+TargetEif HalfNormalAfterAMiss(double sign) {
   TargetEif eif;
   int id;
-  ASSERT_TRUE(
+  EXPECT_TRUE(
       eif.AddTarget(Eigen::Vector2d(0, 0), Eigen::Matrix2d::Identity(), &id)
           .ok());
-  ASSERT_TRUE(
-      eif.ApplyMiss(id, [](const Eigen::Vector2d& x) { return x(0) > 0.0; })
+  EXPECT_TRUE(
+      eif.ApplyMiss(
+             id, [sign](const Eigen::Vector2d& x) { return sign * x(0) > 0.0; })
           .ok());
+  return eif;
+}
+
+TEST(EifTest, DetectionAfterAMissKeepsTheTruncation) {
+  TargetEif eif = HalfNormalAfterAMiss(1.0);
+  const int id = 0;
   BearingObservation o;
   o.target = id;
   o.sensor_pose = Eigen::Vector3d(0.0, -100.0, 0.0);
@@ -478,14 +486,8 @@ TEST(EifTest, NeesWithMissesWithinChiSquareBoundsAndOverconfidentWithout) {
 // standard deviation (mean) and 15 % (standard deviations).
 TEST(EifTest, MissOfTheTruncatedCoreKeepsTheExactMoments) {
   for (double R : {1.0, 1.5}) {
-    TargetEif eif;
-    int id;
-    ASSERT_TRUE(
-        eif.AddTarget(Eigen::Vector2d(0, 0), Eigen::Matrix2d::Identity(), &id)
-            .ok());
-    ASSERT_TRUE(
-        eif.ApplyMiss(id, [](const Eigen::Vector2d& x) { return x(0) < 0.0; })
-            .ok());
+    TargetEif eif = HalfNormalAfterAMiss(-1.0);
+    const int id = 0;
     const Eigen::Vector2d core(std::sqrt(2.0 / kPi), 0.0);  // half-normal
     auto disc = [core, R](const Eigen::Vector2d& x) {
       return (x - core).norm() < R;
