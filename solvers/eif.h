@@ -53,7 +53,7 @@
 // Where detection depends on where the target
 // really is and the planner points the sensor at the estimate, ignoring the
 // misses is a selection effect that leaves the filter over-confident: 100 UAV
-// missions gave ANEES 1.163 per dof with detections alone and 1.025 with the
+// missions gave ANEES 1.163 per dof with detections alone and 0.984 with the
 // misses (README, UAV scenario), and the exact posterior on detections alone
 // (importance sampling) 1.154, so the misses and not the linearisation were
 // the cause.
