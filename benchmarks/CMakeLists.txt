@@ -18,6 +18,8 @@ target_link_libraries(planning_benchmark PRIVATE splam::planning_mission splam_w
 
 add_executable(uav_eif_nees_driver uav_eif_nees_driver.cc)
 target_link_libraries(uav_eif_nees_driver PRIVATE splam::solvers splam_warnings)
+add_executable(uav_eif_pointing_driver uav_eif_pointing_driver.cc)
+target_link_libraries(uav_eif_pointing_driver PRIVATE splam::solvers splam_warnings)
 
 add_executable(active_planning_driver active_planning_driver.cc)
 target_link_libraries(active_planning_driver PRIVATE splam::planning_active splam_warnings)
