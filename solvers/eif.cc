@@ -73,6 +73,22 @@ void JacobianAndInnovation(const CameraObservation& o,
                            Eigen::Vector2d* innovation) {
   CameraJacobianAndInnovation(o, target, H, innovation);
 }
+// JacobianAndInnovation at `target`, or an error naming observation k where
+// the model is singular there (the sensor on the target estimate).
+template <class Observation, int kDim>
+Status CheckedJacobianAndInnovation(
+    const Observation& o, const Eigen::Matrix<double, kDim, 1>& target,
+    size_t k, Eigen::Matrix<double, Observation::kMeasurementDim, kDim>* H,
+    Eigen::Matrix<double, Observation::kMeasurementDim, 1>* innovation) {
+  JacobianAndInnovation(o, target, H, innovation);
+  if (!H->allFinite() || !innovation->allFinite() || H->squaredNorm() > 1e18) {
+    return Status::Error("observation " + std::to_string(k) +
+                         ": sensor is on the target estimate (the "
+                         "measurement model is singular there)");
+  }
+  return Status::Ok();
+}
+
 bool AllFinite(const BearingObservation& o) {
   return o.sensor_pose.allFinite() && std::isfinite(o.bearing_rad);
 }
@@ -360,12 +376,9 @@ Status TargetEifT<Observation>::Fuse(
     const Observation& o = observations[k];
     Eigen::Matrix<double, kMeas, kDim> H;
     Eigen::Matrix<double, kMeas, 1> innovation;
-    JacobianAndInnovation(o, *mean, &H, &innovation);
-    if (!H.allFinite() || !innovation.allFinite() || H.squaredNorm() > 1e18) {
-      return Status::Error("observation " + std::to_string(k) +
-                           ": sensor is on the target estimate (the "
-                           "measurement model is singular there)");
-    }
+    const Status s = CheckedJacobianAndInnovation<Observation, kDim>(
+        o, *mean, k, &H, &innovation);
+    if (!s.ok()) return s;
     const double w = 1.0 / (o.sigma_rad * o.sigma_rad);
     added += w * H.transpose() * H;
     vector += w * H.transpose() * innovation;
@@ -400,14 +413,13 @@ Status TargetEifT<Observation>::Update(
     if (!(std::isfinite(o.sigma_rad) && o.sigma_rad > 0.0)) {
       return Status::Error(where + ": sigma must be finite and > 0");
     }
+    // Validated at the current estimate before anything changes (Fuse
+    // checks again where it linearises, at the base for a missed target).
     Eigen::Matrix<double, kMeas, kDim> H;
     Eigen::Matrix<double, kMeas, 1> innovation;
-    JacobianAndInnovation(o, means_[o.target], &H, &innovation);
-    if (!H.allFinite() || !innovation.allFinite() || H.squaredNorm() > 1e18) {
-      return Status::Error(where +
-                           ": sensor is on the target estimate (the "
-                           "measurement model is singular there)");
-    }
+    const Status s = CheckedJacobianAndInnovation<Observation, kDim>(
+        o, means_[o.target], k, &H, &innovation);
+    if (!s.ok()) return s;
     by_target[o.target].push_back(static_cast<int>(k));
   }
   std::vector<Matrix> new_information = information_;
