@@ -40,8 +40,10 @@ DEFINE_string(marg, "lag:50",
               "opportunistic[:SIGMA_M], each optionally +landmarks (also "
               "marginalise landmarks no kept pose sees: bounded state)");
 DEFINE_string(association, "known",
-              "EKF data association: known | nn (nearest neighbour, 99.99 % "
-              "chi-square gate)");
+              "data association of every estimator: known (the input's "
+              "landmark ids) | nn (nearest neighbour inside the 99.99 % "
+              "chi-square gate, exclusive per scan; the smoothers gate with "
+              "their marginal covariance of the pose and the landmarks)");
 DEFINE_string(estimators, "ekf,smoother,smoother_marg",
               "comma-separated subset of ekf, smoother, smoother_marg");
 DEFINE_double(odometry_noise_scale, 1.0,
@@ -170,6 +172,7 @@ struct Aggregate {
   long update_nees_samples = 0;
   double seconds = 0;
   long marginalised_landmarks = 0, restarted_landmarks = 0;  // over runs
+  SmootherAssociationStats association;  // smoothers with --association nn
   double peak_memory_mb = 0;  // the largest over runs (NaN: not measurable)
   EstimatorTrace first;       // trial 0's trace (for pictures)
   bool has_first = false;
@@ -191,6 +194,10 @@ void Accumulate(const Trial& trial, const std::vector<Eigen::Vector3d>& ref,
   a->seconds += t.seconds;
   a->marginalised_landmarks += t.marginalised_landmarks;
   a->restarted_landmarks += t.restarted_landmarks;
+  a->association.observations += t.association.observations;
+  a->association.associated += t.association.associated;
+  a->association.created += t.association.created;
+  a->association.dropped += t.association.dropped;
   a->peak_memory_mb = std::isnan(t.peak_memory_mb)
                           ? t.peak_memory_mb
                           : std::max(a->peak_memory_mb, t.peak_memory_mb);
@@ -568,6 +575,7 @@ int CompareCommand(int argc, char** argv) {
     Trial& trial = trials[i];
     options.ekf = trial.ekf;
     options.ekf.known_association = FLAGS_association == "known";
+    options.smoother_nn_association = FLAGS_association == "nn";
     options.pose_covariances = FLAGS_nees && trial.reference_is_truth;
     options.final_full_solve = !trial.reference_is_truth;
     const int n = static_cast<int>(trial.graph.poses.size());
@@ -686,6 +694,11 @@ int CompareCommand(int argc, char** argv) {
                static_cast<int>(a.marginalised_landmarks));
       json.Set(a.name + "_restarted_landmarks",
                static_cast<int>(a.restarted_landmarks));
+      if (FLAGS_association == "nn") {
+        json.Set(a.name + "_associated", a.association.associated);
+        json.Set(a.name + "_new_landmarks", a.association.created);
+        json.Set(a.name + "_dropped_observations", a.association.dropped);
+      }
     }
     char anees_text[32] = "-";
     if (a.nees_samples > 0) std::snprintf(anees_text, 32, "%.3f", anees);
@@ -722,6 +735,15 @@ int CompareCommand(int argc, char** argv) {
         "times (no loop closure through it); %ld landmarks out of the state at "
         "the end (over all runs)\n",
         a.name.c_str(), a.restarted_landmarks, a.marginalised_landmarks);
+  }
+  for (const Aggregate& a : aggs) {
+    if (a.association.observations == 0) continue;
+    std::printf(
+        "%s: nearest-neighbour association of %d observations: %d to a "
+        "landmark in the map, %d new landmarks, %d dropped as ambiguous (over "
+        "all runs)\n",
+        a.name.c_str(), a.association.observations, a.association.associated,
+        a.association.created, a.association.dropped);
   }
   if (per_run_rows.size() > 1 && per_run_rows.size() <= 10) {
     std::printf("\nper run: ANEES / position RMSE [m]\n| run |");

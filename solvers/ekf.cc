@@ -216,14 +216,24 @@ Status Ekf::PredictRelative(const Eigen::Vector3d& T_ab,
   return Status::Ok();
 }
 
-void Ekf::Linearise(int j, EdgeKind kind, Eigen::Vector2d* z_hat,
-                    Eigen::Matrix<double, 2, 3>* H_pose,
-                    Eigen::Matrix2d* H_feature) const {
-  *z_hat = Differentiate(
+Eigen::Vector2d LineariseFeatureObservation(EdgeKind kind,
+                                            const Eigen::Vector3d& pose,
+                                            const Eigen::Vector2d& feature,
+                                            Eigen::Matrix<double, 2, 3>* H_pose,
+                                            Eigen::Matrix2d* H_feature) {
+  return Differentiate(
       [kind](const Vector3<Jet5>& p, const Vector2<Jet5>& f) {
         return Observe(kind, p, f);
       },
-      mean_.head<3>(), mean_.segment<2>(Offset(j)), H_pose, H_feature);
+      pose, feature, H_pose, H_feature);
+}
+
+void Ekf::Linearise(int j, EdgeKind kind, Eigen::Vector2d* z_hat,
+                    Eigen::Matrix<double, 2, 3>* H_pose,
+                    Eigen::Matrix2d* H_feature) const {
+  *z_hat = LineariseFeatureObservation(kind, mean_.head<3>(),
+                                       mean_.segment<2>(Offset(j)), H_pose,
+                                       H_feature);
 }
 
 Eigen::Matrix2d Ekf::InnovationCovariance(int j,

@@ -143,4 +143,15 @@ class Ekf {
 Eigen::Vector2d MeasurementInnovation(EdgeKind kind, const Eigen::Vector2d& z,
                                       const Eigen::Vector2d& z_hat);
 
+/// z_hat = h(pose, feature) of a feature measurement of `kind` (point,
+/// range-bearing or line: the templated models of factors/) and its Jacobians
+/// by autodiff. The EKF's linearisation, shared with the smoother's
+/// nearest-neighbour association (solvers/smoother_association.h). `kind`
+/// must be a feature kind.
+Eigen::Vector2d LineariseFeatureObservation(EdgeKind kind,
+                                            const Eigen::Vector3d& pose,
+                                            const Eigen::Vector2d& feature,
+                                            Eigen::Matrix<double, 2, 3>* H_pose,
+                                            Eigen::Matrix2d* H_feature);
+
 }  // namespace splam

@@ -112,8 +112,22 @@ Status RunSmootherTrace(const Graph& graph, const ComparisonOptions& options,
     }
     if (options.progress) options.progress(trace->name, k, n);
   };
+  LandmarkId first_new_id = 0;
+  for (const LandmarkVertex& l : graph.landmarks) {
+    first_new_id = std::max(first_new_id, l.id + 1);
+  }
+  for (const Edge& e : graph.edges) {
+    if (IsLandmarkEdge(e.kind)) first_new_id = std::max(first_new_id, e.other + 1);
+  }
+  SmootherAssociator associator(options.smoother_association, first_new_id);
+  if (options.smoother_nn_association) {
+    run.associate = [&](PoseId pose, Smoother* s, std::vector<Edge>* edges) {
+      return associator.Associate(pose, s, edges);
+    };
+  }
   RunSummary summary;
   Status s = RunIncremental(graph, run, &smoother, &summary);
+  trace->association = associator.stats();
   if (!s.ok()) return Status::Error(trace->name + ": " + s.message());
   trace->step_ms = summary.step_ms;
   trace->seconds = summary.seconds;
@@ -136,7 +150,8 @@ Status RunComparison(
   }
   std::string error;
   if (!options.ekf.IsValid(&error) || !options.smoother.IsValid(&error) ||
-      !options.marginalised.IsValid(&error)) {
+      !options.marginalised.IsValid(&error) ||
+      !options.smoother_association.IsValid(&error)) {
     return Status::Error(error);
   }
   std::vector<EstimatorTrace> out;

@@ -28,6 +28,7 @@
 #include "factors/status.h"
 #include "solvers/ekf.h"
 #include "solvers/graph_runner.h"
+#include "solvers/smoother_association.h"
 
 namespace splam {
 
@@ -45,6 +46,11 @@ struct ComparisonOptions {
   bool run_ekf = true;
   bool run_smoother = true;
   bool run_smoother_marg = true;
+  /// Smoothers: nearest-neighbour association against their own map
+  /// (solvers/smoother_association.h, the EKF's gate and exclusive rule)
+  /// instead of the graph's landmark ids.
+  bool smoother_nn_association = false;
+  SmootherAssociationOptions smoother_association;
   /// Called after every step of every estimator (name, step, steps).
   std::function<void(const std::string&, int, int)> progress;
 };
@@ -64,6 +70,8 @@ struct EstimatorTrace {
   /// marginalised landmark that started it afresh (policy "+landmarks").
   int marginalised_landmarks = 0;
   int restarted_landmarks = 0;
+  /// Smoothers with nearest-neighbour association: what it did.
+  SmootherAssociationStats association;
   /// Peak resident memory while this estimator ran, above the process' RSS
   /// when it started (Linux: VmHWM reset through /proc/self/clear_refs after
   /// malloc_trim). NaN where the kernel does not allow the reset.

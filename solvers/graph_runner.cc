@@ -341,34 +341,63 @@ Status RunIncremental(const Graph& graph, const RunOptions& options,
         p.id, p.has_initial ? p.initial : Eigen::Vector3d::Zero());
     if (!s.ok()) return Status::Error(graph.source + ": " + s.message());
     if (is_gauge[k]) smoother->SetPoseConstant(p.id);
-    for (const Edge* e : step_edges[k]) {
+    auto add_edge = [&](const Edge& e) {
       // A landmark marginalised earlier (policy "+landmarks") starts afresh.
-      if (IsLandmarkEdge(e->kind) &&
-          (!smoother->HasLandmark(e->other) ||
-           smoother->IsLandmarkMarginalised(e->other))) {
-        auto it = landmark_vertex.find(e->other);
+      if (IsLandmarkEdge(e.kind) && (!smoother->HasLandmark(e.other) ||
+                                     smoother->IsLandmarkMarginalised(e.other))) {
+        auto it = landmark_vertex.find(e.other);
         LandmarkVertex l;
-        l.id = e->other;
-        l.kind = e->kind == EdgeKind::kLine ? LandmarkKind::kLine
-                                            : LandmarkKind::kPoint;
+        l.id = e.other;
+        l.kind = e.kind == EdgeKind::kLine ? LandmarkKind::kLine
+                                           : LandmarkKind::kPoint;
         if (it != landmark_vertex.end()) l = *it->second;
         // Incremental runs initialise landmarks from the current estimate.
         l.has_initial = false;
-        s = AddLandmarkVertex(graph, l, smoother);
-        if (!s.ok())
-          return Status::Error(EdgeWhere(graph, *e) + ": " + s.message());
+        Status added = AddLandmarkVertex(graph, l, smoother);
+        if (!added.ok())
+          return Status::Error(EdgeWhere(graph, e) + ": " + added.message());
       }
-      if (smoother->IsMarginalised(e->pose) ||
-          (e->kind == EdgeKind::kRelativePose &&
-           smoother->IsMarginalised(e->other))) {
+      if (smoother->IsMarginalised(e.pose) ||
+          (e.kind == EdgeKind::kRelativePose &&
+           smoother->IsMarginalised(e.other))) {
         ++summary->dropped_edges;  // reaches a marginalised pose
-        continue;
+        return Status::Ok();
       }
-      s = smoother->AddEdge(*e);
-      if (!s.ok())
-        return Status::Error(EdgeWhere(graph, *e) + ": " + s.message());
+      Status added = smoother->AddEdge(e);
+      if (!added.ok())
+        return Status::Error(EdgeWhere(graph, e) + ": " + added.message());
+      return Status::Ok();
+    };
+    auto step_start = std::chrono::steady_clock::now();
+    if (options.associate) {
+      std::vector<Edge> observations;
+      for (const Edge* e : step_edges[k]) {
+        if (IsLandmarkEdge(e->kind) && e->pose == p.id) {
+          observations.push_back(*e);
+        } else {
+          s = add_edge(*e);
+          if (!s.ok()) return s;
+        }
+      }
+      if (!observations.empty()) {
+        smoother->Update();  // composes the new pose for the prediction
+        s = options.associate(p.id, smoother, &observations);
+        if (!s.ok()) {
+          return Status::Error(graph.source + ": step " + std::to_string(k) +
+                               ": " + s.message());
+        }
+        for (const Edge& e : observations) {
+          s = add_edge(e);
+          if (!s.ok()) return s;
+        }
+      }
+    } else {
+      for (const Edge* e : step_edges[k]) {
+        s = add_edge(*e);
+        if (!s.ok()) return s;
+      }
+      step_start = std::chrono::steady_clock::now();
     }
-    const auto step_start = std::chrono::steady_clock::now();
     const UpdateSummary u = smoother->Update();
     s = ApplyMarginalizationPolicy(options.marginalization, k, u, smoother,
                                    summary);

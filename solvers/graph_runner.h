@@ -54,6 +54,15 @@ struct RunOptions {
   bool final_full_solve = true;
   /// Called after every incremental step (step index from 0, step count).
   std::function<void(int, int, const UpdateSummary&)> progress;
+  /// Incremental only: data association. When set, each step first adds the
+  /// new pose's odometry and composes it (an Update() on the odometry alone),
+  /// then hands its landmark edges to this function, which may rewrite their
+  /// landmark ids (an id the smoother does not have becomes a new landmark,
+  /// initialised from its first observation) or drop edges; then the step's
+  /// Update() runs. The step's time includes all of it. Unset, the graph's
+  /// landmark ids are the association (known association).
+  /// SmootherAssociator::Associate (solvers/smoother_association.h) fits.
+  std::function<Status(PoseId, Smoother*, std::vector<Edge>*)> associate;
 };
 
 struct RunSummary {

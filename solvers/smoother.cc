@@ -1548,6 +1548,18 @@ bool Smoother::IsLandmarkMarginalised(LandmarkId id) const {
   return v != nullptr && v->marginalised;
 }
 
+std::vector<LandmarkId> Smoother::ActiveLandmarks(LandmarkKind kind) const {
+  const Variable::Type type = kind == LandmarkKind::kLine
+                                  ? Variable::Type::kLine
+                                  : Variable::Type::kPoint;
+  std::vector<LandmarkId> ids;
+  for (const auto& [id, v] : landmarks_) {
+    if (v->type == type && v->initialised && !v->marginalised) ids.push_back(id);
+  }
+  std::sort(ids.begin(), ids.end());
+  return ids;
+}
+
 bool Smoother::History(PoseId id, PoseHistory* history) const {
   const Variable* v = FindPose(id);
   if (v == nullptr || !v->marginalised) return false;

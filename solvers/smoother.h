@@ -261,6 +261,9 @@ class Smoother {
   bool IsMarginalised(PoseId id) const;
   /// True for a landmark removed by Marginalize (and not added again since).
   bool IsLandmarkMarginalised(LandmarkId id) const;
+  /// Landmarks of `kind` in the problem (added, initialised, not
+  /// marginalised), in increasing id order: the candidates of an association.
+  std::vector<LandmarkId> ActiveLandmarks(LandmarkKind kind) const;
   bool History(PoseId id, PoseHistory* history) const;
   /// Poses still in the problem, oldest first.
   std::vector<PoseId> ActivePoses() const;

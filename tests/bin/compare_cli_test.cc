@@ -78,6 +78,33 @@ TEST_F(CompareCliTest, MarginalisingLandmarksIsCountedAndConsistent) {
   EXPECT_LT(anees, JsonNumber(json, "anees_high")) << json;
 }
 
+// --association nn applies to every estimator: the smoothers associate
+// against their own map with their marginal covariance and report what they
+// did; on this short, well-separated world they stay consistent.
+TEST_F(CompareCliTest, NearestNeighbourAssociationForEveryEstimator) {
+  const Result r = RunSplam(
+      "compare --preset points --runs 3 --seed 2 --compare_steps 300 "
+      "--association nn --out " +
+      dir_.string());
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  EXPECT_NE(r.output.find("smoother: nearest-neighbour association of"),
+            std::string::npos)
+      << r.output;
+  const std::string json = Slurp(dir_ / "summary.json");
+  for (const char* e : {"smoother", "smoother_marg"}) {
+    const std::string name(e);
+    EXPECT_GT(JsonNumber(json, name + "_associated"), 0.0) << json;
+    EXPECT_GT(JsonNumber(json, name + "_new_landmarks"), 0.0) << json;
+    EXPECT_EQ(JsonNumber(json, name + "_dropped_observations"), 0.0) << json;
+  }
+  for (const char* e : {"ekf", "smoother", "smoother_marg"}) {
+    const std::string name(e);
+    const double anees = JsonNumber(json, name + "_anees");
+    EXPECT_GT(anees, JsonNumber(json, "anees_low")) << name;
+    EXPECT_LT(anees, JsonNumber(json, "anees_high")) << name;
+  }
+}
+
 TEST_F(CompareCliTest, ThesisLinesPresetRuns) {
   const Result r =
       RunSplam("compare --preset thesis-lines --runs 2 --out " + dir_.string());
