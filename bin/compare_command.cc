@@ -11,6 +11,7 @@
 #include <iostream>
 #include <limits>
 #include <map>
+#include <set>
 #include <string>
 #include <vector>
 
@@ -571,8 +572,16 @@ int CompareCommand(int argc, char** argv) {
   std::vector<Eigen::Vector3d> ref0;
   bool any_truth = false;
   int max_ekf_dim = 0;
+  long input_landmarks = 0;  // distinct landmark ids observed, over runs
   for (size_t i = 0; i < trials.size(); ++i) {
     Trial& trial = trials[i];
+    {
+      std::set<int64_t> ids;
+      for (const Edge& e : trial.graph.edges) {
+        if (IsLandmarkEdge(e.kind)) ids.insert(e.other);
+      }
+      input_landmarks += static_cast<long>(ids.size());
+    }
     options.ekf = trial.ekf;
     options.ekf.known_association = FLAGS_association == "known";
     options.smoother_nn_association = FLAGS_association == "nn";
@@ -740,10 +749,10 @@ int CompareCommand(int argc, char** argv) {
     if (a.association.observations == 0) continue;
     std::printf(
         "%s: nearest-neighbour association of %d observations: %d to a "
-        "landmark in the map, %d new landmarks, %d dropped as ambiguous (over "
-        "all runs)\n",
+        "landmark in the map, %d new landmarks (the input's ids name %ld), %d "
+        "dropped as ambiguous (over all runs)\n",
         a.name.c_str(), a.association.observations, a.association.associated,
-        a.association.created, a.association.dropped);
+        a.association.created, input_landmarks, a.association.dropped);
   }
   if (per_run_rows.size() > 1 && per_run_rows.size() <= 10) {
     std::printf("\nper run: ANEES / position RMSE [m]\n| run |");

@@ -6,12 +6,30 @@
 #include <limits>
 #include <sstream>
 
-#include "factors/chi_square.h"
+#include "frontend/data_association.h"
 #include "factors/line_factor.h"
 #include "factors/se2.h"
 
 namespace splam {
 namespace {
+
+// The gate and d^2 of a line innovation are frontend/data_association's, the
+// ones the EKF and the smoothers' nearest neighbour use. A candidate whose S
+// is not positive definite gets d^2 = +inf (never inside a gate).
+double LineGate(double gate_probability) {
+  AssociationOptions options;
+  options.gate_probability = gate_probability;
+  return AssociationGate(options, 2);
+}
+
+double LineMahalanobis(const Eigen::Vector2d& r, const Eigen::Matrix2d& S) {
+  double d2 = 0.0;
+  const Eigen::Matrix2d symmetric = 0.5 * (S + S.transpose());
+  if (!SquaredMahalanobis(r, symmetric, &d2).ok()) {
+    return std::numeric_limits<double>::infinity();
+  }
+  return d2;
+}
 
 bool Finite(double v) { return std::isfinite(v); }
 
@@ -165,7 +183,7 @@ Status LineSlam::Confirm(Tentative* t) {
 LandmarkId LineSlam::MatchingFeature(const Tentative& t) const {
   const Buffered& b = t.observations.back();
   const Eigen::Vector3d T = smoother_->Pose(b.pose);
-  const double gate = ChiSquareQuantile(options_.gate_probability, 2.0);
+  const double gate = LineGate(options_.gate_probability);
   LandmarkId best = -1;
   double best_m = gate;
   for (LandmarkId id : features_) {
@@ -186,7 +204,7 @@ LandmarkId LineSlam::MatchingFeature(const Tentative& t) const {
     S(0, 0) +=
         options_.tentative_sigma_alpha_rad * options_.tentative_sigma_alpha_rad;
     S(1, 1) += options_.tentative_sigma_d_m * options_.tentative_sigma_d_m;
-    const double m = r.dot(S.ldlt().solve(r));
+    const double m = LineMahalanobis(r, S);
     if (m < best_m && NearMappedExtent(segments_, id, lw, T, b.obs,
                                        options_.segment_gate_m)) {
       best_m = m;
@@ -254,7 +272,7 @@ Status LineSlam::ProcessScan(PoseId pose, const LaserScan& scan,
     // that only fits the uncertain prediction is not accepted.
     std::vector<char> done(lines.size(), 0);
     std::vector<LandmarkId> used;
-    const double gate = ChiSquareQuantile(options_.gate_probability, 2.0);
+    const double gate = LineGate(options_.gate_probability);
     for (size_t round = 0; round < lines.size(); ++round) {
       const Eigen::Vector3d T_now = smoother_->Pose(pose);
       std::vector<LandmarkId> candidates;
@@ -308,7 +326,7 @@ Status LineSlam::ProcessScan(PoseId pose, const LaserScan& scan,
             pj.bottomRightCorner<2, 2>() = P.block<2, 2>(o, o);
             S += j * pj * j.transpose();
           }
-          const double m = r.dot(S.ldlt().solve(r));
+          const double m = LineMahalanobis(r, S);
           if (!(m < gate)) continue;
           // The observed segment must lie near the feature's mapped extent:
           // parallel walls of other rooms and collinear walls far along the
@@ -392,7 +410,7 @@ Status LineSlam::ProcessScan(PoseId pose, const LaserScan& scan,
   if (!known) {
     std::vector<char> touched(tentatives_.size(), 0);
     const double same_line_gate =
-        ChiSquareQuantile(options_.gate_probability, 2.0);
+        LineGate(options_.gate_probability);
     for (size_t i = 0; i < lines.size(); ++i) {
       if (chosen[i] != -1) continue;
       // Two unmapped pieces of one line in this scan (a wall broken by a
@@ -403,14 +421,14 @@ Status LineSlam::ProcessScan(PoseId pose, const LaserScan& scan,
         Eigen::Vector2d diff = lines[i].line - lines[j].line;
         diff(0) = WrapAngle(diff(0));
         const Eigen::Matrix2d S = lines[i].covariance + lines[j].covariance;
-        smaller_piece = diff.dot(S.ldlt().solve(diff)) < same_line_gate &&
+        smaller_piece = LineMahalanobis(diff, S) < same_line_gate &&
                         (lines[j].num_points > lines[i].num_points ||
                          (lines[j].num_points == lines[i].num_points && j < i));
       }
       if (smaller_piece) continue;
       const Eigen::Vector2d l_w = LineToWorld<double>(T, lines[i].line);
       int best = -1;
-      double best_m = ChiSquareQuantile(options_.gate_probability, 2.0);
+      double best_m = LineGate(options_.gate_probability);
       for (size_t t = 0; t < tentatives_.size(); ++t) {
         if (touched[t]) continue;
         const Eigen::Vector2d h = ObserveLine<double>(T, tentatives_[t].line_w);
@@ -421,7 +439,7 @@ Status LineSlam::ProcessScan(PoseId pose, const LaserScan& scan,
         S(0, 0) += options_.tentative_sigma_alpha_rad *
                    options_.tentative_sigma_alpha_rad;
         S(1, 1) += options_.tentative_sigma_d_m * options_.tentative_sigma_d_m;
-        const double m = r.dot(S.ldlt().solve(r));
+        const double m = LineMahalanobis(r, S);
         if (m < best_m) {
           best_m = m;
           best = static_cast<int>(t);
