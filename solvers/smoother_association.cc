@@ -22,7 +22,8 @@ LandmarkKind LandmarkKindOf(EdgeKind kind) {
 
 std::string EdgeText(size_t i, const Edge& e) {
   std::string text = "association: edge " + std::to_string(i);
-  if (e.source_line > 0) text += " (line " + std::to_string(e.source_line) + ")";
+  if (e.source_line > 0)
+    text += " (line " + std::to_string(e.source_line) + ")";
   return text;
 }
 
@@ -110,10 +111,9 @@ Status SmootherAssociator::Associate(PoseId pose, Smoother* smoother,
     Eigen::MatrixXd P;
     Status s = smoother->MarginalCovariance({pose}, ids, &P);
     if (!s.ok()) {
-      return Status::Error("association: covariance of pose " +
-                           std::to_string(pose) + " and " +
-                           std::to_string(ids.size()) +
-                           " landmarks: " + s.message());
+      return Status::Error(
+          "association: covariance of pose " + std::to_string(pose) + " and " +
+          std::to_string(ids.size()) + " landmarks: " + s.message());
     }
     for (size_t c = 0; c < ids.size(); ++c) {
       const int index = static_cast<int>(candidate_ids.size());
@@ -139,8 +139,7 @@ Status SmootherAssociator::Associate(PoseId pose, Smoother* smoother,
             MeasurementInnovation(e.kind, e.measurement.head<2>(), z_hat);
         Eigen::Matrix2d S = J * Pj * J.transpose() + R[i];
         a.innovation_covariance = 0.5 * (S + S.transpose());
-        if (!a.innovation.allFinite() ||
-            !a.innovation_covariance.allFinite()) {
+        if (!a.innovation.allFinite() || !a.innovation_covariance.allFinite()) {
           continue;  // a landmark at the sensor has no bearing
         }
         candidates[i].push_back(std::move(a));
@@ -148,8 +147,8 @@ Status SmootherAssociator::Associate(PoseId pose, Smoother* smoother,
     }
   }
   std::vector<Association> assoc;
-  Status s = AssociateNearestNeighbourExclusive(
-      candidates, options_.association, &assoc);
+  Status s = AssociateNearestNeighbourExclusive(candidates,
+                                                options_.association, &assoc);
   if (!s.ok()) return Status::Error("association: " + s.message());
 
   std::vector<Edge> kept;

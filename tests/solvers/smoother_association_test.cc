@@ -49,21 +49,20 @@ class SmootherAssociationTest : public ::testing::Test {
     ASSERT_TRUE(smoother_.SetPoseConstant(0).ok());
     ASSERT_TRUE(smoother_.AddLandmark(7, LandmarkKind::kPoint).ok());
     ASSERT_TRUE(smoother_.AddLandmark(8, LandmarkKind::kPoint).ok());
-    ASSERT_TRUE(smoother_
-                    .AddRangeBearing(0, 7, 5.0, 0.0, RangeBearingInformation())
-                    .ok());
-    ASSERT_TRUE(smoother_
-                    .AddRangeBearing(0, 8, 6.0, kPi / 2,
-                                     RangeBearingInformation())
-                    .ok());
+    ASSERT_TRUE(
+        smoother_.AddRangeBearing(0, 7, 5.0, 0.0, RangeBearingInformation())
+            .ok());
+    ASSERT_TRUE(
+        smoother_.AddRangeBearing(0, 8, 6.0, kPi / 2, RangeBearingInformation())
+            .ok());
     smoother_.Update();
     ASSERT_TRUE(smoother_.AddPose(1, Eigen::Vector3d::Zero()).ok());
     const Eigen::Matrix3d odometry =
         Eigen::Vector3d(1 / 0.01, 1 / 0.01, 1 / 1e-4).asDiagonal();
-    ASSERT_TRUE(smoother_
-                    .AddRelativePose(0, 1, Eigen::Vector3d(1.0, 0.0, 0.0),
-                                     odometry)
-                    .ok());
+    ASSERT_TRUE(
+        smoother_
+            .AddRelativePose(0, 1, Eigen::Vector3d(1.0, 0.0, 0.0), odometry)
+            .ok());
     smoother_.Update();
   }
 
@@ -137,7 +136,8 @@ TEST_F(SmootherAssociationTest, NewIdsSkipTheSmoothersOwn) {
   EXPECT_EQ(edges[1].other, 10);
 }
 
-TEST_F(SmootherAssociationTest, TwoObservationsOfOneLandmarkTheFartherIsDropped) {
+TEST_F(SmootherAssociationTest,
+       TwoObservationsOfOneLandmarkTheFartherIsDropped) {
   SmootherAssociator associator(SmootherAssociationOptions(), 100);
   // Both near landmark 7 (predicted range 4 m, bearing 0), the second closer.
   std::vector<Edge> edges = {RangeBearingEdge(1, 4.15, 0.01),
