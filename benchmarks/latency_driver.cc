@@ -63,6 +63,14 @@ int main(int argc, char** argv) {
     if (std::strcmp(argv[i], "--drift_tolerance") == 0) {
       options.smoother.drift_tolerance = std::atof(argv[i + 1]);
     }
+    if (std::strcmp(argv[i], "--solver") == 0) {
+      const splam::Status solver =
+          splam::ParseIncrementalSolver(argv[i + 1], &options.smoother);
+      if (!solver.ok()) {
+        std::fprintf(stderr, "--solver: %s\n", solver.message().c_str());
+        return 2;
+      }
+    }
   }
   splam::Status s =
       splam::ParseMarginalizationPolicy(policy, &options.marginalization);

@@ -55,6 +55,10 @@ DEFINE_double(max_seconds, 0.0,
 DEFINE_int32(window_poses, 15,
              "smoothers: recent poses re-optimised per step (SmootherOptions::"
              "window_poses)");
+DEFINE_string(incremental_solver, "builtin",
+              "smoothers: builtin (Ceres' Levenberg-Marquardt rules on dense "
+              "normal equations for small windows) | ceres "
+              "(SmootherOptions::incremental_solver)");
 DEFINE_int32(window_iterations, 10,
              "smoothers: Levenberg-Marquardt iterations per window solve");
 DEFINE_double(drift_tolerance, 1.0,
@@ -464,6 +468,9 @@ double PeakRssMb() {
 }  // namespace
 
 Status ApplySmootherFlags(bool drift_if_default, SmootherOptions* options) {
+  Status solver = ParseIncrementalSolver(FLAGS_incremental_solver, options);
+  if (!solver.ok())
+    return Status::Error("--incremental_solver: " + solver.message());
   options->window_poses = FLAGS_window_poses;
   options->window_max_iterations = FLAGS_window_iterations;
   if (drift_if_default ||

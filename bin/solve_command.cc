@@ -20,6 +20,7 @@
 #include "viz/json.h"
 #include "viz/map_svg.h"
 
+DECLARE_string(incremental_solver);  // bin/compare_command.cc
 DEFINE_string(input, "", "dataset file (g2o, TORO .graph, Victoria Park .txt)");
 DEFINE_string(format, "auto", "input format: auto | g2o | toro | victoria");
 DEFINE_string(mode, "incremental", "batch | incremental");
@@ -155,6 +156,11 @@ int SolveCommand(int argc, char** argv) {
   }
   RunOptions options;
   options.smoother.window_poses = FLAGS_window;
+  {
+    const Status solver =
+        ParseIncrementalSolver(FLAGS_incremental_solver, &options.smoother);
+    if (!solver.ok()) return Fail("--incremental_solver: " + solver.message(), 2);
+  }
   options.smoother.full_solve_chi2_probability = FLAGS_window_probability;
   options.smoother.boundary_decrease_tolerance = FLAGS_boundary_tolerance;
   options.smoother.max_iterations = FLAGS_max_iterations;

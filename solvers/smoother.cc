@@ -5,6 +5,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <limits>
 #include <sstream>
 #include <unordered_set>
 #include <utility>
@@ -58,11 +59,58 @@ struct Smoother::Factor {
 
 namespace {
 
+// Several observations of one landmark from poses that stay constant during
+// a solve, as one residual block whose only parameter block is the landmark:
+// the stacked residuals of the original factors and their landmark
+// Jacobians (the pose Jacobians are not needed, the poses do not move).
+class FixedPoseObservations final : public ceres::CostFunction {
+ public:
+  explicit FixedPoseObservations(int landmark_size) {
+    mutable_parameter_block_sizes()->push_back(landmark_size);
+    set_num_residuals(0);
+  }
+  /// `landmark_index`: the landmark's position in the factor's blocks (the
+  /// other block is the pose, whose value `pose` must outlive the solve).
+  void Add(const ceres::CostFunction* cost, const double* pose,
+           int landmark_index) {
+    terms_.push_back({cost, pose, landmark_index, num_residuals()});
+    set_num_residuals(num_residuals() + cost->num_residuals());
+  }
+  bool Evaluate(double const* const* parameters, double* residuals,
+                double** jacobians) const override {
+    const int k = parameter_block_sizes()[0];
+    for (const Term& t : terms_) {
+      const double* params[2];
+      params[t.landmark_index] = parameters[0];
+      params[1 - t.landmark_index] = t.pose;
+      double* jac[2] = {nullptr, nullptr};
+      const bool want = jacobians != nullptr && jacobians[0] != nullptr;
+      if (want) jac[t.landmark_index] = jacobians[0] + t.row * k;
+      if (!t.cost->Evaluate(params, residuals + t.row,
+                            jacobians != nullptr ? jac : nullptr)) {
+        return false;
+      }
+    }
+    return true;
+  }
+
+ private:
+  struct Term {
+    const ceres::CostFunction* cost;
+    const double* pose;
+    int landmark_index;
+    int row;
+  };
+  std::vector<Term> terms_;
+};
+
 // Window solves up to this many tangent dimensions use dense normal
 // equations; Ceres stores the window Jacobian densely then, so J^T J costs
 // rows * n^2 and a 200-dimensional window took 39 ms a step (fixed-lag
 // latency benchmark) against ~1 ms with the sparse solver.
 constexpr int kDenseWindowTangent = 48;
+// SolveWindowDense: dense normal equations up to this size, sparse above.
+constexpr int kDenseLocalTangent = 120;
 
 double Milliseconds(std::chrono::steady_clock::time_point since) {
   return std::chrono::duration<double, std::milli>(
@@ -106,11 +154,27 @@ const char* UpdateKindName(UpdateSummary::Kind kind) {
   return "?";
 }
 
+Status ParseIncrementalSolver(const std::string& name,
+                              SmootherOptions* options) {
+  if (name == "builtin") {
+    options->incremental_solver =
+        SmootherOptions::IncrementalSolver::kBuiltinLevenbergMarquardt;
+  } else if (name == "ceres") {
+    options->incremental_solver = SmootherOptions::IncrementalSolver::kCeres;
+  } else {
+    return Status::Error("incremental solver must be builtin or ceres, got '" +
+                         name + "'");
+  }
+  return Status::Ok();
+}
+
 bool SmootherOptions::IsValid(std::string* error) const {
   std::ostringstream os;
   if (max_iterations < 1) os << "max_iterations must be >= 1; ";
   if (window_poses < 1) os << "window_poses must be >= 1; ";
   if (window_max_iterations < 1) os << "window_max_iterations must be >= 1; ";
+  if (builtin_solver_max_tangent < 0)
+    os << "builtin_solver_max_tangent must be >= 0; ";
   if (window_growth < 2) os << "window_growth must be >= 2; ";
   if (!(boundary_decrease_tolerance >= 0.0))
     os << "boundary_decrease_tolerance must be >= 0; ";
@@ -636,6 +700,42 @@ double Smoother::Cost() const {
 
 SolveSummary Smoother::SolveFull(bool incremental) {
   FixGaugeIfNeeded();
+  if (incremental &&
+      options_.incremental_solver ==
+          SmootherOptions::IncrementalSolver::kBuiltinLevenbergMarquardt) {
+    std::vector<Variable*> free;
+    int tangent = 0;
+    auto add = [&](Variable* v) {
+      if (v->constant || v->marginalised || !v->initialised) return;
+      free.push_back(v);
+      tangent += v->size();
+    };
+    // Only what is live: walking every pose ever added would make these
+    // solves grow with the run under fixed-lag marginalisation.
+    if (3 * num_active_poses() <= options_.builtin_solver_max_tangent) {
+      for (int o : active_orders_) add(pose_order_[o]);
+      for (auto& [id, v] : landmarks_) add(v.get());
+    } else {
+      tangent = options_.builtin_solver_max_tangent + 1;
+    }
+    if (tangent <= options_.builtin_solver_max_tangent) {
+      // Deterministic order: poses by time, then landmarks by id.
+      std::sort(
+          free.begin(), free.end(), [](const Variable* a, const Variable* b) {
+            if (a->type == Variable::Type::kPose) {
+              return b->type != Variable::Type::kPose || a->order < b->order;
+            }
+            return b->type != Variable::Type::kPose && a->id < b->id;
+          });
+      std::vector<int> live;
+      for (size_t i = 0; i < factors_.size(); ++i) {
+        if (factors_[i] != nullptr) live.push_back(static_cast<int>(i));
+      }
+      ++num_full_solves_;
+      return SolveBuiltin(live, free, options_.max_iterations,
+                          options_.incremental_function_tolerance);
+    }
+  }
   ceres::Solver::Options o;
   o.linear_solver_type = ceres::SPARSE_NORMAL_CHOLESKY;
   o.max_num_iterations = options_.max_iterations;
@@ -716,12 +816,6 @@ SolveSummary Smoother::SolveWindow(int radius, int max_iterations,
   int* free_poses = &result->free_poses;
   double* old_cost_before = &result->old_cost_before;
   std::vector<Saved>* saved = &result->saved;
-  ceres::Problem::Options po;
-  po.cost_function_ownership = ceres::DO_NOT_TAKE_OWNERSHIP;
-  po.loss_function_ownership = ceres::DO_NOT_TAKE_OWNERSHIP;
-  po.manifold_ownership = ceres::DO_NOT_TAKE_OWNERSHIP;
-  po.enable_fast_removal = false;
-  ceres::Problem local(po);
   saved->clear();
   for (Variable* v : active) {
     Saved sv;
@@ -735,14 +829,47 @@ SolveSummary Smoother::SolveWindow(int radius, int max_iterations,
   }
   std::vector<int> factor_list(factor_set.begin(), factor_set.end());
   std::sort(factor_list.begin(), factor_list.end());
-  int tangent = 0;
   *free_poses = 0;
   *old_cost_before = 0.0;
-  for (int fi : factor_list) {
-    if (fi < static_cast<int>(first_new_factor_)) {
-      *old_cost_before += FactorCost(*factors_[fi]);
+  {
+    LinearBuffers cost_buffers;
+    for (int fi : factor_list) {
+      if (fi < static_cast<int>(first_new_factor_)) {
+        *old_cost_before += FactorCostInto(*factors_[fi], &cost_buffers);
+      }
     }
   }
+  // The free variables, in order of first appearance (deterministic).
+  std::vector<Variable*> free_vars;
+  int free_tangent = 0;
+  {
+    std::unordered_set<Variable*> listed;
+    for (int fi : factor_list) {
+      for (Variable* v : factors_[fi]->variables) {
+        if (v->constant || active.count(v) == 0) continue;
+        if (!listed.insert(v).second) continue;
+        free_vars.push_back(v);
+        free_tangent += v->size();
+        if (v->type == Variable::Type::kPose) ++*free_poses;
+      }
+    }
+  }
+  if (options_.incremental_solver ==
+          SmootherOptions::IncrementalSolver::kBuiltinLevenbergMarquardt &&
+      free_tangent <= options_.builtin_solver_max_tangent) {
+    SolveSummary out = SolveBuiltin(factor_list, free_vars, max_iterations,
+                                    options_.incremental_function_tolerance);
+    result->boundary_decrease = BoundaryDecrease(factor_list, active);
+    return out;
+  }
+  *free_poses = 0;
+  int tangent = 0;
+  ceres::Problem::Options po;
+  po.cost_function_ownership = ceres::DO_NOT_TAKE_OWNERSHIP;
+  po.loss_function_ownership = ceres::DO_NOT_TAKE_OWNERSHIP;
+  po.manifold_ownership = ceres::DO_NOT_TAKE_OWNERSHIP;
+  po.enable_fast_removal = false;
+  ceres::Problem local(po);
   auto add_block = [&](Variable* v) {
     if (local.HasParameterBlock(v->value)) return;
     if (v->type == Variable::Type::kPose) {
@@ -759,14 +886,60 @@ SolveSummary Smoother::SolveWindow(int radius, int max_iterations,
       if (v->type == Variable::Type::kPose) ++*free_poses;
     }
   };
+  // A pose is fixed in this solve when it is constant or outside the window.
+  auto fixed = [&](const Variable* v) {
+    return v->constant || active.count(const_cast<Variable*>(v)) == 0;
+  };
+  // The landmark (index into f.variables) of a plain observation of a free
+  // landmark from a fixed pose, or -1.
+  auto groupable = [&](const Factor& f) {
+    if (!options_.group_fixed_pose_observations || f.loss != nullptr ||
+        f.marginal_prior || !IsLandmarkEdge(f.kind) ||
+        f.variables.size() != 2) {
+      return -1;
+    }
+    const int l = f.variables[0]->type == Variable::Type::kPose ? 1 : 0;
+    if (f.variables[1 - l]->type != Variable::Type::kPose ||
+        !fixed(f.variables[1 - l]) || fixed(f.variables[l])) {
+      return -1;
+    }
+    return l;
+  };
+  std::unordered_map<const Variable*, int> fixed_observations;
+  for (int fi : factor_list) {
+    const Factor& f = *factors_[fi];
+    const int l = groupable(f);
+    if (l >= 0) ++fixed_observations[f.variables[l]];
+  }
+  // Groups in order of their first factor (factor_list is sorted), so the
+  // problem is built the same way every time.
+  std::vector<std::unique_ptr<FixedPoseObservations>> groups;
+  std::vector<Variable*> group_landmarks;
+  std::unordered_map<const Variable*, FixedPoseObservations*> group_of;
   for (int fi : factor_list) {
     Factor& f = *factors_[fi];
+    const int l = groupable(f);
+    if (l >= 0 && fixed_observations[f.variables[l]] >= 2) {
+      FixedPoseObservations*& g = group_of[f.variables[l]];
+      if (g == nullptr) {
+        groups.push_back(
+            std::make_unique<FixedPoseObservations>(f.variables[l]->size()));
+        g = groups.back().get();
+        group_landmarks.push_back(f.variables[l]);
+      }
+      g->Add(f.cost.get(), f.variables[1 - l]->value, l);
+      continue;
+    }
     std::vector<double*> blocks;
     for (Variable* v : f.variables) {
       add_block(v);
       blocks.push_back(v->value);
     }
     local.AddResidualBlock(f.cost.get(), f.loss.get(), blocks);
+  }
+  for (size_t i = 0; i < groups.size(); ++i) {
+    add_block(group_landmarks[i]);
+    local.AddResidualBlock(groups[i].get(), nullptr, group_landmarks[i]->value);
   }
   ceres::Solver::Options o;
   o.linear_solver_type = tangent <= kDenseWindowTangent
@@ -852,6 +1025,266 @@ bool Smoother::PriorGradient(const Factor& f, Eigen::VectorXd* gradient,
   if (!delta.allFinite()) return false;
   *gradient = f.prior_information * delta;
   return true;
+}
+
+double Smoother::FactorCostInto(const Factor& f, LinearBuffers* b) const {
+  const size_t nv = f.variables.size();
+  b->params.resize(nv);
+  for (size_t i = 0; i < nv; ++i) b->params[i] = f.variables[i]->value;
+  b->residual.resize(f.dim);
+  if (!f.cost->Evaluate(b->params.data(), b->residual.data(), nullptr)) {
+    return std::numeric_limits<double>::quiet_NaN();
+  }
+  double sq = 0.0;
+  for (int i = 0; i < f.dim; ++i) sq += b->residual[i] * b->residual[i];
+  if (f.loss == nullptr) return 0.5 * sq;
+  double rho[3];
+  f.loss->Evaluate(sq, rho);
+  return 0.5 * rho[0];
+}
+
+// Levenberg-Marquardt as Ceres 2.1's TrustRegionMinimizer and
+// LevenbergMarquardtStrategy run it with the options SolveWindow gives Ceres
+// (Jacobi scaling fixed at iteration 0, LM diagonal diag(J^T J) clamped to
+// [1e-6, 1e32] over the radius, min_relative_decrease 1e-3, radius update
+// max(1/3, 1 - (2 rho - 1)^3) capped at 1e16, halving with a doubling
+// factor after a rejected step, the three tolerances checked where Ceres
+// checks them, and Ceres' iteration count), on dense normal equations
+// H = sum J^T J assembled from the factors' Jacobian blocks of the free
+// variables. The manifolds' Plus moves the variables; every Plus Jacobian is
+// the identity, so H is already in tangent space.
+SolveSummary Smoother::SolveBuiltin(const std::vector<int>& factors,
+                                    const std::vector<Variable*>& free,
+                                    int max_iterations,
+                                    double function_tolerance) {
+  const auto start = std::chrono::steady_clock::now();
+  SolveSummary out;
+  out.builtin = true;
+  // Variable::column is scratch (MarginalCovariance leaves its own there):
+  // clear it on everything the factors touch, then number the free ones.
+  for (int fi : factors) {
+    for (Variable* v : factors_[fi]->variables) v->column = -1;
+  }
+  int n = 0;
+  for (Variable* v : free) {
+    v->column = n;
+    n += v->size();
+  }
+  out.tangent_size = n;
+  // Factors with a free variable (the reduced program) and the cost of the
+  // others, which no step changes (Ceres' fixed_cost).
+  LinearBuffers lin;
+  std::vector<int> live;
+  double fixed_cost = 0.0;
+  for (int fi : factors) {
+    const Factor& f = *factors_[fi];
+    bool moves = false;
+    for (const Variable* v : f.variables) moves |= v->column >= 0;
+    if (moves) {
+      live.push_back(fi);
+    } else {
+      fixed_cost += FactorCostInto(f, &lin);
+    }
+  }
+  out.residual_blocks = static_cast<int>(live.size());
+  auto live_cost = [&]() {
+    double c = 0.0;
+    for (int fi : live) c += FactorCostInto(*factors_[fi], &lin);
+    return c;
+  };
+  // H = J^T J over the free tangent space, dense.
+  Eigen::MatrixXd H(n, n);
+  Eigen::VectorXd g(n);
+  // H and g = J^T r at the current values; false if a factor fails.
+  Eigen::VectorXd prior_g;
+  std::vector<int> prior_offsets;
+  auto linearise = [&]() {
+    H.setZero();
+    g.setZero();
+    // Adds block(i, j) (rows of va, columns of vb) to H.
+    auto add = [&](const Variable* va, const Variable* vb, const auto& block) {
+      H.block(va->column, vb->column, va->size(), vb->size()) += block;
+    };
+    for (int fi : live) {
+      const Factor& f = *factors_[fi];
+      if (f.marginal_prior && f.prior_information.size() > 0) {
+        // Linear in the tangent space: J^T J is the prior's information and
+        // J^T r its gradient, so no Jacobian product is formed.
+        if (!PriorGradient(f, &prior_g, &prior_offsets)) return false;
+        for (size_t ia = 0; ia < f.variables.size(); ++ia) {
+          const Variable* va = f.variables[ia];
+          if (va->column < 0) continue;
+          g.segment(va->column, va->size()) +=
+              prior_g.segment(prior_offsets[ia], va->size());
+          for (size_t ib = 0; ib < f.variables.size(); ++ib) {
+            const Variable* vb = f.variables[ib];
+            if (vb->column < 0) continue;
+            add(va, vb,
+                f.prior_information.block(prior_offsets[ia], prior_offsets[ib],
+                                          va->size(), vb->size()));
+          }
+        }
+        continue;
+      }
+      if (!LineariseInto(f, &lin)) return false;
+      const Eigen::Map<const Eigen::VectorXd> r(lin.residual.data(), f.dim);
+      for (size_t ia = 0; ia < f.variables.size(); ++ia) {
+        const Variable* va = f.variables[ia];
+        if (va->column < 0) continue;
+        const auto Ja = lin.Jacobian(ia, f.dim, va->size());
+        g.segment(va->column, va->size()).noalias() += Ja.transpose() * r;
+        for (size_t ib = 0; ib < f.variables.size(); ++ib) {
+          const Variable* vb = f.variables[ib];
+          if (vb->column < 0) continue;
+          const auto Jb = lin.Jacobian(ib, f.dim, vb->size());
+          // At most 3 x 3: on the stack, no allocation per pair.
+          const Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, 0, 3, 3>
+              block = Ja.transpose() * Jb;
+          add(va, vb, block);
+        }
+      }
+    }
+    return g.allFinite() && H.allFinite();
+  };
+  auto plus = [&](const Variable* v, const double* x, const double* delta,
+                  double* y) {
+    if (v->type == Variable::Type::kPose) {
+      return se2_manifold_.Plus(x, delta, y);
+    }
+    if (v->type == Variable::Type::kLine) {
+      return line_manifold_.Plus(x, delta, y);
+    }
+    y[0] = x[0] + delta[0];
+    y[1] = x[1] + delta[1];
+    return true;
+  };
+  Eigen::VectorXd x(n), candidate(n);
+  for (const Variable* v : free)
+    std::copy(v->value, v->value + v->size(), x.data() + v->column);
+  auto scatter = [&](const Eigen::VectorXd& from) {
+    for (Variable* v : free)
+      std::copy(from.data() + v->column, from.data() + v->column + v->size(),
+                v->value);
+  };
+  // Plus over every free variable; false if one fails.
+  auto plus_all = [&](const Eigen::VectorXd& from, const Eigen::VectorXd& d,
+                      Eigen::VectorXd* to) {
+    for (const Variable* v : free) {
+      if (!plus(v, from.data() + v->column, d.data() + v->column,
+                to->data() + v->column)) {
+        return false;
+      }
+    }
+    return true;
+  };
+  double cost = live_cost();
+  out.initial_cost = cost + fixed_cost;
+  auto finish = [&](bool usable, bool converged, const char* message) {
+    scatter(x);
+    for (Variable* v : free) v->column = -1;
+    out.usable = usable;
+    out.converged = converged;
+    out.message = message;
+    out.final_cost = cost + fixed_cost;
+    out.seconds = Milliseconds(start) / 1e3;
+    return out;
+  };
+  if (!std::isfinite(cost) || !linearise()) {
+    return finish(false, false, "dense window: initial evaluation failed");
+  }
+  Eigen::VectorXd scale(n);
+  for (int i = 0; i < n; ++i) scale(i) = 1.0 / (1.0 + std::sqrt(H(i, i)));
+  auto gradient_max_norm = [&]() {
+    Eigen::VectorXd projected(n);
+    if (!plus_all(x, -g, &projected)) {
+      return std::numeric_limits<double>::infinity();
+    }
+    return (x - projected).lpNorm<Eigen::Infinity>();
+  };
+  double radius = options_.initial_trust_region_radius;
+  double decrease_factor = 2.0;
+  double x_norm = -1.0;    // Ceres leaves it invalid until the first step
+  bool successful = true;  // iteration 0 counts as a successful step
+  int invalid_steps = 0;
+  Eigen::VectorXd step(n);
+  for (int iteration = 0;; ++iteration) {
+    // Ceres' FinalizeIterationAndCheckIfMinimizerCanContinue.
+    out.iterations = iteration;
+    if (iteration >= max_iterations) {
+      return finish(true, false, "maximum iterations");
+    }
+    if (successful && gradient_max_norm() <= options_.gradient_tolerance) {
+      return finish(true, true, "gradient tolerance");
+    }
+    if (radius <= 1e-32) return finish(true, true, "minimum radius");
+    // The step: (S H S + D / radius) z = -S g, step = S z.
+    Eigen::MatrixXd A = scale.asDiagonal() * H * scale.asDiagonal();
+    for (int i = 0; i < n; ++i) {
+      A(i, i) += std::min(std::max(A(i, i), 1e-6), 1e32) / radius;
+    }
+    Eigen::LLT<Eigen::MatrixXd> llt(A);
+    bool valid = llt.info() == Eigen::Success;
+    double model_decrease = 0.0;
+    if (valid) step = scale.cwiseProduct(llt.solve(-scale.cwiseProduct(g)));
+    if (valid) {
+      model_decrease = -(g.dot(step) + 0.5 * step.dot(H * step));
+      valid = step.allFinite() && model_decrease > 0.0;
+    }
+    if (!valid) {  // Ceres: StepIsInvalid = a rejected step, 5 at most
+      if (++invalid_steps >= 5) {
+        return finish(false, false, "dense window: invalid steps");
+      }
+      successful = false;
+      radius /= decrease_factor;
+      decrease_factor *= 2.0;
+      continue;
+    }
+    invalid_steps = 0;
+    double candidate_cost = std::numeric_limits<double>::max();
+    if (!plus_all(x, step, &candidate)) {
+      candidate = x;  // never fails for these manifolds; reject the step
+    } else {
+      scatter(candidate);
+      candidate_cost = live_cost();
+      if (!std::isfinite(candidate_cost)) {
+        candidate_cost = std::numeric_limits<double>::max();
+      }
+    }
+    if (candidate_cost == std::numeric_limits<double>::max()) {
+      successful = false;
+      scatter(x);
+      radius /= decrease_factor;
+      decrease_factor *= 2.0;
+      continue;
+    }
+    if ((x - candidate).norm() <= options_.parameter_tolerance *
+                                      (x_norm + options_.parameter_tolerance)) {
+      return finish(true, true, "parameter tolerance");
+    }
+    if (std::abs(cost - candidate_cost) <= function_tolerance * cost) {
+      return finish(true, true, "function tolerance");
+    }
+    const double relative_decrease = (cost - candidate_cost) / model_decrease;
+    successful = relative_decrease > 1e-3;
+    if (successful) {
+      radius = std::min(
+          1e16,
+          radius / std::max(1.0 / 3.0,
+                            1.0 - std::pow(2.0 * relative_decrease - 1.0, 3)));
+      decrease_factor = 2.0;
+      x = candidate;
+      x_norm = x.norm();
+      cost = candidate_cost;
+      if (!linearise()) {
+        out.iterations = iteration + 1;
+        return finish(false, false, "dense window: evaluation failed");
+      }
+    } else {
+      scatter(x);
+      radius /= decrease_factor;
+      decrease_factor *= 2.0;
+    }
+  }
 }
 
 // The cost decrease that freeing the window's boundary would promise: for each
@@ -986,7 +1419,7 @@ UpdateSummary Smoother::Update() {
     }
     if (out.kind == UpdateSummary::Kind::kFull) {
       out.full = SolveFull(/*incremental=*/true);
-      out.window_poses = static_cast<int>(pose_order_.size());
+      out.window_poses = num_active_poses();
       accepted_drift_ = 0.0;
       drift_solve_pending_ = false;
     }
@@ -1554,7 +1987,8 @@ std::vector<LandmarkId> Smoother::ActiveLandmarks(LandmarkKind kind) const {
                                   : Variable::Type::kPoint;
   std::vector<LandmarkId> ids;
   for (const auto& [id, v] : landmarks_) {
-    if (v->type == type && v->initialised && !v->marginalised) ids.push_back(id);
+    if (v->type == type && v->initialised && !v->marginalised)
+      ids.push_back(id);
   }
   std::sort(ids.begin(), ids.end());
   return ids;

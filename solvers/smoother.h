@@ -39,6 +39,10 @@
 // Solve() solves the whole problem (RunIncremental ends with it unless
 // RunOptions::final_full_solve is off).
 // Every solve re-uses the same cost functions: nothing is copied per step.
+// The small problems of Update() (windows, and full solves of a short
+// fixed-lag state) run a builtin Levenberg-Marquardt that follows Ceres'
+// rules step for step on dense normal equations (see
+// SmootherOptions::incremental_solver); the rest go to ceres::Solve.
 #pragma once
 
 #include <ceres/ceres.h>
@@ -131,6 +135,30 @@ struct SmootherOptions {
   /// Compose new poses from the current estimate through their odometry
   /// edge (a better warm start than a stale initial guess).
   bool compose_new_poses = true;
+  /// Window solves: the observations of a free landmark made from poses the
+  /// window holds constant (a landmark in the window brings every
+  /// observation of it by the active poses) go to Ceres as one residual
+  /// block per landmark. Same residuals, same landmark Jacobians, so the same
+  /// solve up to rounding, without Ceres' per-block cost (about 2 us a block;
+  /// the slowest windows had ~180 blocks, about half of them these).
+  /// Factors with a robust loss stay separate.
+  bool group_fixed_pose_observations = true;
+  /// How Update() solves. kBuiltinLevenbergMarquardt: window solves and the
+  /// full solves inside Update() with at most builtin_solver_max_tangent free
+  /// dimensions run Levenberg-Marquardt by Ceres 2.1's own rules (Jacobi
+  /// scaling, LM diagonal, step acceptance and radius update, the three
+  /// tolerances, the iteration count) on dense normal equations assembled
+  /// block by block from the factors (a marginalisation prior adds its
+  /// information directly); larger problems, and Solve(), go to Ceres. It
+  /// saves Ceres' per-solve set-up (problem, preprocessing, sparse analysis),
+  /// which is most of the time of a small window. Dense Cholesky costs n^3/3,
+  /// so above ~120 dimensions Ceres' sparse solver is faster (a 193-dimension
+  /// lag-50 full solve: 0.82 ms dense against 0.67 ms in Ceres).
+  /// kCeres: every solve through ceres::Solve.
+  enum class IncrementalSolver { kCeres, kBuiltinLevenbergMarquardt };
+  IncrementalSolver incremental_solver =
+      IncrementalSolver::kBuiltinLevenbergMarquardt;
+  int builtin_solver_max_tangent = 120;
 
   /// Robust loss per factor family (index: FactorFamily), applied in every
   /// solve, in Cost() and in marginalisation. Default: least squares.
@@ -155,6 +183,7 @@ struct SolveSummary {
   double seconds = 0.0;
   int residual_blocks = 0;  ///< factors in the solved (reduced) problem.
   int tangent_size = 0;     ///< free tangent dimensions solved for.
+  bool builtin = false;     ///< solved by the builtin LM, not ceres::Solve.
 };
 
 struct UpdateSummary {
@@ -199,6 +228,10 @@ struct PoseHistory {
   Eigen::Vector3d T_w_at_removal = Eigen::Vector3d::Zero();
   std::vector<LandmarkId> observed_landmarks;
 };
+
+/// "builtin" or "ceres" (SmootherOptions::incremental_solver).
+Status ParseIncrementalSolver(const std::string& name,
+                              SmootherOptions* options);
 
 class Smoother {
  public:
@@ -367,6 +400,13 @@ class Smoother {
   double BoundaryDecrease(const std::vector<int>& window_factors,
                           const std::unordered_set<Variable*>& active) const;
   double FactorCost(const Factor& factor) const;
+  /// FactorCost in reused buffers (no allocation); NaN if not finite.
+  double FactorCostInto(const Factor& factor, LinearBuffers* buffers) const;
+  /// IncrementalSolver::kBuiltinLevenbergMarquardt over `factors`, moving
+  /// `free` (every other variable they touch is held).
+  SolveSummary SolveBuiltin(const std::vector<int>& factors,
+                            const std::vector<Variable*>& free,
+                            int max_iterations, double function_tolerance);
   /// A marginalisation prior's J^T r = U^T U (x (-) x0) at the current
   /// estimate, and each variable's offset in it. False if not finite.
   bool PriorGradient(const Factor& f, Eigen::VectorXd* gradient,

@@ -96,6 +96,76 @@ TEST(SmootherTest, DriftBudgetTurnsPassedWindowsIntoFullSolves) {
   }
 }
 
+// The builtin Levenberg-Marquardt follows Ceres' rules: on an incremental
+// run with loops, robust losses and fixed-lag marginalisation (dense priors
+// in the windows), every step takes the same decisions and reaches the same
+// estimate as with every solve in Ceres.
+TEST(SmootherTest, BuiltinSolverTakesCeresStepsAndDecisions) {
+  Simulated sim = Simulate(200, 3, 12, 7);
+  // Outlier loop closures under a Cauchy loss: a non-quadratic cost, so
+  // some steps are rejected and the trust region shrinks and grows.
+  std::vector<Edge> edges;
+  for (const Edge& e : sim.graph.edges) {
+    edges.push_back(e);
+    if (e.kind == EdgeKind::kRelativePose && e.other == e.pose + 1 &&
+        e.other % 17 == 0 && e.other >= 17) {
+      Edge outlier = e;
+      outlier.pose = e.other - 12;
+      outlier.measurement = Eigen::Vector3d(2.5, -1.5, 1.2);
+      edges.push_back(outlier);
+    }
+  }
+  sim.graph.edges = edges;
+  struct Step {
+    UpdateSummary::Kind kind;
+    int escalations, iterations;
+    bool builtin;
+    Eigen::Vector3d pose;
+  };
+  std::map<std::string, std::vector<Step>> runs;
+  for (const char* solver : {"builtin", "ceres"}) {
+    SmootherOptions o;
+    ASSERT_TRUE(ParseIncrementalSolver(solver, &o).ok());
+    ASSERT_TRUE(ParseFamilyLosses("loop=cauchy:1,landmark=huber:2", &o).ok());
+    RunOptions options;
+    options.smoother = o;
+    options.final_full_solve = false;
+    ASSERT_TRUE(
+        ParseMarginalizationPolicy("lag:20", &options.marginalization).ok());
+    Smoother smoother(o);
+    std::vector<Step>& steps = runs[solver];
+    options.progress = [&](int k, int, const UpdateSummary& u) {
+      const SolveSummary& s =
+          u.kind == UpdateSummary::Kind::kFull ? u.full : u.window;
+      steps.push_back({u.kind, u.escalations, s.iterations, s.builtin,
+                       smoother.Pose(sim.graph.poses[k].id)});
+    };
+    RunSummary summary;
+    ASSERT_TRUE(RunIncremental(sim.graph, options, &smoother, &summary).ok());
+  }
+  const std::vector<Step>& a = runs["builtin"];
+  const std::vector<Step>& b = runs["ceres"];
+  ASSERT_EQ(a.size(), b.size());
+  int builtin_solves = 0, windows = 0;
+  for (size_t k = 0; k < a.size(); ++k) {
+    SCOPED_TRACE("step " + std::to_string(k));
+    EXPECT_EQ(a[k].kind, b[k].kind);
+    EXPECT_EQ(a[k].escalations, b[k].escalations);
+    EXPECT_EQ(a[k].iterations, b[k].iterations);
+    EXPECT_FALSE(b[k].builtin);
+    EXPECT_LT((a[k].pose - b[k].pose).norm(), 1e-8);
+    builtin_solves += a[k].builtin;
+    windows += a[k].kind == UpdateSummary::Kind::kWindow;
+  }
+  EXPECT_GT(windows, 50);
+  EXPECT_GT(builtin_solves, windows / 2);
+  SmootherOptions bad;
+  EXPECT_FALSE(ParseIncrementalSolver("gauss-newton", &bad).ok());
+  bad.builtin_solver_max_tangent = -1;
+  std::string error;
+  EXPECT_FALSE(bad.IsValid(&error));
+}
+
 TEST(SmootherTest, BadInputIsAnErrorAndLeavesTheEstimate) {
   Smoother s;
   ASSERT_TRUE(s.AddPose(0, Eigen::Vector3d::Zero()).ok());
