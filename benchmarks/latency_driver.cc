@@ -63,6 +63,9 @@ int main(int argc, char** argv) {
     if (std::strcmp(argv[i], "--drift_tolerance") == 0) {
       options.smoother.drift_tolerance = std::atof(argv[i + 1]);
     }
+    if (std::strcmp(argv[i], "--max_window_landmarks") == 0) {
+      options.smoother.max_window_landmarks = std::atoi(argv[i + 1]);
+    }
     if (std::strcmp(argv[i], "--solver") == 0) {
       const splam::Status solver =
           splam::ParseIncrementalSolver(argv[i + 1], &options.smoother);

@@ -59,6 +59,9 @@ DEFINE_string(incremental_solver, "builtin",
               "smoothers: builtin (Ceres' Levenberg-Marquardt rules on dense "
               "normal equations for small windows) | ceres "
               "(SmootherOptions::incremental_solver)");
+DEFINE_int32(max_window_landmarks, 0,
+             "smoothers: landmarks a window frees besides those the new "
+             "factors touch (SmootherOptions::max_window_landmarks; 0: all)");
 DEFINE_int32(window_iterations, 10,
              "smoothers: Levenberg-Marquardt iterations per window solve");
 DEFINE_double(drift_tolerance, 1.0,
@@ -472,6 +475,7 @@ Status ApplySmootherFlags(bool drift_if_default, SmootherOptions* options) {
   if (!solver.ok())
     return Status::Error("--incremental_solver: " + solver.message());
   options->window_poses = FLAGS_window_poses;
+  options->max_window_landmarks = FLAGS_max_window_landmarks;
   options->window_max_iterations = FLAGS_window_iterations;
   if (drift_if_default ||
       !gflags::GetCommandLineFlagInfoOrDie("drift_tolerance").is_default) {

@@ -20,6 +20,7 @@
 
 DECLARE_string(out);  // defined with `splam solve`: one --out for every command
 DECLARE_string(incremental_solver);  // bin/compare_command.cc
+DECLARE_int32(max_window_landmarks);  // bin/compare_command.cc
 DEFINE_int32(runs, 50, "Monte Carlo runs (each a new simulated world)");
 DEFINE_int32(seed, 1, "seed of the first run (run i uses seed + i)");
 DEFINE_int32(steps, 1000, "controls per run (a pose every 5 controls)");
@@ -107,8 +108,13 @@ int ConsistencyCommand(int argc, char** argv) {
       RunOptions options;
       options.final_full_solve = false;
       options.marginalization = p.options;
+      options.smoother.max_window_landmarks = FLAGS_max_window_landmarks;
       s = ParseIncrementalSolver(FLAGS_incremental_solver, &options.smoother);
       if (!s.ok()) return Fail("--incremental_solver: " + s.message(), 2);
+      std::string error;
+      if (!options.smoother.IsValid(&error)) {
+        return Fail("--max_window_landmarks: " + error, 2);
+      }
       Smoother smoother(options.smoother);
       p.nees_sum.resize(sim.graph.poses.size(), 0.0);
       p.count.resize(sim.graph.poses.size(), 0);

@@ -173,6 +173,7 @@ bool SmootherOptions::IsValid(std::string* error) const {
   if (max_iterations < 1) os << "max_iterations must be >= 1; ";
   if (window_poses < 1) os << "window_poses must be >= 1; ";
   if (window_max_iterations < 1) os << "window_max_iterations must be >= 1; ";
+  if (max_window_landmarks < 0) os << "max_window_landmarks must be >= 0; ";
   if (builtin_solver_max_tangent < 0)
     os << "builtin_solver_max_tangent must be >= 0; ";
   if (window_growth < 2) os << "window_growth must be >= 2; ";
@@ -801,17 +802,36 @@ SolveSummary Smoother::SolveWindow(int radius, int max_iterations,
   }
   result->covers_all = active_poses >= num_active_poses();
   if (result->covers_all) return SolveSummary();
-  // Landmarks observed from the window's poses move with them.
+  // Landmarks observed from the window's poses move with them, at most
+  // max_window_landmarks of them (0: all) besides those the seeds hold. The
+  // rest, those with the most factors (the best determined, and the dearest
+  // to free: each brings every observation of it by the active poses), stay
+  // at their estimate on the window's boundary, where the boundary test and
+  // the drift budget still weigh them.
   std::vector<Variable*> poses_in_window;
   for (Variable* v : active) {
     if (v->type == Variable::Type::kPose) poses_in_window.push_back(v);
   }
+  std::sort(
+      poses_in_window.begin(), poses_in_window.end(),
+      [](const Variable* a, const Variable* b) { return a->order < b->order; });
+  std::vector<Variable*> moving;
   for (Variable* p : poses_in_window) {
     for (int fi : p->factors) {
       for (Variable* v : factors_[fi]->variables) {
-        if (v->type != Variable::Type::kPose) active.insert(v);
+        if (v->type != Variable::Type::kPose && active.insert(v).second) {
+          moving.push_back(v);
+        }
       }
     }
+  }
+  const size_t cap = static_cast<size_t>(options_.max_window_landmarks);
+  if (cap > 0 && moving.size() > cap) {
+    std::stable_sort(moving.begin(), moving.end(),
+                     [](const Variable* a, const Variable* b) {
+                       return a->factors.size() < b->factors.size();
+                     });
+    for (size_t i = cap; i < moving.size(); ++i) active.erase(moving[i]);
   }
   int* free_poses = &result->free_poses;
   double* old_cost_before = &result->old_cost_before;

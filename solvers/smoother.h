@@ -143,6 +143,12 @@ struct SmootherOptions {
   /// the slowest windows had ~180 blocks, about half of them these).
   /// Factors with a robust loss stay separate.
   bool group_fixed_pose_observations = true;
+  /// Window solves: at most this many of the landmarks the window's poses
+  /// observe are freed, besides those the step's new factors touch (0: all).
+  /// The others, those with the most factors, are held on the window's
+  /// boundary. It bounds a window's work, which otherwise grows with the
+  /// landmarks in view (benchmarks/latency_driver, README "Bounded cost").
+  int max_window_landmarks = 0;
   /// How Update() solves. kBuiltinLevenbergMarquardt: window solves and the
   /// full solves inside Update() with at most builtin_solver_max_tangent free
   /// dimensions run Levenberg-Marquardt by Ceres 2.1's own rules (Jacobi

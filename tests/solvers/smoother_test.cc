@@ -166,6 +166,44 @@ TEST(SmootherTest, BuiltinSolverTakesCeresStepsAndDecisions) {
   EXPECT_FALSE(bad.IsValid(&error));
 }
 
+// max_window_landmarks holds the best-determined landmarks of a window on
+// its boundary: the windows get smaller, the boundary test and the drift
+// budget still guard them, and the run ends at the same optimum.
+TEST(SmootherTest, WindowLandmarkCapShrinksWindowsAndKeepsTheOptimum) {
+  const Simulated sim = Simulate(200, 2, 25, 11);
+  std::map<int, double> mean_tangent;
+  std::map<int, Estimate> final_estimate;
+  for (int cap : {0, 1}) {
+    SmootherOptions o;
+    o.max_window_landmarks = cap;
+    RunOptions options;
+    options.smoother = o;
+    options.final_full_solve = true;
+    double tangent = 0;
+    int windows = 0;
+    options.progress = [&](int, int, const UpdateSummary& u) {
+      if (u.kind != UpdateSummary::Kind::kWindow || u.escalations > 0) return;
+      tangent += u.window.tangent_size;
+      ++windows;
+    };
+    Smoother smoother(o);
+    RunSummary summary;
+    ASSERT_TRUE(RunIncremental(sim.graph, options, &smoother, &summary).ok());
+    ASSERT_GT(windows, 50) << "cap " << cap;
+    mean_tangent[cap] = tangent / windows;
+    final_estimate[cap] = smoother.GetEstimate();
+  }
+  EXPECT_LT(mean_tangent[1], mean_tangent[0] - 2.0);
+  for (const auto& [id, p] : final_estimate[0].poses) {
+    EXPECT_LT((final_estimate[1].poses.at(id) - p).norm(), 1e-4) << id;
+  }
+  SmootherOptions bad;
+  bad.max_window_landmarks = -1;
+  std::string error;
+  EXPECT_FALSE(bad.IsValid(&error));
+  EXPECT_NE(error.find("max_window_landmarks"), std::string::npos);
+}
+
 TEST(SmootherTest, BadInputIsAnErrorAndLeavesTheEstimate) {
   Smoother s;
   ASSERT_TRUE(s.AddPose(0, Eigen::Vector3d::Zero()).ok());
