@@ -34,6 +34,26 @@ DECLARE_string(marg);  // defined with `splam compare`
 DEFINE_string(estimator, "ekf",
               "active: ekf | smoother (the planner gets the smoother's "
               "marginal covariance of the newest pose and the features)");
+DEFINE_string(attractor_placement, "reachable",
+              "active mpc+attractor: reachable (bearing clamped to what the "
+              "horizon can bring into view, thesis L1130) | line (straight "
+              "towards the reference at sensor range, the literal 4.5.2)");
+DEFINE_double(attractor_distance, 0.0,
+              "active mpc+attractor: distance from the robot at which the "
+              "attractor is placed, m (0: the sensor range, thesis 4.5.2)");
+DEFINE_double(explored_margin_sigma, 2.0,
+              "active mpc+attractor: the planner removes an exploration point "
+              "once within sensor range minus this many sigma of the robot "
+              "position (0: the thesis' rule)");
+DEFINE_bool(stage_two_tour, true,
+            "active mpc+attractor: in stage (ii) visit the features in turn, "
+            "worst first (false: the worst-defined feature every time)");
+DEFINE_double(localise_threshold, 0.1,
+              "active mpc+attractor: improve localisation when the robot "
+              "position's max eigenvalue exceeds this, m^2 (thesis 4.5.4)");
+DEFINE_double(map_threshold, 0.2,
+              "active mpc+attractor: improve the map when a feature's max "
+              "eigenvalue exceeds this, m^2 (thesis 4.5.4)");
 DEFINE_int32(noise_level, 0,
              "active ch4-noise: process noise column of Table 4-1 (0..3: "
              "0.03 m/s, 3 deg/s ... 0.06 m/s, 6 deg/s)");
@@ -51,7 +71,10 @@ usage:
                [--window_poses 15] [--window_iterations 10]
                [--drift_tolerance 0.05]
                [--trials 6] [--seed 1] [--steps T] [--noise_level 0..3]
-               [--threads 1]
+               [--threads 1] [--attractor_placement reachable|line]
+               [--attractor_distance M] [--explored_margin_sigma 2]
+               [--stage_two_tour=true] [--localise_threshold 0.1]
+               [--map_threshold 0.2]
 
 Each trial k (world and noise seed seed + k): simulate -> estimate -> plan ->
 act. The estimator is the EKF or the smoother (one pose per step, odometry
@@ -64,7 +87,10 @@ covariance (zero innovations, features predicted from the mean), EETS over
 N_omega turn rates at 0.2 m/s, dt 0.4 s; 0.3 m no-go zones around the
 estimated features and the 20 m x 20 m box; stop and turn when nothing is
 feasible. mpc+attractor adds the three-mode state machine and the attractor
-(4.5); its thresholds are the thesis' (0.02 / 0.2 / 0.1 / 0.2).
+(4.5); its thresholds are the thesis' (0.02 / 0.2 / 0.1 / 0.2). Beyond the
+thesis (each can be switched off): the attractor is kept in the field of
+view (reachable), the planner forgets an exploration point only when it is
+in range with 2 sigma of margin, and stage (ii) tours the features.
 presets:
   ch4-noise      Table 4-1: 20 features, N_omega 3, T 1000, no sensor limits,
                  --noise_level picks the process noise
@@ -78,7 +104,8 @@ writes:
                       infeasible_stops, features_found, pose_nees (mean
                       pose NEES over the steps, 3 if consistent), ...
   DIR/trial_K.csv     per step: truth, estimate, trace/rows, pose NEES,
-                      coverage, mode, attractor, plan ms, stop reason
+                      coverage, mode, attractor, reference, plan ms,
+                      stop reason
   DIR/trial_K_modes.txt  every mode change with its reason
   DIR/trial_K.svg     path (coloured by mode), feature 3-sigma ellipses,
                       attractors, exploration grid
@@ -267,9 +294,28 @@ int ActiveCommand(int argc, char** argv) {
   if (!is_default("options")) setup.slam.num_options = FLAGS_options;
   setup.slam.eets.num_threads = is_default("threads") ? 1 : FLAGS_threads;
   setup.slam.eets.seed = static_cast<uint64_t>(FLAGS_seed);
+  if (FLAGS_attractor_placement != "reachable" &&
+      FLAGS_attractor_placement != "line") {
+    return Fail("--attractor_placement must be reachable or line, got '" +
+                    FLAGS_attractor_placement + "'",
+                2);
+  }
+  setup.attractor.keep_reachable = FLAGS_attractor_placement == "reachable";
+  setup.attractor.distance_m = FLAGS_attractor_distance;
+  setup.attractor.thresholds.localise_robot = FLAGS_localise_threshold;
+  setup.attractor.thresholds.map_feature = FLAGS_map_threshold;
+  setup.attractor.explored_margin_sigma = FLAGS_explored_margin_sigma;
+  setup.attractor.thresholds.stage_two_tour = FLAGS_stage_two_tour;
   std::string error;
   if (!setup.slam.IsValid(&error)) {
     return Fail("--horizon/--options/--threads: " + error, 2);
+  }
+  if (!setup.attractor.IsValid(&error)) {
+    return Fail(
+        "--attractor_distance/--explored_margin_sigma/--localise_threshold/"
+        "--map_threshold: " +
+            error,
+        2);
   }
   {
     std::unique_ptr<Planner> probe;
@@ -319,7 +365,7 @@ int ActiveCommand(int argc, char** argv) {
     std::ostringstream csv;
     csv << "step,true_x,true_y,true_theta,est_x,est_y,est_theta,trace_per_row,"
            "pose_nees,coverage_pct,features,mode,attractor_x,attractor_y,"
-           "plan_ms,stop_reason\n";
+           "reference_x,reference_y,plan_ms,stop_reason\n";
     csv.precision(9);
     for (const ActiveStepRecord& rec : r.records) {
       csv << rec.step << "," << rec.true_pose(0) << "," << rec.true_pose(1)
@@ -330,9 +376,10 @@ int ActiveCommand(int argc, char** argv) {
       csv << "," << rec.coverage_pct << "," << rec.features << "," << rec.mode
           << ",";
       if (rec.has_attractor) {
-        csv << rec.attractor(0) << "," << rec.attractor(1);
+        csv << rec.attractor(0) << "," << rec.attractor(1) << ","
+            << rec.reference(0) << "," << rec.reference(1);
       } else {
-        csv << ",";
+        csv << ",,,";
       }
       csv << "," << rec.plan_ms << "," << rec.stop_reason << "\n";
     }

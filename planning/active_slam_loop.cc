@@ -244,6 +244,7 @@ Status RunActiveSlam(
       rec.mode = ActiveModeName(attractor_planner->machine().current().mode);
       rec.has_attractor = attractor_planner->has_attractor();
       rec.attractor = attractor_planner->attractor();
+      rec.reference = attractor_planner->machine().current().reference;
     }
     if (out.steps_to_full_coverage < 0 && metric.remaining().empty()) {
       out.steps_to_full_coverage = t + 1;

@@ -72,6 +72,9 @@ struct ActiveStepRecord {
   std::string mode = "none";
   bool has_attractor = false;
   Eigen::Vector2d attractor = Eigen::Vector2d::Zero();
+  /// The mode machine's reference point (exploration point or feature)
+  /// the attractor leads to; valid when has_attractor.
+  Eigen::Vector2d reference = Eigen::Vector2d::Zero();
   double plan_ms = 0.0;
   std::string stop_reason;
 };

@@ -2,9 +2,11 @@
 
 #include <ceres/jet.h>
 
+#include <algorithm>
 #include <cmath>
 #include <utility>
 
+#include "factors/angle.h"
 #include "factors/range_bearing_factor.h"
 
 namespace splam {
@@ -17,6 +19,11 @@ bool AttractorOptions::IsValid(std::string* error) const {
     *error = "attractor distance must be finite";
     return false;
   }
+  if (!(explored_margin_sigma >= 0.0) ||
+      !std::isfinite(explored_margin_sigma)) {
+    *error = "explored margin (sigma) must be finite and >= 0";
+    return false;
+  }
   if (!(grid_spacing_factor > 0.0) || !std::isfinite(grid_spacing_factor)) {
     *error = "grid spacing factor must be finite and > 0";
     return false;
@@ -25,10 +32,13 @@ bool AttractorOptions::IsValid(std::string* error) const {
 }
 
 int RemoveExplored(const AttractorOptions& options, const PointSensor& sensor,
-                   const Eigen::Vector3d& pose, ExplorationGrid* grid) {
+                   const Eigen::Vector3d& pose, ExplorationGrid* grid,
+                   double margin_m) {
+  PointSensor shortened = sensor;
+  shortened.max_range_m = std::max(0.0, sensor.max_range_m - margin_m);
   return options.explored_needs_fov
-             ? grid->RemoveSeen(pose, sensor)
-             : grid->RemoveInRange(pose.head<2>(), sensor.max_range_m);
+             ? grid->RemoveSeen(pose, shortened)
+             : grid->RemoveInRange(pose.head<2>(), shortened.max_range_m);
 }
 
 Eigen::Vector2d PlaceAttractor(const Eigen::Vector3d& pose,
@@ -38,6 +48,21 @@ Eigen::Vector2d PlaceAttractor(const Eigen::Vector3d& pose,
   const double n = d.norm();
   if (!(n > 0.0)) return reference;
   return pose.head<2>() + distance_m * d / n;
+}
+
+Eigen::Vector2d PlaceReachableAttractor(const Eigen::Vector3d& pose,
+                                        const Eigen::Vector2d& reference,
+                                        double distance_m,
+                                        double max_bearing_rad) {
+  const Eigen::Vector2d d = reference - pose.head<2>();
+  if (!(d.norm() > 0.0)) return reference;
+  const double bearing = WrapAngle(std::atan2(d(1), d(0)) - pose(2));
+  if (!(max_bearing_rad < kPi) || std::abs(bearing) <= max_bearing_rad) {
+    return PlaceAttractor(pose, reference, distance_m);
+  }
+  const double a = pose(2) + std::copysign(max_bearing_rad, bearing);
+  return pose.head<2>() +
+         distance_m * Eigen::Vector2d(std::cos(a), std::sin(a));
 }
 
 Status BuildArtificialState(const SlamPrediction& real, ActiveMode mode,
@@ -120,9 +145,11 @@ Status AttractorMpcPlanner::Plan(const Belief& belief,
     last_state_ = real;
     return mpc_.Plan(belief, constraints, result);
   }
-  RemoveExplored(options_, setup_.sensor, real.mean.head<3>(), &grid_);
-  const ModeDecision& d =
-      machine_.Step(step_++, ModeInputFromState(real), grid_);
+  const ModeInput input = ModeInputFromState(real);
+  RemoveExplored(
+      options_, setup_.sensor, real.mean.head<3>(), &grid_,
+      options_.explored_margin_sigma * std::sqrt(input.robot_max_eigenvalue));
+  const ModeDecision& d = machine_.Step(step_++, input, grid_);
   if (d.mode == ActiveMode::kNone) {
     last_state_ = real;
     return mpc_.Plan(belief, constraints, result);
@@ -132,7 +159,16 @@ Status AttractorMpcPlanner::Plan(const Belief& belief,
                               : (std::isfinite(setup_.sensor.max_range_m)
                                      ? setup_.sensor.max_range_m
                                      : setup_.world_half_size_m);
-  attractor_ = PlaceAttractor(real.mean.head<3>(), d.reference, distance);
+  const Eigen::Vector3d pose = real.mean.head<3>();
+  if (options_.keep_reachable) {
+    // In view now, and in range for every branch (thesis L1130).
+    const double travel = setup_.eets.horizon * setup_.dt_s * setup_.speed_mps;
+    attractor_ = PlaceReachableAttractor(
+        pose, d.reference, std::max(0.5 * distance, distance - travel),
+        setup_.sensor.fov_half_angle_rad);
+  } else {
+    attractor_ = PlaceAttractor(pose, d.reference, distance);
+  }
   SlamPrediction artificial;
   s = BuildArtificialState(real, d.mode, attractor_, d.feature, setup_.sensor,
                            &artificial);

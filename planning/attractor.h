@@ -35,18 +35,46 @@ struct AttractorOptions {
   /// once inside the field of view too. The coverage metric of the loop uses
   /// the same rule.
   bool explored_needs_fov = false;
+  /// Thesis L1130: "the attractor must lie in a location visible to the
+  /// robot within the planning horizon". true: the attractor's bearing from
+  /// the robot heading is clamped to the field of view (+-FOV half-angle, on
+  /// the reference's side), and its range to the distance minus the
+  /// horizon's travel (D * v * dt), so it is in view now and every branch
+  /// that does not turn away keeps it in view; a reference behind the robot
+  /// then turns it at the full rate instead of leaving the attractor out of
+  /// every branch's sight. false: the literal placement, straight towards
+  /// the reference at the distance. Clamping to FOV + k * omega_max * dt
+  /// (k = 1, 2, 3 turn steps) was measured too and was slower (README).
+  bool keep_reachable = true;
+  /// An exploration point is removed from the planner's grid (on the
+  /// estimated pose) only once it is within sensor range minus this many
+  /// standard deviations of the robot position (sqrt of the 2x2 block's
+  /// max eigenvalue), so a drifted estimate does not forget unexplored
+  /// points. 0: the thesis' rule. The coverage metric (true pose) is not
+  /// affected.
+  double explored_margin_sigma = 2.0;
   bool IsValid(std::string* error) const;
 };
 
 /// robot + distance * unit(reference - robot); the reference itself when it
 /// coincides with the robot.
-/// Removes the exploration points explored from `pose` by `options`' rule.
+/// Removes the exploration points explored from `pose` by `options`' rule,
+/// with the sensor range shortened by `margin_m` (>= 0).
 int RemoveExplored(const AttractorOptions& options, const PointSensor& sensor,
-                   const Eigen::Vector3d& pose, ExplorationGrid* grid);
+                   const Eigen::Vector3d& pose, ExplorationGrid* grid,
+                   double margin_m = 0.0);
 
 Eigen::Vector2d PlaceAttractor(const Eigen::Vector3d& pose,
                                const Eigen::Vector2d& reference,
                                double distance_m);
+
+/// As PlaceAttractor, with the bearing from the pose's heading clamped to
+/// [-max_bearing_rad, max_bearing_rad] (AttractorOptions::keep_reachable);
+/// max_bearing_rad >= pi gives PlaceAttractor.
+Eigen::Vector2d PlaceReachableAttractor(const Eigen::Vector3d& pose,
+                                        const Eigen::Vector2d& reference,
+                                        double distance_m,
+                                        double max_bearing_rad);
 
 /// The artificial planning state of eq. 4.19 (explore, feature < 0) or 4.20
 /// (improve modes, feature = the selected index). `real` is not modified.

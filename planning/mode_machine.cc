@@ -176,12 +176,35 @@ ModeDecision ModeMachine::Decide(const ModeInput& in,
     d.reason = "robot and map below thresholds; " +
                std::to_string(grid.remaining().size()) +
                " exploration points left";
+  } else if (J > 0 && thresholds_.stage_two_tour) {
+    d.mode = ActiveMode::kImproveMap;
+    for (int j = 0; j < J; ++j) {
+      const bool visited = j < static_cast<int>(toured_.size()) && toured_[j];
+      if (!visited &&
+          (d.feature < 0 || in.feature_max_eigenvalue[j] >
+                                in.feature_max_eigenvalue[d.feature])) {
+        d.feature = j;
+      }
+    }
+    if (d.feature < 0) d.feature = 0;  // unreachable: a round resets
+    d.reference = in.features[d.feature];
+    d.reason = "stage (ii) tour: feature " + std::to_string(d.feature) +
+               " max eig " + Num(in.feature_max_eigenvalue[d.feature]);
   } else if (J > 0) {
     improve_map("stage (ii): area explored");
   } else {
     d.reason = "no features and nothing to explore";
   }
   return d;
+}
+
+void ModeMachine::MarkToured(int feature, int num_features) {
+  if (feature < 0 || feature >= num_features) return;
+  toured_.resize(num_features, false);
+  toured_[feature] = true;
+  if (std::find(toured_.begin(), toured_.end(), false) == toured_.end()) {
+    toured_.assign(num_features, false);  // round complete
+  }
 }
 
 bool ModeMachine::ReferenceReached(const ModeInput& in,
@@ -212,7 +235,12 @@ const ModeDecision& ModeMachine::Step(int step, const ModeInput& input,
                     input.robot_max_eigenvalue > thresholds_.localise_robot;
   const bool explored_now =  // stage (ii) switches off exploring
       current_.mode == ActiveMode::kExplore && grid.remaining().empty();
-  if (lost || explored_now || ReferenceReached(input, grid)) {
+  const bool reached = ReferenceReached(input, grid);
+  if (reached && thresholds_.stage_two_tour && grid.remaining().empty() &&
+      current_.mode == ActiveMode::kImproveMap) {
+    MarkToured(current_.feature, static_cast<int>(input.features.size()));
+  }
+  if (lost || explored_now || reached) {
     const ActiveMode before = current_.mode;
     current_ = Decide(input, grid);
     if (current_.mode != ActiveMode::kNone) {

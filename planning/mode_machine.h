@@ -12,7 +12,13 @@
 //       poorly-defined feature (> poorly_defined), else the worst-defined;
 //   else stage (i)                               -> explore, the nearest
 //       remaining exploration point;
-//   else (stage ii)                              -> improve map as above.
+//   else (stage ii)                              -> improve map as above,
+//       or, with stage_two_tour (default), a tour: the worst-defined feature
+//       not yet visited in this round (a round ends when every feature has
+//       been visited). Without the tour the worst-defined feature is chosen
+//       again and again, and a feature that one more look cannot improve
+//       (seen from one side only, at the box edge) holds the robot for the
+//       rest of the run.
 // The machine keeps its mode and reference until (a) the reference falls in
 // the sensor's footprint (an exploration point: once it is removed), or (b)
 // the robot's uncertainty exceeds localise_robot while not already improving
@@ -36,6 +42,9 @@ struct ModeThresholds {
   double poorly_defined = 0.2;  ///< feature max eigenvalue [m^2]
   double localise_robot = 0.1;  ///< robot position max eigenvalue [m^2]
   double map_feature = 0.2;     ///< feature max eigenvalue [m^2]
+  /// Stage (ii) visits the features in turn, worst first (see above); false:
+  /// the worst-defined feature every time.
+  bool stage_two_tour = true;
   bool IsValid(std::string* error) const;
 };
 
@@ -102,6 +111,8 @@ class ModeMachine {
  private:
   ModeDecision Decide(const ModeInput& input,
                       const ExplorationGrid& grid) const;
+  /// Marks the stage-(ii) reference just reached as visited.
+  void MarkToured(int feature, int num_features);
   bool ReferenceReached(const ModeInput& input,
                         const ExplorationGrid& grid) const;
 
@@ -109,6 +120,7 @@ class ModeMachine {
   PointSensor sensor_;
   ModeDecision current_;
   std::vector<ModeTransition> log_;
+  std::vector<bool> toured_;  ///< stage (ii): visited in this round
 };
 
 }  // namespace splam

@@ -45,6 +45,8 @@ TEST_F(ActiveCliTest, AttractorPresetWritesSummaryCsvAndPictures) {
   const std::string csv = Slurp(dir_ / "trial_0.csv");
   EXPECT_EQ(std::count(csv.begin(), csv.end(), '\n'), 201);  // header + T
   EXPECT_NE(csv.find(",explore,"), std::string::npos);
+  EXPECT_NE(csv.find("attractor_x,attractor_y,reference_x,reference_y,"),
+            std::string::npos);
   EXPECT_NE(Slurp(dir_ / "table.md").find("1606"), std::string::npos);
   EXPECT_NE(Slurp(dir_ / "trial_0.svg").find("<svg"), std::string::npos);
 }
@@ -109,6 +111,19 @@ TEST_F(ActiveCliTest, BadFlagsAreClearErrors) {
       << r.output;
   r = RunActive("--preset ch4-attractor --horizon 0" + out);
   EXPECT_EQ(r.exit_code, 2);
+  r = RunActive("--preset ch4-attractor --attractor_placement sideways" + out);
+  EXPECT_EQ(r.exit_code, 2);
+  EXPECT_NE(r.output.find("reachable or line"), std::string::npos) << r.output;
+  r = RunActive("--preset ch4-attractor --explored_margin_sigma -1" + out);
+  EXPECT_EQ(r.exit_code, 2);
+  EXPECT_NE(r.output.find("margin (sigma) must be finite and >= 0"),
+            std::string::npos)
+      << r.output;
+  r = RunActive("--preset ch4-attractor --localise_threshold 0" + out);
+  EXPECT_EQ(r.exit_code, 2);
+  EXPECT_NE(r.output.find("thresholds must be finite and > 0"),
+            std::string::npos)
+      << r.output;
   r = RunActive("--preset ch4-attractor --noise_level 2" + out);
   EXPECT_EQ(r.exit_code, 2);
   r = RunActive("--preset ch4-attractor --world lines" + out);

@@ -99,6 +99,44 @@ TEST(ModeMachineTest, EverythingGoodExploresNearestPointThenStageTwo) {
   EXPECT_EQ(m.transitions()[1].step, 1);
 }
 
+// Stage (ii) tour: every feature once, worst first, then a new round. Each
+// reference is "reached" by turning the robot towards it (all within range).
+TEST(ModeMachineTest, StageTwoToursTheFeaturesWorstFirst) {
+  ExplorationGrid empty(10.0, 2.5);
+  PointSensor all = Sensor();
+  all.max_range_m = 100.0;
+  all.fov_half_angle_rad = kPi;
+  empty.RemoveSeen(Eigen::Vector3d(0, 0, 0), all);
+  ASSERT_TRUE(empty.remaining().empty());
+  const std::vector<Eigen::Vector2d> where = {{0, 3}, {-3, 0}, {0, -3}};
+  const std::vector<double> eig = {0.05, 0.1, 0.08};
+  auto look_at = [&](int j) {
+    ModeInput in = Input(0.01, eig, where);
+    in.pose(2) = std::atan2(where[j](1), where[j](0));
+    return in;
+  };
+  for (bool tour : {true, false}) {
+    ModeThresholds t;
+    t.stage_two_tour = tour;
+    ModeMachine m(t, Sensor());
+    // Facing +x: no feature in view. First choice: the worst (feature 1).
+    std::vector<int> order = {
+        m.Step(0, Input(0.01, eig, where), empty).feature};
+    for (int k = 1; k < 7; ++k) {
+      // Look at the current reference: reached, so the machine decides again.
+      order.push_back(m.Step(k, look_at(order.back()), empty).feature);
+    }
+    EXPECT_EQ(m.current().mode, ActiveMode::kImproveMap);
+    if (tour) {
+      EXPECT_EQ(order, (std::vector<int>{1, 2, 0, 1, 2, 0, 1}));
+      EXPECT_NE(m.current().reason.find("tour"), std::string::npos)
+          << m.current().reason;
+    } else {
+      EXPECT_EQ(order, (std::vector<int>(7, 1)));  // the worst, forever
+    }
+  }
+}
+
 TEST(ModeMachineTest, HoldsModeUntilReachedOrLost) {
   ModeThresholds t;
   ModeMachine m(t, Sensor());

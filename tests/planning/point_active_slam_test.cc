@@ -254,6 +254,105 @@ TEST(AttractorTest, ExploreAugmentsImproveMovesTheFeature) {
   EXPECT_EQ(real.covariance, copy.covariance);
 }
 
+// keep_reachable (thesis L1130): a reference behind the robot puts the
+// attractor at the edge of the cone (the planner uses the field of view), on
+// the reference's side; a reference inside the cone is left on its line.
+TEST(AttractorTest, ReachablePlacementClampsTheBearing) {
+  const Eigen::Vector3d pose(1.0, -2.0, 0.3);
+  const double reach = 0.9;
+  auto bearing = [&](const Eigen::Vector2d& p) {
+    const Eigen::Vector2d d = p - pose.head<2>();
+    return WrapAngle(std::atan2(d(1), d(0)) - pose(2));
+  };
+  // Inside the cone: identical to PlaceAttractor.
+  const Eigen::Vector2d ahead = pose.head<2>() + Eigen::Vector2d(3.0, 1.5);
+  EXPECT_EQ(PlaceReachableAttractor(pose, ahead, 4.0, reach),
+            PlaceAttractor(pose, ahead, 4.0));
+  // Behind and to the left / to the right: clamped to +-reach.
+  for (double side : {1.0, -1.0}) {
+    const double a = pose(2) + side * 2.5;
+    const Eigen::Vector2d behind =
+        pose.head<2>() + 6.0 * Eigen::Vector2d(std::cos(a), std::sin(a));
+    const Eigen::Vector2d at =
+        PlaceReachableAttractor(pose, behind, 4.0, reach);
+    EXPECT_NEAR((at - pose.head<2>()).norm(), 4.0, 1e-12);
+    EXPECT_NEAR(bearing(at), side * reach, 1e-12);
+  }
+  // No limit (reach >= pi) and a reference on the robot.
+  const Eigen::Vector2d back = pose.head<2>() - Eigen::Vector2d(3.0, 0.5);
+  EXPECT_EQ(PlaceReachableAttractor(pose, back, 4.0, kPi),
+            PlaceAttractor(pose, back, 4.0));
+  EXPECT_EQ(PlaceReachableAttractor(pose, pose.head<2>(), 4.0, reach),
+            Eigen::Vector2d(pose.head<2>()));
+}
+
+// In the planner: with keep_reachable the attractor lies inside the field of
+// view, at range - D v dt; with the literal placement it is at sensor range.
+TEST(AttractorTest, PlannerKeepsTheAttractorReachable) {
+  ActivePreset preset;
+  ASSERT_TRUE(GetActivePreset("ch4-attractor", &preset).ok());
+  const ActiveSlamSetup& slam = preset.planner_setup.slam;
+  const double horizon_s = slam.eets.horizon * slam.dt_s;
+  const double reach = slam.sensor.fov_half_angle_rad;
+  const double range = slam.sensor.max_range_m - slam.speed_mps * horizon_s;
+  for (bool keep : {true, false}) {
+    AttractorOptions options = preset.planner_setup.attractor;
+    options.keep_reachable = keep;
+    AttractorMpcPlanner planner(slam, options);
+    Ekf ekf = MakeEkf(slam, 3);
+    const Belief belief = BeliefFromSlamState(ekf.mean(), ekf.covariance());
+    PlanResult r;
+    ASSERT_TRUE(planner.Plan(belief, PlanningConstraints(), &r).ok());
+    ASSERT_TRUE(planner.has_attractor());
+    const Eigen::Vector3d pose = ekf.mean().head<3>();
+    const Eigen::Vector2d d = planner.attractor() - pose.head<2>();
+    const double b = std::abs(WrapAngle(std::atan2(d(1), d(0)) - pose(2)));
+    if (keep) {
+      EXPECT_LE(b, reach + 1e-9);
+      EXPECT_NEAR(d.norm(), range, 1e-9);
+    } else {
+      EXPECT_NEAR(d.norm(), slam.sensor.max_range_m, 1e-9);
+    }
+  }
+}
+
+// explored_margin_sigma: the planner's grid forgets a point only when it is
+// within range minus the margin; RemoveExplored's margin shortens the range
+// for both rules (range, and range + field of view).
+TEST(AttractorTest, ExploredMarginShortensTheRange) {
+  PointSensor sensor;
+  sensor.max_range_m = 5.0;
+  sensor.fov_half_angle_rad = kPi / 4.0;
+  for (bool fov : {false, true}) {
+    AttractorOptions options;
+    options.explored_needs_fov = fov;
+    // The nearest cell centre ahead on the x axis from (-1.25, -1.25) at
+    // heading 0 is (3.75, -1.25): just inside 5 m.
+    const Eigen::Vector3d pose(-1.25 + 1e-9, -1.25, 0.0);
+    ExplorationGrid a(10.0, 2.5), b(10.0, 2.5);
+    RemoveExplored(options, sensor, pose, &a, 0.0);
+    RemoveExplored(options, sensor, pose, &b, 0.5);
+    auto has = [](const ExplorationGrid& g, const Eigen::Vector2d& p) {
+      for (const Eigen::Vector2d& q : g.remaining()) {
+        if ((q - p).norm() < 1e-9) return true;
+      }
+      return false;
+    };
+    const Eigen::Vector2d edge(3.75, -1.25);
+    EXPECT_FALSE(has(a, edge)) << "fov " << fov;
+    EXPECT_TRUE(has(b, edge)) << "fov " << fov;
+    EXPECT_GT(b.remaining().size(), a.remaining().size());
+    for (const Eigen::Vector2d& q : a.remaining()) {
+      if (!has(b, q)) ADD_FAILURE() << "margin removed more than none";
+    }
+  }
+  AttractorOptions bad;
+  bad.explored_margin_sigma = -1.0;
+  std::string error;
+  EXPECT_FALSE(bad.IsValid(&error));
+  EXPECT_NE(error.find("margin"), std::string::npos) << error;
+}
+
 TEST(AttractorTest, AttractorNeverEntersTheEkfState) {
   ActivePreset preset;
   ASSERT_TRUE(GetActivePreset("ch4-attractor", &preset).ok());
