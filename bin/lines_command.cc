@@ -20,6 +20,7 @@
 #include "factors/line_factor.h"
 #include "factors/motion_model.h"
 #include "factors/se2.h"
+#include "frontend/loop_closure.h"
 #include "frontend/scan_matcher.h"
 #include "solvers/line_slam.h"
 #include "viz/json.h"
@@ -77,6 +78,16 @@ DEFINE_double(scan_match_extra_sigma, -1,
 DEFINE_double(scan_match_extra_sigma_deg, -1,
               "lines: added to the scan match's heading sigma [deg] (-1: 0.1 "
               "real, 0 sim)");
+DEFINE_string(loop_closure, "",
+              "lines: on|off: match each scan against earlier scans near its "
+              "estimate and add accepted matches as loop-closure factors "
+              "(default: as --scan_matching)");
+DEFINE_double(loop_radius, 3.0,
+              "lines: loop-closure search radius around the estimate [m]");
+DEFINE_string(losses, "",
+              "lines: robust losses per factor family, e.g. "
+              "\"landmark=dcs:4\" (families odom, loop, landmark, prior; "
+              "default: landmark=dcs:4 for real logs, none for worlds)");
 DEFINE_double(scan_match_gate, 0.999,
               "lines: chi-square probability (3 dof) beyond which a scan match "
               "that disagrees with the odometry is not used");
@@ -92,7 +103,8 @@ usage:
               [--runs 1] [--association nn|known]
   splam lines --input LOG --out DIR [--format auto|carmen|duke|mines]
               [--odometry_noise_fraction 0.05] [--odometry_noise_deg_per_m 2]
-              [--scan_matching on|off]
+              [--scan_matching on|off] [--loop_closure on|off]
+              [--loop_radius 3] [--losses landmark=dcs:4]
 
 Simulation: the robot drives the world's waypoint route (unicycle, dt 0.055 s,
 control noise sigma_v 0.05 m/s, sigma_omega 2 deg/s), scanning every 50 steps
@@ -118,6 +130,15 @@ weighted) and the result is the odometry factor. A match that fails
 (too few points, poor overlap, a corridor, no convergence) or disagrees with
 the odometry beyond --scan_match_gate leaves the odometry alone; the counts
 are in summary.json (scan_match_*).
+Loop closures (--loop_closure, default as --scan_matching): each scan is also
+matched against up to 6 earlier scans (at least 50 scans back) within
+--loop_radius of its estimate and 0.8 rad of its heading, from 5 headings
+5 deg apart; the best match is kept if it holds >= 60 % of the points with an
+RMS residual <= 2 cm, and becomes a relative-pose factor
+(frontend/loop_closure.h; counts in summary.json, loop_*).
+Robust losses (--losses): on real logs the line observations get DCS with
+Phi = 4, so a wrong association that the scan matches contradict loses its
+weight instead of bending the map.
 
 writes:
   DIR/map.svg       segment map, trajectory (and reference), the last scan
@@ -205,6 +226,10 @@ LineSlamOptions BaseOptions(bool real) {
   if (FLAGS_line_sigma_d >= 0) o.extra_sigma_d_m = FLAGS_line_sigma_d;
   if (FLAGS_confirm_scans > 0) o.confirm_scans = FLAGS_confirm_scans;
   if (FLAGS_segment_gate >= 0) o.segment_gate_m = FLAGS_segment_gate;
+  const std::string losses =
+      FLAGS_losses.empty() ? (real ? "landmark=dcs:4" : "") : FLAGS_losses;
+  // Validated in LinesCommand before any run.
+  if (!losses.empty()) (void)ParseFamilyLosses(losses, &o.smoother);
   return o;
 }
 
@@ -413,8 +438,7 @@ Status RunWorld(const World& world, uint32_t seed, int steps, bool known,
     if (!s.ok()) return s;
     LineMapPicture wp;
     wp.title = "world: " + world.name;
-    for (const WorldWall& w : world.walls)
-      wp.true_walls.push_back({w.a, w.b});
+    for (const WorldWall& w : world.walls) wp.true_walls.push_back({w.a, w.b});
     wp.waypoints = world.waypoints;
     wp.has_start = true;
     wp.start = world.start;
@@ -558,6 +582,15 @@ int RunLog(const std::string& out_dir) {
   Eigen::Vector3d dead_reckoning = T0;
   ScanMatching matching(true, T0);
   LaserScan previous_scan = clamp_scan(used[0]->scan);
+  // Loop closures (frontend/loop_closure.h) need every scan and the current
+  // estimate of every pose.
+  const bool loops_on =
+      FLAGS_loop_closure.empty() ? matching.on : FLAGS_loop_closure == "on";
+  LoopClosureOptions loop_options;
+  loop_options.search_radius_m = FLAGS_loop_radius;
+  LoopClosureStats loop_stats;
+  std::vector<LaserScan> kept_scans{previous_scan};
+  std::vector<Eigen::Vector3d> estimates{T0};
   for (size_t k = 1; k < used.size(); ++k) {
     const Eigen::Vector3d& a =
         has_reference ? used[k - 1]->reference : used[k - 1]->odometry;
@@ -582,6 +615,22 @@ int RunLog(const std::string& out_dir) {
     if (s.ok()) {
       s = slam.AddScan(factor.T_a_b, RelativePoseFactorInformation(factor),
                        scan);
+    }
+    kept_scans.push_back(scan);
+    estimates.push_back(Eigen::Vector3d::Zero());
+    if (s.ok() && loops_on) {
+      for (size_t i = 0; i < estimates.size(); ++i) {
+        estimates[i] = slam.smoother().Pose(static_cast<PoseId>(i));
+      }
+      std::vector<LoopClosure> closures;
+      s = FindLoopClosures(kept_scans, estimates, static_cast<int>(k),
+                           matching.options, loop_options, &closures,
+                           &loop_stats);
+      for (size_t c = 0; s.ok() && c < closures.size(); ++c) {
+        s = slam.smoother().AddRelativePose(
+            closures[c].from, closures[c].to, closures[c].T_from_to.T_a_b,
+            RelativePoseFactorInformation(closures[c].T_from_to));
+      }
     }
     previous_scan = std::move(scan);
     if (!s.ok()) {
@@ -625,6 +674,13 @@ int RunLog(const std::string& out_dir) {
   json.Set("tentative_deleted", slam.stats().tentative_deleted);
   json.Set("ambiguous_lines", slam.stats().ambiguous);
   matching.Report(&json);
+  json.Set("loop_closure", loops_on ? "on" : "off");
+  if (loops_on) {
+    json.Set("loop_closures", loop_stats.accepted);
+    json.Set("loop_candidates_matched", loop_stats.candidates);
+    json.Set("loop_matches_failed", loop_stats.match_failed);
+    json.Set("loop_matches_rejected", loop_stats.rejected);
+  }
   if (matching.on && has_reference) {
     json.Set("ate_scan_matched_odometry_m", AlignedAte(matching.path, ref));
   }
@@ -685,6 +741,21 @@ int LinesCommand(int argc, char** argv) {
   }
   if (!(FLAGS_scan_match_gate > 0 && FLAGS_scan_match_gate < 1)) {
     return Fail("--scan_match_gate must be in (0, 1)", 2);
+  }
+  if (!FLAGS_loop_closure.empty() && FLAGS_loop_closure != "on" &&
+      FLAGS_loop_closure != "off") {
+    return Fail("--loop_closure must be on or off", 2);
+  }
+  {
+    LoopClosureOptions lc;
+    lc.search_radius_m = FLAGS_loop_radius;
+    std::string error;
+    if (!lc.IsValid(&error)) return Fail("--loop_radius: " + error, 2);
+    SmootherOptions probe;
+    if (!FLAGS_losses.empty()) {
+      Status ls = ParseFamilyLosses(FLAGS_losses, &probe);
+      if (!ls.ok()) return Fail("--losses: " + ls.message(), 2);
+    }
   }
   if (FLAGS_runs < 1 || FLAGS_steps < 50)
     return Fail("--runs >= 1 and --steps >= 50", 2);

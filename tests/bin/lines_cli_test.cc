@@ -77,6 +77,32 @@ TEST_F(LinesCliTest, IntelPrefixScanMatchingOnAndOff) {
   EXPECT_DOUBLE_EQ(JsonNumber(json, "ate_odometry_m"), odometry);  // seed 1
 }
 
+// The whole intel log (906 scans, about 4 s), seed 1: with loop closures and
+// DCS on the lines (the real-log defaults) the trajectory is within the
+// issue's 0.3 m of the corrected poses (measured 0.081 m); without loop
+// closures it is not (measured 2.19 m).
+TEST_F(LinesCliTest, IntelWithLoopClosuresMeetsTheAteTarget) {
+  const std::string log = std::string(SPLAM_SHARED_DATASETS_DIR) +
+                          "/radish_corrected_logs/intel-corrected.log.gz";
+  if (!std::filesystem::exists(log)) {
+    GTEST_SKIP() << log << " is absent (the shared datasets are not here); "
+                 << "skipping";
+  }
+  const std::string common = "lines --input " + log + " --seed 1 --out ";
+  Result r = RunSplam(common + (dir_ / "on").string());
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  std::string json = Slurp(dir_ / "on" / "summary.json");
+  EXPECT_NE(json.find("\"loop_closure\": \"on\""), std::string::npos);
+  EXPECT_GT(JsonNumber(json, "loop_closures"), 100) << json;
+  const double with_loops = JsonNumber(json, "ate_m");
+  EXPECT_LT(with_loops, 0.3) << json;
+  r = RunSplam(common + (dir_ / "off").string() + " --loop_closure off");
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  json = Slurp(dir_ / "off" / "summary.json");
+  EXPECT_EQ(json.find("loop_closures"), std::string::npos) << json;
+  EXPECT_GT(JsonNumber(json, "ate_m"), 3.0 * with_loops) << json;
+}
+
 TEST_F(LinesCliTest, BadFlagsAreClearErrors) {
   Result r = RunSplam("lines --world office --scan_matching maybe --out " +
                       dir_.string());
@@ -84,6 +110,21 @@ TEST_F(LinesCliTest, BadFlagsAreClearErrors) {
   EXPECT_NE(r.output.find("--scan_matching must be on or off"),
             std::string::npos)
       << r.output;
+  r = RunSplam("lines --world office --loop_closure maybe --out " +
+               dir_.string());
+  EXPECT_EQ(r.exit_code, 2);
+  EXPECT_NE(r.output.find("--loop_closure must be on or off"),
+            std::string::npos)
+      << r.output;
+  r = RunSplam("lines --world office --loop_radius -1 --out " + dir_.string());
+  EXPECT_EQ(r.exit_code, 2);
+  EXPECT_NE(r.output.find("search radius must be finite and > 0"),
+            std::string::npos)
+      << r.output;
+  r = RunSplam("lines --world office --losses landmark=magic --out " +
+               dir_.string());
+  EXPECT_EQ(r.exit_code, 2);
+  EXPECT_NE(r.output.find("--losses"), std::string::npos) << r.output;
   r = RunSplam("lines --input /nonexistent/x.log --out " + dir_.string());
   EXPECT_NE(r.exit_code, 0);
   EXPECT_NE(r.output.find("/nonexistent/x.log"), std::string::npos) << r.output;

@@ -9,3 +9,5 @@ splam_add_test(line_extraction_test SOURCES line_extraction_test.cc
 splam_add_test(segment_map_test SOURCES segment_map_test.cc LIBS splam::frontend)
 splam_add_test(scan_matcher_test SOURCES scan_matcher_test.cc
                LIBS splam::frontend splam::datasets)
+splam_add_test(loop_closure_test SOURCES loop_closure_test.cc
+               LIBS splam::frontend splam::datasets)

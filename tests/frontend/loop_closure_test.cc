@@ -1,0 +1,208 @@
+#include "frontend/loop_closure.h"
+
+#include <gtest/gtest.h>
+
+#include <Eigen/Dense>
+#include <cmath>
+#include <limits>
+#include <vector>
+
+#include "datasets/internal/rng.h"
+#include "datasets/laser_simulator.h"
+#include "datasets/world.h"
+#include "factors/chi_square.h"
+#include "factors/se2.h"
+
+namespace splam {
+namespace {
+
+// A simulated office history: scan 0 at pose A, scans 1..k-1 at a pose B far
+// from A, scan k at `revisit` (the truth). `estimate_k` is where the
+// estimate puts scan k.
+struct History {
+  std::vector<LaserScan> scans;
+  std::vector<Eigen::Vector3d> poses;  // estimates
+  Eigen::Vector3d truth_0_k;
+};
+
+class LoopClosureTest : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    ASSERT_TRUE(BuiltinWorld("office", &world_).ok());
+    LaserWorldRun run;
+    ASSERT_TRUE(SimulateLaserWorld(world_, LaserWorldOptions(), 1, &run).ok());
+    route_ = run.true_poses;
+    ASSERT_GT(route_.size(), 40u);
+  }
+
+  LaserScan Scan(const Eigen::Vector3d& pose) {
+    auto g = [this]() { return rng_.Gaussian(); };
+    return SimulateScan(world_, pose, LaserOptions(), &g, nullptr);
+  }
+
+  History Make(const Eigen::Vector3d& a, const Eigen::Vector3d& revisit,
+               const Eigen::Vector3d& estimate_k, int k) {
+    History h;
+    const Eigen::Vector3d b = route_[route_.size() / 2];
+    h.scans.push_back(Scan(a));
+    h.poses.push_back(a);
+    const LaserScan far = Scan(b);
+    for (int i = 1; i < k; ++i) {
+      h.scans.push_back(far);
+      h.poses.push_back(b);
+    }
+    h.scans.push_back(Scan(revisit));
+    h.poses.push_back(estimate_k);
+    h.truth_0_k = Between<double>(a, revisit);
+    return h;
+  }
+
+  World world_;
+  std::vector<Eigen::Vector3d> route_;
+  internal::Rng rng_{21, 6};
+};
+
+// A revisit 0.3 m and 4 deg from scan 0, estimated with 0.25 m and 8 deg of
+// drift: found from the turned guesses, and within 3 sigma of the truth.
+TEST_F(LoopClosureTest, FindsADriftedRevisitWithinThreeSigma) {
+  const double three_sigma = ChiSquareQuantile(0.9973, 3.0);
+  int found = 0, inside = 0, tried = 0;
+  for (size_t i = 3; i < route_.size() && tried < 8; i += 7) {
+    const Eigen::Vector3d a = route_[i];
+    if ((a.head<2>() - route_[route_.size() / 2].head<2>()).norm() < 6.0) {
+      continue;  // B must not be a candidate
+    }
+    ++tried;
+    const Eigen::Vector3d revisit =
+        Compose<double>(a, Eigen::Vector3d(0.3, 0.0, 4.0 * kPi / 180.0));
+    const Eigen::Vector3d drifted =
+        revisit + Eigen::Vector3d(0.15, -0.2, 8.0 * kPi / 180.0);
+    const History h = Make(a, revisit, drifted, 60);
+    std::vector<LoopClosure> closures;
+    LoopClosureStats stats;
+    ASSERT_TRUE(FindLoopClosures(h.scans, h.poses, 60, ScanMatcherOptions(),
+                                 LoopClosureOptions(), &closures, &stats)
+                    .ok());
+    EXPECT_EQ(stats.candidates, 1) << "only scan 0 is near";
+    if (closures.empty()) continue;  // a corridor view: degenerate
+    ASSERT_EQ(closures.size(), 1u);
+    EXPECT_EQ(closures[0].from, 0);
+    EXPECT_EQ(closures[0].to, 60);
+    ++found;
+    Eigen::Vector3d e = closures[0].T_from_to.T_a_b - h.truth_0_k;
+    e(2) = WrapAngle(e(2));
+    EXPECT_LT(e.head<2>().norm(), 0.03) << a.transpose();
+    EXPECT_LT(std::abs(e(2)), 0.01) << a.transpose();
+    inside +=
+        e.dot(closures[0].T_from_to.covariance.inverse() * e) < three_sigma;
+  }
+  ASSERT_GE(tried, 5);
+  EXPECT_GE(found, tried - 2) << "most office views are not corridors";
+  EXPECT_GE(inside, found - 1);
+}
+
+TEST_F(LoopClosureTest, GapRadiusAndHeadingDecideTheCandidates) {
+  const Eigen::Vector3d a = route_[3];
+  std::vector<LoopClosure> closures;
+  LoopClosureStats stats;
+  // Too recent: scan 0 is only 40 scans back.
+  History h = Make(a, a, a, 40);
+  ASSERT_TRUE(FindLoopClosures(h.scans, h.poses, 40, ScanMatcherOptions(),
+                               LoopClosureOptions(), &closures, &stats)
+                  .ok());
+  EXPECT_EQ(stats.candidates, 0);
+  // Outside the radius.
+  const Eigen::Vector3d away = a + Eigen::Vector3d(3.5, 0.0, 0.0);
+  h = Make(a, a, away, 60);
+  ASSERT_TRUE(FindLoopClosures(h.scans, h.poses, 60, ScanMatcherOptions(),
+                               LoopClosureOptions(), &closures, &stats)
+                  .ok());
+  EXPECT_EQ(stats.candidates, 0);
+  // Facing the other way.
+  const Eigen::Vector3d turned = a + Eigen::Vector3d(0.0, 0.0, 1.0);
+  h = Make(a, a, turned, 60);
+  ASSERT_TRUE(FindLoopClosures(h.scans, h.poses, 60, ScanMatcherOptions(),
+                               LoopClosureOptions(), &closures, &stats)
+                  .ok());
+  EXPECT_EQ(stats.candidates, 0);
+  EXPECT_TRUE(closures.empty());
+  EXPECT_EQ(stats.calls, 3);
+  // The same place, in range: one candidate, one closure.
+  h = Make(a, a, a, 60);
+  ASSERT_TRUE(FindLoopClosures(h.scans, h.poses, 60, ScanMatcherOptions(),
+                               LoopClosureOptions(), &closures, &stats)
+                  .ok());
+  EXPECT_EQ(stats.candidates, 1);
+  EXPECT_EQ(closures.size(), 1u);
+}
+
+// A scan of another place put (by a wrong estimate) where scan 0 was: the
+// match fails or is rejected, and nothing is returned.
+TEST_F(LoopClosureTest, ADifferentPlaceIsNotALoop) {
+  const Eigen::Vector3d a = route_[3];
+  int other_places = 0;
+  for (size_t i = 0; i < route_.size(); i += 5) {
+    const Eigen::Vector3d c = route_[i];
+    if ((c.head<2>() - a.head<2>()).norm() < 4.0) continue;
+    if ((c.head<2>() - route_[route_.size() / 2].head<2>()).norm() < 4.0) {
+      continue;
+    }
+    ++other_places;
+    History h = Make(a, c, a, 60);
+    std::vector<LoopClosure> closures;
+    LoopClosureStats stats;
+    ASSERT_TRUE(FindLoopClosures(h.scans, h.poses, 60, ScanMatcherOptions(),
+                                 LoopClosureOptions(), &closures, &stats)
+                    .ok());
+    EXPECT_EQ(stats.candidates, 1);
+    EXPECT_TRUE(closures.empty()) << "scan of " << c.transpose()
+                                  << " accepted as a loop to " << a.transpose();
+    EXPECT_EQ(stats.match_failed + stats.rejected, 1);
+  }
+  EXPECT_GE(other_places, 5);
+}
+
+TEST_F(LoopClosureTest, BadInputIsAnError) {
+  const Eigen::Vector3d a = route_[3];
+  History h = Make(a, a, a, 60);
+  std::vector<LoopClosure> closures;
+  const ScanMatcherOptions m;
+  EXPECT_FALSE(FindLoopClosures(h.scans, h.poses, 61, m, LoopClosureOptions(),
+                                &closures, nullptr)
+                   .ok());
+  EXPECT_FALSE(FindLoopClosures(h.scans, h.poses, -1, m, LoopClosureOptions(),
+                                &closures, nullptr)
+                   .ok());
+  std::vector<Eigen::Vector3d> short_poses(h.poses.begin(),
+                                           h.poses.begin() + 10);
+  const Status s = FindLoopClosures(h.scans, short_poses, 60, m,
+                                    LoopClosureOptions(), &closures, nullptr);
+  EXPECT_FALSE(s.ok());
+  EXPECT_NE(s.message().find("out of range"), std::string::npos) << s.message();
+  History nan = h;
+  nan.poses[0](2) = std::numeric_limits<double>::quiet_NaN();
+  EXPECT_FALSE(FindLoopClosures(nan.scans, nan.poses, 60, m,
+                                LoopClosureOptions(), &closures, nullptr)
+                   .ok());
+  nan = h;
+  nan.poses[60](0) = std::numeric_limits<double>::infinity();
+  EXPECT_FALSE(FindLoopClosures(nan.scans, nan.poses, 60, m,
+                                LoopClosureOptions(), &closures, nullptr)
+                   .ok());
+  LoopClosureOptions bad;
+  bad.search_radius_m = 0.0;
+  std::string error;
+  EXPECT_FALSE(bad.IsValid(&error));
+  EXPECT_FALSE(
+      FindLoopClosures(h.scans, h.poses, 60, m, bad, &closures, nullptr).ok());
+  bad = LoopClosureOptions();
+  bad.min_inlier_fraction = 1.5;
+  EXPECT_FALSE(bad.IsValid(&error));
+  bad = LoopClosureOptions();
+  bad.heading_offsets = -1;
+  EXPECT_FALSE(bad.IsValid(&error));
+  EXPECT_TRUE(closures.empty()) << "no error left a closure behind";
+}
+
+}  // namespace
+}  // namespace splam
