@@ -22,6 +22,7 @@
 #include "factors/se2.h"
 #include "frontend/loop_closure.h"
 #include "frontend/scan_matcher.h"
+#include "solvers/ekf.h"
 #include "solvers/line_slam.h"
 #include "viz/json.h"
 #include "viz/line_map_svg.h"
@@ -147,7 +148,9 @@ writes:
                     position error after a rigid 2D alignment) and, in
                     simulation, line_error_alpha_rad, line_error_d_m (RMS over
                     the mapped lines against the true walls), anees
-                    (newest-pose NEES averaged over scans and runs),
+                    (newest-pose NEES averaged over scans and runs), and
+                    the EKF's on the same data beside them (ekf_anees,
+                    ekf_ate_m, ekf_lines, ekf_nees_inside_fraction),
                     anees_low, anees_high, nees_inside_fraction
 )";
 
@@ -312,7 +315,8 @@ struct ScanMatching {
 
 struct SimResult {
   JsonObject json;
-  std::vector<double> nees_per_scan;  // newest-pose NEES, per scan
+  std::vector<double> nees_per_scan;      // newest-pose NEES, per scan
+  std::vector<double> ekf_nees_per_scan;  // the EKF's pose NEES, per scan
   int nees_failures = 0;
 };
 
@@ -351,6 +355,45 @@ Status RunWorld(const World& world, uint32_t seed, int steps, bool known,
     e(2) = WrapAngle(e(2));
     result->nees_per_scan.push_back(e.dot(cov.inverse() * e));
   };
+  // The EKF (solvers/ekf.h, eq. 5.22-5.37) for comparison, on the same
+  // odometry factors and the same extracted lines: known association uses
+  // the same labels (unlabelled lines are left out), nn the EKF's own
+  // exclusive nearest neighbour in its 99.99 % gate. It has no tentative
+  // features, so every unassociated line becomes a feature at once.
+  EkfOptions ekf_options;
+  ekf_options.known_association = known;
+  Ekf ekf(ekf_options);
+  const LineSlamOptions slam_options = BaseOptions(false);
+  double ekf_seconds = 0;
+  int ekf_new_features = 0;
+  auto ekf_update = [&](int k) -> Status {
+    const auto t0 = std::chrono::steady_clock::now();
+    std::vector<LineObservation> lines;
+    Status es = ExtractLines(sim.scans[k], slam_options.extraction, &lines);
+    if (!es.ok()) return es;
+    std::vector<EkfObservation> obs;
+    for (const LineObservation& l : lines) {
+      const int64_t label = labels(k, l);
+      if (known && label < 0) continue;
+      EkfObservation o;
+      o.kind = EdgeKind::kLine;
+      o.z = l.line;
+      o.covariance = l.covariance;
+      o.landmark = label;
+      obs.push_back(o);
+    }
+    EkfUpdateSummary summary;
+    es = ekf.Update(obs, &summary);
+    ekf_new_features += summary.new_features;
+    ekf_seconds +=
+        std::chrono::duration<double>(std::chrono::steady_clock::now() - t0)
+            .count();
+    return es;
+  };
+  s = ekf.Initialize(sim.true_poses[0], Eigen::Matrix3d::Zero());
+  if (s.ok()) s = ekf_update(0);
+  if (!s.ok()) return Status::Error("EKF: " + s.message());
+  std::vector<Eigen::Vector2d> ekf_path{ekf.Pose().head<2>()};
   ScanMatching matching(false, sim.true_poses[0]);
   for (size_t k = 1; k < sim.scans.size(); ++k) {
     RelativePoseWithCovariance odometry;
@@ -361,11 +404,24 @@ Status RunWorld(const World& world, uint32_t seed, int steps, bool known,
     s = slam.AddScan(odometry.T_a_b, info, sim.scans[k], &labels, known);
     if (!s.ok()) return s;
     nees_of(static_cast<int>(k));
+    const auto t0 = std::chrono::steady_clock::now();
+    s = ekf.PredictRelative(odometry.T_a_b, info);
+    ekf_seconds +=
+        std::chrono::duration<double>(std::chrono::steady_clock::now() - t0)
+            .count();
+    if (s.ok()) s = ekf_update(static_cast<int>(k));
+    if (!s.ok()) return Status::Error("EKF: " + s.message());
+    Eigen::Vector3d e = ekf.Pose() - sim.true_poses[k];
+    e(2) = WrapAngle(e(2));
+    result->ekf_nees_per_scan.push_back(
+        e.dot(ekf.PoseCovariance().inverse() * e));
+    ekf_path.push_back(ekf.Pose().head<2>());
   }
   const SolveSummary final_solve = slam.Finish();
   const double seconds =
       std::chrono::duration<double>(std::chrono::steady_clock::now() - start)
-          .count();
+          .count() -
+      ekf_seconds;
   std::vector<Eigen::Vector2d> est, ref;
   for (size_t k = 0; k < sim.true_poses.size(); ++k) {
     est.push_back(slam.smoother().Pose(static_cast<PoseId>(k)).head<2>());
@@ -413,6 +469,16 @@ Status RunWorld(const World& world, uint32_t seed, int steps, bool known,
   j.Set("line_error_d_m", nl > 0 ? std::sqrt(sd / nl) : 0.0);
   j.Set("lines_without_truth", unlabelled);
   j.Set("anees", nees_mean);
+  double ekf_nees_mean = 0;
+  for (double v : result->ekf_nees_per_scan) ekf_nees_mean += v;
+  if (!result->ekf_nees_per_scan.empty()) {
+    ekf_nees_mean /= result->ekf_nees_per_scan.size();
+  }
+  j.Set("ekf_anees", ekf_nees_mean);
+  j.Set("ekf_ate_m", AlignedAte(ekf_path, ref));
+  j.Set("ekf_lines", static_cast<int64_t>(ekf.NumFeatures()));
+  j.Set("ekf_new_features", ekf_new_features);
+  j.Set("ekf_seconds", ekf_seconds);
   j.Set("lines_extracted", slam.stats().lines_extracted);
   j.Set("tentative_created", slam.stats().tentative_created);
   j.Set("tentative_deleted", slam.stats().tentative_deleted);
@@ -462,8 +528,9 @@ int RunSimulation(const std::string& out_dir) {
       gflags::GetCommandLineFlagInfoOrDie("runs").is_default ? 1 : FLAGS_runs;
   std::vector<double> nees_sum;
   std::vector<int> nees_count;
+  std::vector<double> ekf_nees_sum;
   SimResult last;
-  double ate_sum = 0, ea_sum = 0, ed_sum = 0, sec_sum = 0;
+  double ate_sum = 0, ea_sum = 0, ed_sum = 0, sec_sum = 0, ekf_ate_sum = 0;
   for (int r = 0; r < runs; ++r) {
     SimResult result;
     s = RunWorld(world, static_cast<uint32_t>(FLAGS_seed + r), steps, known,
@@ -479,6 +546,12 @@ int RunSimulation(const std::string& out_dir) {
       nees_sum[k] += result.nees_per_scan[k];
       ++nees_count[k];
     }
+    if (result.ekf_nees_per_scan.size() > ekf_nees_sum.size()) {
+      ekf_nees_sum.resize(result.ekf_nees_per_scan.size(), 0.0);
+    }
+    for (size_t k = 0; k < result.ekf_nees_per_scan.size(); ++k) {
+      ekf_nees_sum[k] += result.ekf_nees_per_scan[k];
+    }
     const std::string js = result.json.ToString();
     auto value = [&](const std::string& key) {
       const size_t p = js.find("\"" + key + "\": ");
@@ -487,6 +560,7 @@ int RunSimulation(const std::string& out_dir) {
                  : std::atof(js.c_str() + p + key.size() + 4);
     };
     ate_sum += value("ate_m");
+    ekf_ate_sum += value("ekf_ate_m");
     ea_sum += value("line_error_alpha_rad");
     ed_sum += value("line_error_d_m");
     sec_sum += value("seconds");
@@ -517,6 +591,18 @@ int RunSimulation(const std::string& out_dir) {
     json.Set("nees_inside_fraction",
              n > 0 ? static_cast<double>(inside) / n : 0.0);
     json.Set("ate_m", ate_sum / runs);
+    // The EKF's pose NEES, averaged over the runs per scan like the
+    // smoother's (every run has the same number of scans).
+    double ekf_anees = 0;
+    int ekf_inside = 0;
+    for (double v : ekf_nees_sum) {
+      ekf_anees += v / runs;
+      ekf_inside += (v / runs >= low && v / runs <= high);
+    }
+    const double ekf_n = static_cast<double>(ekf_nees_sum.size());
+    json.Set("ekf_anees", ekf_n > 0 ? ekf_anees / ekf_n : 0.0);
+    json.Set("ekf_nees_inside_fraction", ekf_n > 0 ? ekf_inside / ekf_n : 0.0);
+    json.Set("ekf_ate_m", ekf_ate_sum / runs);
     json.Set("line_error_alpha_rad", ea_sum / runs);
     json.Set("line_error_d_m", ed_sum / runs);
     json.Set("seconds", sec_sum / runs);

@@ -42,6 +42,28 @@ TEST_F(LinesCliTest, OfficeWorldWritesEveryOutput) {
   EXPECT_LT(JsonNumber(json, "line_error_alpha_rad"), 0.02);
   EXPECT_LT(JsonNumber(json, "line_error_d_m"), 0.06);
   EXPECT_NE(json.find("\"scan_matching\": \"off\""), std::string::npos) << json;
+  // The EKF beside it, on the same odometry and lines (seed 1: ATE 0.010 m,
+  // ANEES 5.7, inside the single-run band [0.22, 9.35]).
+  EXPECT_LT(JsonNumber(json, "ekf_ate_m"), 0.05) << json;
+  EXPECT_GE(JsonNumber(json, "ekf_lines"), 8) << json;
+  EXPECT_GT(JsonNumber(json, "ekf_anees"), JsonNumber(json, "anees_low"));
+  EXPECT_LT(JsonNumber(json, "ekf_anees"), JsonNumber(json, "anees_high"));
+}
+
+// 20 seeds: both estimators' per-scan-averaged pose NEES inside the 95 %
+// band (measured: smoother 3.74, EKF 3.51, band [2.02, 4.16]).
+TEST_F(LinesCliTest, OfficeTwentySeedsSmootherAndEkfConsistent) {
+  const Result r = RunSplam("lines --world office --seed 1 --runs 20 --out " +
+                            dir_.string());
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  const std::string json = Slurp(dir_ / "summary.json");
+  const double low = JsonNumber(json, "anees_low");
+  const double high = JsonNumber(json, "anees_high");
+  for (const char* key : {"anees", "ekf_anees"}) {
+    EXPECT_GT(JsonNumber(json, key), low) << key << " " << json;
+    EXPECT_LT(JsonNumber(json, key), high) << key << " " << json;
+  }
+  EXPECT_GT(JsonNumber(json, "ekf_nees_inside_fraction"), 0.5) << json;
 }
 
 // The first 150 scans of intel (0.8 s): with scan matching, most pairs are
