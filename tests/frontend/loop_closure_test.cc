@@ -105,34 +105,22 @@ TEST_F(LoopClosureTest, GapRadiusAndHeadingDecideTheCandidates) {
   const Eigen::Vector3d a = route_[3];
   std::vector<LoopClosure> closures;
   LoopClosureStats stats;
-  // Too recent: scan 0 is only 40 scans back.
-  History h = Make(a, a, a, 40);
-  ASSERT_TRUE(FindLoopClosures(h.scans, h.poses, 40, ScanMatcherOptions(),
-                               LoopClosureOptions(), &closures, &stats)
-                  .ok());
-  EXPECT_EQ(stats.candidates, 0);
-  // Outside the radius.
-  const Eigen::Vector3d away = a + Eigen::Vector3d(3.5, 0.0, 0.0);
-  h = Make(a, a, away, 60);
-  ASSERT_TRUE(FindLoopClosures(h.scans, h.poses, 60, ScanMatcherOptions(),
-                               LoopClosureOptions(), &closures, &stats)
-                  .ok());
-  EXPECT_EQ(stats.candidates, 0);
-  // Facing the other way.
-  const Eigen::Vector3d turned = a + Eigen::Vector3d(0.0, 0.0, 1.0);
-  h = Make(a, a, turned, 60);
-  ASSERT_TRUE(FindLoopClosures(h.scans, h.poses, 60, ScanMatcherOptions(),
-                               LoopClosureOptions(), &closures, &stats)
-                  .ok());
-  EXPECT_EQ(stats.candidates, 0);
+  // Candidates of the newest scan k of Make(a, a, estimate_k, k).
+  auto candidates = [&](const Eigen::Vector3d& estimate_k, int k) {
+    const History h = Make(a, a, estimate_k, k);
+    const int before = stats.candidates;
+    EXPECT_TRUE(FindLoopClosures(h.scans, h.poses, k, ScanMatcherOptions(),
+                                 LoopClosureOptions(), &closures, &stats)
+                    .ok());
+    return stats.candidates - before;
+  };
+  EXPECT_EQ(candidates(a, 40), 0);  // too recent: only 40 scans back
+  EXPECT_EQ(candidates(a + Eigen::Vector3d(3.5, 0.0, 0.0), 60), 0);  // far
+  EXPECT_EQ(candidates(a + Eigen::Vector3d(0.0, 0.0, 1.0), 60), 0);  // turned
   EXPECT_TRUE(closures.empty());
   EXPECT_EQ(stats.calls, 3);
   // The same place, in range: one candidate, one closure.
-  h = Make(a, a, a, 60);
-  ASSERT_TRUE(FindLoopClosures(h.scans, h.poses, 60, ScanMatcherOptions(),
-                               LoopClosureOptions(), &closures, &stats)
-                  .ok());
-  EXPECT_EQ(stats.candidates, 1);
+  EXPECT_EQ(candidates(a, 60), 1);
   EXPECT_EQ(closures.size(), 1u);
 }
 

@@ -24,6 +24,16 @@ ModeInput Input(double robot, std::vector<double> eig,
   return in;
 }
 
+// A grid with every point explored (stage (ii)).
+ExplorationGrid Explored() {
+  ExplorationGrid grid(10.0, 2.5);
+  PointSensor all = Sensor();
+  all.max_range_m = 100.0;
+  all.fov_half_angle_rad = kPi;
+  grid.RemoveSeen(Eigen::Vector3d(0, 0, 0), all);
+  return grid;
+}
+
 TEST(ExplorationGridTest, SpacingAndRemoval) {
   ExplorationGrid grid(10.0, 2.5);
   EXPECT_EQ(grid.total(), 64);
@@ -85,11 +95,7 @@ TEST(ModeMachineTest, EverythingGoodExploresNearestPointThenStageTwo) {
   EXPECT_EQ(d.mode, ActiveMode::kExplore);
   EXPECT_EQ(d.reference, grid.remaining()[grid.Nearest({0, 0})]);
   // Stage (ii): nothing left to explore -> improve map, never explore.
-  ExplorationGrid empty(10.0, 2.5);
-  PointSensor all = Sensor();
-  all.max_range_m = 100.0;
-  all.fov_half_angle_rad = kPi;
-  empty.RemoveSeen(Eigen::Vector3d(0, 0, 0), all);
+  const ExplorationGrid empty = Explored();
   ASSERT_TRUE(empty.remaining().empty());
   const ModeDecision& e = m.Step(1, in, empty);
   EXPECT_EQ(e.mode, ActiveMode::kImproveMap);
@@ -102,11 +108,7 @@ TEST(ModeMachineTest, EverythingGoodExploresNearestPointThenStageTwo) {
 // Stage (ii) tour: every feature once, worst first, then a new round. Each
 // reference is "reached" by turning the robot towards it (all within range).
 TEST(ModeMachineTest, StageTwoToursTheFeaturesWorstFirst) {
-  ExplorationGrid empty(10.0, 2.5);
-  PointSensor all = Sensor();
-  all.max_range_m = 100.0;
-  all.fov_half_angle_rad = kPi;
-  empty.RemoveSeen(Eigen::Vector3d(0, 0, 0), all);
+  const ExplorationGrid empty = Explored();
   ASSERT_TRUE(empty.remaining().empty());
   const std::vector<Eigen::Vector2d> where = {{0, 3}, {-3, 0}, {0, -3}};
   const std::vector<double> eig = {0.05, 0.1, 0.08};
