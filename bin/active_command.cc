@@ -35,9 +35,10 @@ DEFINE_string(estimator, "ekf",
               "active: ekf | smoother (the planner gets the smoother's "
               "marginal covariance of the newest pose and the features)");
 DEFINE_string(attractor_placement, "reachable",
-              "active mpc+attractor: reachable (bearing clamped to what the "
-              "horizon can bring into view, thesis L1130) | line (straight "
-              "towards the reference at sensor range, the literal 4.5.2)");
+              "active mpc+attractor: reachable (bearing clamped to the field "
+              "of view, so the attractor is in view now; thesis L1130) | line "
+              "(straight towards the reference at sensor range, the literal "
+              "4.5.2)");
 DEFINE_double(attractor_distance, 0.0,
               "active mpc+attractor: distance from the robot at which the "
               "attractor is placed, m (0: the sensor range, thesis 4.5.2)");
