@@ -1,6 +1,7 @@
 # frontend: raw sensor data -> observations (line extraction with covariance,
 # segment map, data association). Depends on factors only.
 splam_add_library(frontend
-  SOURCES data_association.cc line_extraction.cc loop_closure.cc
+  SOURCES correlative_matcher.cc data_association.cc line_extraction.cc
+          loop_closure.cc
           scan_matcher.cc segment_map.cc
   PUBLIC_DEPS splam::factors Eigen3::Eigen)

@@ -1,7 +1,9 @@
 #include "frontend/loop_closure.h"
 
+#include <Eigen/Eigenvalues>
 #include <algorithm>
 #include <cmath>
+#include <tuple>
 #include <utility>
 
 #include "factors/se2.h"
@@ -44,8 +46,175 @@ bool LoopClosureOptions::IsValid(std::string* error) const {
         "step >= 0";
     return false;
   }
+  if (!(wide_drift_fraction >= 0.0) || !std::isfinite(wide_drift_fraction) ||
+      !(wide_max_radius_m > 0.0) || !std::isfinite(wide_max_radius_m) ||
+      wide_max_candidates < 1 || !(wide_quiet_path_m >= 0.0) ||
+      !std::isfinite(wide_quiet_path_m) || wide_every_scans < 1) {
+    *error =
+        "loop closure: wide search needs a finite drift fraction >= 0, a "
+        "finite max radius > 0, max candidates >= 1, a finite quiet path >= 0 "
+        "and "
+        "every >= 1 scans";
+    return false;
+  }
+  if (!(wide_min_score >= 0.0 && wide_min_score <= 1.0) ||
+      !(wide_max_ambiguity >= 0.0 && wide_max_ambiguity <= 1.0)) {
+    *error = "loop closure: wide min score and max ambiguity must be in [0, 1]";
+    return false;
+  }
+  if (!(wide_slide_sigma_m >= 0.0) || !std::isfinite(wide_slide_sigma_m)) {
+    *error = "loop closure: wide slide sigma must be finite and >= 0";
+    return false;
+  }
+  if (!(wide_max_rms_residual_m > 0.0) ||
+      !std::isfinite(wide_max_rms_residual_m) || wide_confirm_scans < 1 ||
+      !(wide_confirm_m >= 0.0) || !std::isfinite(wide_confirm_m) ||
+      !(wide_confirm_rad >= 0.0) || !std::isfinite(wide_confirm_rad)) {
+    *error =
+        "loop closure: wide max RMS must be finite and > 0, confirm scans "
+        ">= 1, confirm bounds finite and >= 0";
+    return false;
+  }
+  if (!correlative.IsValid(error)) return false;
   return true;
 }
+
+namespace {
+
+LoopClosure MakeClosure(const ScanMatchResult& m, int j, int k) {
+  LoopClosure c;
+  c.from = j;
+  c.to = k;
+  c.T_from_to.T_a_b = m.T_a_b;
+  c.T_from_to.covariance = m.covariance;
+  c.inlier_fraction = m.inlier_fraction;
+  c.rms_residual_m = m.rms_residual_m;
+  return c;
+}
+
+// Accepts `best` as the closure j -> k under the inlier and RMS bounds.
+bool Accept(const ScanMatchResult& best, int j, int k,
+            const LoopClosureOptions& options,
+            std::vector<LoopClosure>* closures, LoopClosureStats* st) {
+  if (best.inlier_fraction < options.min_inlier_fraction ||
+      best.rms_residual_m > options.max_rms_residual_m) {
+    ++st->rejected;
+    return false;
+  }
+  closures->push_back(MakeClosure(best, j, k));
+  ++st->accepted;
+  st->last_closure_scan = k;
+  return true;
+}
+
+Status MatchError(int j, int k, const Status& s) {
+  return Status::Error("loop closure " + std::to_string(j) + " -> " +
+                       std::to_string(k) + ": " + s.message());
+}
+
+// Distance travelled along the estimates from scan a to scan b >= a.
+double PathLength(const std::vector<Eigen::Vector3d>& poses, int a, int b) {
+  double length = 0.0;
+  for (int i = a + 1; i <= b; ++i) {
+    length += (poses[i].head<2>() - poses[i - 1].head<2>()).norm();
+  }
+  return length;
+}
+
+// The wide stage of the file comment.
+Status WideSearch(const std::vector<LaserScan>& scans,
+                  const std::vector<Eigen::Vector3d>& poses, int k,
+                  const ScanMatcherOptions& matcher,
+                  const LoopClosureOptions& options,
+                  std::vector<LoopClosure>* closures, LoopClosureStats* st) {
+  std::vector<double> path(k + 1, 0.0);
+  for (int i = 1; i <= k; ++i)
+    path[i] = path[i - 1] + PathLength(poses, i - 1, i);
+  const Eigen::Vector3d& x_k = poses[k];
+  const double max_turn =
+      options.max_heading_difference_rad + options.correlative.window_theta_rad;
+  std::vector<std::tuple<double, int, double>> candidates;
+  for (int j = 0; j + options.min_gap_scans <= k; ++j) {
+    const double r =
+        std::min(options.wide_max_radius_m,
+                 options.search_radius_m +
+                     options.wide_drift_fraction * (path[k] - path[j]));
+    const double d = (poses[j].head<2>() - x_k.head<2>()).norm();
+    if (d < r && std::abs(WrapAngle(poses[j](2) - x_k(2))) < max_turn) {
+      candidates.emplace_back(d / r, j, r);
+    }
+  }
+  std::sort(candidates.begin(), candidates.end());
+  std::vector<int> tried;
+  for (const auto& [ratio, j, r] : candidates) {
+    if (static_cast<int>(tried.size()) >= options.wide_max_candidates) break;
+    bool near_tried = false;
+    for (int t : tried) {
+      near_tried = near_tried || 2 * std::abs(t - j) < options.min_gap_scans;
+    }
+    if (near_tried) continue;
+    tried.push_back(j);
+    ++st->wide_candidates;
+    CorrelativeMatcherOptions co = options.correlative;
+    co.window_xy_m = r;
+    CorrelativeMatchResult cm;
+    Status s = CorrelativeMatch(scans[j], scans[k],
+                                Between<double>(poses[j], x_k), co, &cm);
+    if (!s.ok()) return MatchError(j, k, s);
+    if (cm.score < options.wide_min_score ||
+        cm.second_score > options.wide_max_ambiguity * cm.score) {
+      ++st->wide_ambiguous;
+      continue;
+    }
+    ScanMatchResult m;
+    s = MatchScans(scans[j], scans[k], cm.T_a_b, matcher, &m);
+    if (!s.ok()) return MatchError(j, k, s);
+    if (!m.ok()) {
+      ++st->match_failed;
+      continue;
+    }
+    if (m.inlier_fraction < options.min_inlier_fraction ||
+        m.rms_residual_m > options.wide_max_rms_residual_m) {
+      ++st->rejected;
+      continue;
+    }
+    // A revisit matched from metres away is often a corridor seen again:
+    // its heading and its offset across the walls are sure, its offset
+    // along them rests on a door or two. That direction (the largest
+    // variance of x, y) gets wide_slide_sigma_m more.
+    const Eigen::SelfAdjointEigenSolver<Eigen::Matrix2d> es(
+        m.covariance.topLeftCorner<2, 2>());
+    const Eigen::Vector2d slide = es.eigenvectors().col(1);
+    m.covariance.topLeftCorner<2, 2>() += options.wide_slide_sigma_m *
+                                          options.wide_slide_sigma_m * slide *
+                                          slide.transpose();
+    const LoopClosure c = MakeClosure(m, j, k);
+    LoopClosure& p = st->pending;
+    if (p.from >= 0 && k - p.to <= options.wide_confirm_scans) {
+      const Eigen::Vector3d implied =
+          Between<double>(Compose<double>(poses[p.from], p.T_from_to.T_a_b),
+                          Compose<double>(poses[j], c.T_from_to.T_a_b));
+      const Eigen::Vector3d estimated = Between<double>(poses[p.to], x_k);
+      const Eigen::Vector3d e = implied - estimated;
+      if (e.head<2>().norm() <= options.wide_confirm_m &&
+          std::abs(WrapAngle(e(2))) <= options.wide_confirm_rad) {
+        closures->push_back(p);
+        closures->push_back(c);
+        st->accepted += 2;
+        st->wide_accepted += 2;
+        st->last_closure_scan = k;
+        p = LoopClosure();
+        return Status::Ok();
+      }
+    }
+    if (p.from >= 0) ++st->wide_unconfirmed;
+    p = c;
+    return Status::Ok();
+  }
+  return Status::Ok();
+}
+
+}  // namespace
 
 Status FindLoopClosures(const std::vector<LaserScan>& scans,
                         const std::vector<Eigen::Vector3d>& poses, int k,
@@ -104,10 +273,7 @@ Status FindLoopClosures(const std::vector<LaserScan>& scans,
       g(2) = WrapAngle(g(2) + o * options.heading_offset_step_rad);
       ScanMatchResult m;
       Status s = MatchScans(scans[j], scans[k], g, matcher, &m);
-      if (!s.ok()) {
-        return Status::Error("loop closure " + std::to_string(j) + " -> " +
-                             std::to_string(k) + ": " + s.message());
-      }
+      if (!s.ok()) return MatchError(j, k, s);
       if (m.ok() && (!any || m.inlier_fraction > best.inlier_fraction)) {
         best = m;
         any = true;
@@ -117,21 +283,18 @@ Status FindLoopClosures(const std::vector<LaserScan>& scans,
       ++st->match_failed;
       continue;
     }
-    if (best.inlier_fraction < options.min_inlier_fraction ||
-        best.rms_residual_m > options.max_rms_residual_m) {
-      ++st->rejected;
-      continue;
-    }
-    LoopClosure c;
-    c.from = j;
-    c.to = k;
-    c.T_from_to.T_a_b = best.T_a_b;
-    c.T_from_to.covariance = best.covariance;
-    c.inlier_fraction = best.inlier_fraction;
-    c.rms_residual_m = best.rms_residual_m;
-    closures->push_back(c);
-    ++st->accepted;
-    ++accepted;
+    if (Accept(best, j, k, options, closures, st)) ++accepted;
+  }
+  if (st->pending.from >= 0 &&
+      k - st->pending.to > options.wide_confirm_scans) {
+    ++st->wide_unconfirmed;
+    st->pending = LoopClosure();
+  }
+  if (accepted == 0 && options.wide_search &&
+      k % options.wide_every_scans == 0 &&
+      PathLength(poses, std::max(0, st->last_closure_scan), k) >=
+          options.wide_quiet_path_m) {
+    return WideSearch(scans, poses, k, matcher, options, closures, st);
   }
   return Status::Ok();
 }

@@ -19,6 +19,38 @@
 // the true ones had 0.6-2.4 cm. At most max_closures_per_scan closures are
 // returned per call.
 //
+// Wide search (wide_search, off by default): a revisit after a long drift
+// lies beyond both the radius and ICP's basin. When the ICP stage accepted
+// nothing, the robot travelled at least wide_quiet_path_m along the
+// estimates since the last accepted closure (or the start; the state is
+// LoopClosureStats::last_closure_scan, so pass the same stats on every call:
+// where loops are closed often, as on intel, the search never runs) and k is
+// a multiple of wide_every_scans, scans j are
+// candidates if they are within r_j = min(wide_max_radius_m,
+// search_radius_m + wide_drift_fraction * (path length from j to k along
+// the estimates)) and max_heading_difference_rad + the correlative rotation
+// window of scan k; at most wide_max_candidates, the smallest distance /
+// r_j first, no two within min_gap_scans / 2 scans of each other (distinct
+// places). Each is matched by correlative search (frontend/
+// correlative_matcher.h) over +-r_j and the rotation window, and kept only
+// if its score is >= wide_min_score and the best score away from the peak
+// is <= wide_max_ambiguity times it (a corridor slides); ICP then refines it
+// from the peak; it needs min_inlier_fraction and an RMS residual <=
+// wide_max_rms_residual_m (a revisit seen from metres away matches worse
+// than a neighbour: on Duke loop5 the true loop has 2.6-3.1 cm where
+// consecutive scans have a median of 1.1 cm). Such a match is a correction
+// of metres, so one is not enough: it is held as pending until a second
+// wide match, of a scan k' at most wide_confirm_scans later, agrees with it:
+// the relative pose of k and k' the two matches imply, Between(x_j T_jk,
+// x_j' T_j'k'), is within wide_confirm_m and wide_confirm_rad of the
+// estimate's Between(x_k, x_k') (locally the estimate is good; two wrong
+// matches rarely agree). Both are then returned. Their covariance gets
+// wide_slide_sigma_m^2 more along its weakest translation direction: a
+// revisit found from metres away is mostly a corridor seen again, sure
+// across the walls and in heading, unsure along them (on Duke loop5 the
+// along-corridor offset of one revisit was 0.5 m from one guess and 5.2 m
+// from another, both matched by ICP).
+//
 // The covariance is the matcher's (with its extra sigmas), i.e. the factor's
 // Lambda. Bad input (k out of range, sizes that differ, a non-finite pose,
 // invalid options) is a Status error; a failed or rejected match is not an
@@ -33,6 +65,7 @@
 #include "factors/laser_scan.h"
 #include "factors/motion_model.h"
 #include "factors/status.h"
+#include "frontend/correlative_matcher.h"
 #include "frontend/scan_matcher.h"
 
 namespace splam {
@@ -47,6 +80,21 @@ struct LoopClosureOptions {
   double max_rms_residual_m = 0.02;
   int heading_offsets = 2;
   double heading_offset_step_rad = 5.0 * kPi / 180.0;
+  bool wide_search = false;
+  double wide_drift_fraction = 0.15;
+  double wide_max_radius_m = 6.0;
+  int wide_max_candidates = 2;
+  double wide_quiet_path_m = 20.0;
+  int wide_every_scans = 1;
+  double wide_min_score = 0.5;
+  double wide_max_ambiguity = 0.85;
+  double wide_max_rms_residual_m = 0.035;
+  double wide_slide_sigma_m = 1.0;
+  int wide_confirm_scans = 5;
+  double wide_confirm_m = 0.3;
+  double wide_confirm_rad = 3.0 * kPi / 180.0;
+  /// Its window_xy_m is replaced by r_j per candidate.
+  CorrelativeMatcherOptions correlative;
 
   bool IsValid(std::string* error) const;
 };
@@ -65,6 +113,15 @@ struct LoopClosureStats {
   int match_failed = 0;  ///< no guess gave a kMatched outcome.
   int rejected = 0;      ///< matched, but below the inlier / RMS bounds.
   int accepted = 0;
+  int wide_candidates = 0;   ///< correlative searches run.
+  int wide_ambiguous = 0;    ///< below wide_min_score or too ambiguous.
+  int wide_accepted = 0;     ///< closures from the wide search.
+  int wide_unconfirmed = 0;  ///< pending matches that expired or disagreed.
+  /// State of the search, not statistics (pass the same object each call):
+  /// the newest scan k with an accepted closure (-1: none yet), and the wide
+  /// match waiting for its confirmation (pending.from < 0: none).
+  int last_closure_scan = -1;
+  LoopClosure pending;
 };
 
 /// Loop closures of scan k against scans[0 .. k - min_gap_scans] (file

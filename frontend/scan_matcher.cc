@@ -25,32 +25,6 @@ struct PreparedScan {
   int usable = 0;
 };
 
-Status CheckScan(const LaserScan& scan, const char* name) {
-  if (scan.ranges_m.empty()) {
-    return Status::Error(std::string("scan matching: scan ") + name +
-                         " is empty");
-  }
-  if (scan.bearings_rad.size() != scan.ranges_m.size()) {
-    return Status::Error(std::string("scan matching: scan ") + name + " has " +
-                         std::to_string(scan.bearings_rad.size()) +
-                         " bearings but " +
-                         std::to_string(scan.ranges_m.size()) + " ranges");
-  }
-  for (size_t i = 0; i < scan.ranges_m.size(); ++i) {
-    if (!std::isfinite(scan.bearings_rad[i]) || std::isnan(scan.ranges_m[i])) {
-      return Status::Error(std::string("scan matching: scan ") + name +
-                           " beam " + std::to_string(i) +
-                           " has a NaN or infinite bearing or a NaN range");
-    }
-  }
-  if (!scan.T_robot_sensor.allFinite() || std::isnan(scan.min_range_m) ||
-      std::isnan(scan.max_range_m)) {
-    return Status::Error(std::string("scan matching: scan ") + name +
-                         " has a non-finite sensor pose or range limit");
-  }
-  return Status::Ok();
-}
-
 PreparedScan Prepare(const LaserScan& scan, const ScanMatcherOptions& o) {
   PreparedScan p;
   const Eigen::Matrix2d R_rs = Rotation2(scan.T_robot_sensor(2));
@@ -335,15 +309,35 @@ const char* ToString(ScanMatchOutcome outcome) {
   return "unknown";
 }
 
+Status CheckScanForMatching(const LaserScan& scan, const std::string& what) {
+  if (scan.ranges_m.empty()) return Status::Error(what + " is empty");
+  if (scan.bearings_rad.size() != scan.ranges_m.size()) {
+    return Status::Error(
+        what + " has " + std::to_string(scan.bearings_rad.size()) +
+        " bearings but " + std::to_string(scan.ranges_m.size()) + " ranges");
+  }
+  for (size_t i = 0; i < scan.ranges_m.size(); ++i) {
+    if (!std::isfinite(scan.bearings_rad[i]) || std::isnan(scan.ranges_m[i])) {
+      return Status::Error(what + " beam " + std::to_string(i) +
+                           " has a NaN or infinite bearing or a NaN range");
+    }
+  }
+  if (!scan.T_robot_sensor.allFinite() || std::isnan(scan.min_range_m) ||
+      std::isnan(scan.max_range_m)) {
+    return Status::Error(what + " has a non-finite sensor pose or range limit");
+  }
+  return Status::Ok();
+}
+
 Status MatchScans(const LaserScan& scan_a, const LaserScan& scan_b,
                   const Eigen::Vector3d& T_a_b_guess,
                   const ScanMatcherOptions& options, ScanMatchResult* result) {
   if (result == nullptr) return Status::Error("scan matching: null result");
   std::string error;
   if (!options.IsValid(&error)) return Status::Error(error);
-  Status s = CheckScan(scan_a, "a");
+  Status s = CheckScanForMatching(scan_a, "scan matching: scan a");
   if (!s.ok()) return s;
-  s = CheckScan(scan_b, "b");
+  s = CheckScanForMatching(scan_b, "scan matching: scan b");
   if (!s.ok()) return s;
   if (!T_a_b_guess.allFinite()) {
     return Status::Error("scan matching: the initial guess is not finite");

@@ -11,3 +11,5 @@ splam_add_test(scan_matcher_test SOURCES scan_matcher_test.cc
                LIBS splam::frontend splam::datasets)
 splam_add_test(loop_closure_test SOURCES loop_closure_test.cc
                LIBS splam::frontend splam::datasets)
+splam_add_test(correlative_matcher_test SOURCES correlative_matcher_test.cc
+               LIBS splam::frontend splam::datasets)

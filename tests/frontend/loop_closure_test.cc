@@ -12,55 +12,12 @@
 #include "datasets/world.h"
 #include "factors/chi_square.h"
 #include "factors/se2.h"
+#include "tests/frontend/office_scans.h"
 
 namespace splam {
 namespace {
 
-// A simulated office history: scan 0 at pose A, scans 1..k-1 at a pose B far
-// from A, scan k at `revisit` (the truth). `estimate_k` is where the
-// estimate puts scan k.
-struct History {
-  std::vector<LaserScan> scans;
-  std::vector<Eigen::Vector3d> poses;  // estimates
-  Eigen::Vector3d truth_0_k;
-};
-
-class LoopClosureTest : public ::testing::Test {
- protected:
-  void SetUp() override {
-    ASSERT_TRUE(BuiltinWorld("office", &world_).ok());
-    LaserWorldRun run;
-    ASSERT_TRUE(SimulateLaserWorld(world_, LaserWorldOptions(), 1, &run).ok());
-    route_ = run.true_poses;
-    ASSERT_GT(route_.size(), 40u);
-  }
-
-  LaserScan Scan(const Eigen::Vector3d& pose) {
-    auto g = [this]() { return rng_.Gaussian(); };
-    return SimulateScan(world_, pose, LaserOptions(), &g, nullptr);
-  }
-
-  History Make(const Eigen::Vector3d& a, const Eigen::Vector3d& revisit,
-               const Eigen::Vector3d& estimate_k, int k) {
-    History h;
-    const Eigen::Vector3d b = route_[route_.size() / 2];
-    h.scans.push_back(Scan(a));
-    h.poses.push_back(a);
-    const LaserScan far = Scan(b);
-    for (int i = 1; i < k; ++i) {
-      h.scans.push_back(far);
-      h.poses.push_back(b);
-    }
-    h.scans.push_back(Scan(revisit));
-    h.poses.push_back(estimate_k);
-    h.truth_0_k = Between<double>(a, revisit);
-    return h;
-  }
-
-  World world_;
-  std::vector<Eigen::Vector3d> route_;
-  internal::Rng rng_{21, 6};
-};
+using LoopClosureTest = OfficeScansTest;
 
 // A revisit 0.3 m and 4 deg from scan 0, estimated with 0.25 m and 8 deg of
 // drift: found from the turned guesses, and within 3 sigma of the truth.
@@ -150,6 +107,90 @@ TEST_F(LoopClosureTest, ADifferentPlaceIsNotALoop) {
   EXPECT_GE(other_places, 5);
 }
 
+// A revisit whose estimate drifted 3.2 m and 15 deg: beyond the 3 m radius
+// and ICP's basin, so only the wide search finds it, and only once a second
+// scan confirms it. Both closures are then returned, each near the truth; with
+// the wide search off there are none; a second match that disagrees with the
+// first is not a confirmation.
+TEST_F(LoopClosureTest, WideSearchFindsAndConfirmsALongDrift) {
+  LoopClosureOptions o;
+  o.wide_search = true;
+  o.wide_quiet_path_m = 5.0;
+  const Eigen::Vector3d drift(2.5, -2.0, 15.0 * kPi / 180.0);
+  int tried = 0, confirmed = 0;
+  for (size_t i = 3; i < route_.size() && tried < 8; i += 4) {
+    const Eigen::Vector3d a = route_[i];
+    const Eigen::Vector3d revisit =
+        Compose<double>(a, Eigen::Vector3d(0.3, 0.1, 0.05));
+    const Eigen::Vector3d estimate = Compose<double>(revisit, drift);
+    if ((estimate.head<2>() - route_[route_.size() / 2].head<2>()).norm() <
+        6.5) {
+      continue;  // B must not be a candidate (r is at most 6 m)
+    }
+    ++tried;
+    History h = Make(a, revisit, estimate, 60);
+    // Scan 61, 0.25 m on; the estimate carries the same drift.
+    const Eigen::Vector3d step(0.25, 0.0, 0.02);
+    const Eigen::Vector3d revisit2 = Compose<double>(revisit, step);
+    h.scans.push_back(Scan(revisit2));
+    h.poses.push_back(Compose<double>(h.poses[60], step));
+    std::vector<LoopClosure> closures;
+    LoopClosureStats stats;
+    const ScanMatcherOptions m;
+    ASSERT_TRUE(
+        FindLoopClosures(h.scans, h.poses, 60, m, o, &closures, &stats).ok());
+    EXPECT_TRUE(closures.empty()) << "one wide match is only pending";
+    EXPECT_GE(stats.wide_candidates, 1);
+    ASSERT_TRUE(
+        FindLoopClosures(h.scans, h.poses, 61, m, o, &closures, &stats).ok());
+    if (closures.empty()) continue;  // a corridor view: ambiguous
+    ++confirmed;
+    ASSERT_EQ(closures.size(), 2u);
+    EXPECT_EQ(stats.wide_accepted, 2);
+    EXPECT_EQ(stats.last_closure_scan, 61);
+    EXPECT_LT(stats.pending.from, 0) << "the pending match was used";
+    const Eigen::Vector3d truth[] = {Between<double>(a, revisit),
+                                     Between<double>(a, revisit2)};
+    for (int c = 0; c < 2; ++c) {
+      EXPECT_EQ(closures[c].from, 0);
+      EXPECT_EQ(closures[c].to, 60 + c);
+      Eigen::Vector3d e = closures[c].T_from_to.T_a_b - truth[c];
+      e(2) = WrapAngle(e(2));
+      EXPECT_LT(e.head<2>().norm(), 0.05) << a.transpose();
+      EXPECT_LT(std::abs(e(2)), 0.01) << a.transpose();
+    }
+    // Off: nothing.
+    LoopClosureOptions off = o;
+    off.wide_search = false;
+    std::vector<LoopClosure> none;
+    LoopClosureStats off_stats;
+    for (int k : {60, 61}) {
+      ASSERT_TRUE(
+          FindLoopClosures(h.scans, h.poses, k, m, off, &none, &off_stats)
+              .ok());
+    }
+    EXPECT_TRUE(none.empty());
+    EXPECT_EQ(off_stats.wide_candidates, 0);
+    // The estimate of scan 61 moved 1 m: the two matches now disagree with
+    // it, so the second replaces the first as pending.
+    History moved = h;
+    moved.poses[61] =
+        Compose<double>(h.poses[60], step + Eigen::Vector3d(1.0, 0, 0));
+    std::vector<LoopClosure> unconfirmed;
+    LoopClosureStats u;
+    for (int k : {60, 61}) {
+      ASSERT_TRUE(
+          FindLoopClosures(moved.scans, moved.poses, k, m, o, &unconfirmed, &u)
+              .ok());
+    }
+    EXPECT_TRUE(unconfirmed.empty());
+    EXPECT_EQ(u.wide_unconfirmed, 1);
+    EXPECT_EQ(u.pending.to, 61);
+  }
+  ASSERT_GE(tried, 4);
+  EXPECT_GE(confirmed, tried / 2) << "corridor views are ambiguous, not most";
+}
+
 TEST_F(LoopClosureTest, BadInputIsAnError) {
   const Eigen::Vector3d a = route_[3];
   History h = Make(a, a, a, 60);
@@ -189,6 +230,16 @@ TEST_F(LoopClosureTest, BadInputIsAnError) {
   bad = LoopClosureOptions();
   bad.heading_offsets = -1;
   EXPECT_FALSE(bad.IsValid(&error));
+  bad = LoopClosureOptions();
+  bad.wide_max_ambiguity = 1.5;
+  EXPECT_FALSE(bad.IsValid(&error));
+  bad = LoopClosureOptions();
+  bad.wide_confirm_scans = 0;
+  EXPECT_FALSE(bad.IsValid(&error));
+  bad = LoopClosureOptions();
+  bad.correlative.sigma_m = -1.0;
+  EXPECT_FALSE(bad.IsValid(&error));
+  EXPECT_NE(error.find("correlative matching"), std::string::npos) << error;
   EXPECT_TRUE(closures.empty()) << "no error left a closure behind";
 }
 
