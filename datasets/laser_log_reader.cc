@@ -282,8 +282,11 @@ Status ParseMinesLog(const std::string& text, const std::string& path,
   constexpr int kBeams = 682, kFirstRange = 24, kSkip = 70;
   constexpr double kWheelRadius = 0.077, kHalfAxle = 0.165;
   Eigen::Vector3d pose = Eigen::Vector3d::Zero();
+  // The scan of line k goes with the mean of the ticks of lines k - 1 and
+  // k - 2 (lines 0 and 1: line 0's), see the header.
+  std::vector<double> lefts, rights;
+  std::vector<std::string> tokens;
   double prev_left = 0, prev_right = 0;
-  bool first = true;
   while (reader.Next()) {
     const auto& t = reader.tokens();
     const std::string where = Where(path, reader.line_number());
@@ -296,13 +299,21 @@ Status ParseMinesLog(const std::string& text, const std::string& path,
           "unused, 682 ranges [mm]), got " +
           std::to_string(t.size()));
     }
-    double time_us, left, right;
+    double time_us, raw_left, raw_right;
     if (!(s = Number(where, "scan", t[0], "timestamp", &time_us)).ok())
       return s;
-    if (!(s = Number(where, "scan", t[2], "left_ticks", &left)).ok()) return s;
-    if (!(s = Number(where, "scan", t[3], "right_ticks", &right)).ok())
+    if (!(s = Number(where, "scan", t[2], "left_ticks", &raw_left)).ok())
       return s;
-    if (!first) {
+    if (!(s = Number(where, "scan", t[3], "right_ticks", &raw_right)).ok())
+      return s;
+    lefts.push_back(raw_left);
+    rights.push_back(raw_right);
+    tokens.push_back(std::string(t[2]) + "/" + std::string(t[3]));
+    const size_t k = lefts.size() - 1;
+    const double left = k < 2 ? lefts[0] : 0.5 * (lefts[k - 1] + lefts[k - 2]);
+    const double right =
+        k < 2 ? rights[0] : 0.5 * (rights[k - 1] + rights[k - 2]);
+    if (k >= 2) {
       const double dl = (left - prev_left) * kPi / 2000.0 * kWheelRadius;
       const double dr = (right - prev_right) * kPi / 2000.0 * kWheelRadius;
       // BreezySLAM's WheeledRobot: dxy = r (dL + dR), dtheta = r / h (dR - dL)
@@ -313,17 +324,17 @@ Status ParseMinesLog(const std::string& text, const std::string& path,
       const Eigen::Vector3d next(pose(0) + ds * std::cos(mid),
                                  pose(1) + ds * std::sin(mid),
                                  WrapAngle(pose(2) + dtheta));
-      // Tick counts near +-1e308 overflow the difference or the dead-reckoned
-      // pose (inf, then NaN).
+      // Tick counts near +-1e308 overflow the mean, the difference or the
+      // dead-reckoned pose (inf, then NaN).
       if (!std::isfinite(ds) || !std::isfinite(dtheta) || !next.allFinite()) {
         return Status::Error(
-            where + ": wheel ticks out of range: left " + Quote(t[2]) +
-            ", right " + Quote(t[3]) +
-            " after the previous line's; the dead-reckoned pose is not finite");
+            where + ": wheel ticks out of range: left/right " +
+            Quote(tokens[k - 2]) + " and " + Quote(tokens[k - 1]) +
+            " (two lines before, whose mean goes with this line's scan); the "
+            "dead-reckoned pose is not finite");
       }
       pose = next;
     }
-    first = false;
     prev_left = left;
     prev_right = right;
     LaserLogRecord r;

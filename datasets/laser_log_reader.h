@@ -19,6 +19,15 @@
 //           wheel radius r = 77 mm, half axle h = 165 mm, ds = r (da_L + da_R),
 //           dtheta = r (da_R - da_L) / h; the laser sits 145 mm ahead of the
 //           centre (T_robot_sensor); the 70 beams at each edge are dropped.
+//           Timing: the scan of line k lags the ticks of its own line by 1.5
+//           lines, so it is paired with the mean of the ticks of lines k - 1
+//           and k - 2 (line 0's for k < 2). Aligning every consecutive pair
+//           of exp1 by brute force, the rotation error of the odometry
+//           against the scans is 2.16 deg RMS with the ticks of line k
+//           (185 of 752 pairs off by > 2 deg or 5 cm), 1.17 deg with line
+//           k - 1 (83) and 0.71 deg with this mean (21); the minimum over
+//           fractional lags is at 1.5. At the end of a turn the ticks stop
+//           turning at line 588 while the scans turn -8.5, -10.5, -3 deg more.
 // gzip: the .gz files are decompressed by running `gzip -dc` (popen): zlib is
 // not a dependency of the Debian stack splam builds on, and every Debian
 // system has gzip. A missing gzip or a corrupt file is a clear error.

@@ -126,17 +126,24 @@ TEST(LaserLogReaderTest, ReadsMinesWheelTicks) {
     os << " 0\n";
     return os.str();
   };
-  // Both wheels 2000 ticks forward: r * (pi + pi) = 0.077 * 2 pi m straight.
-  const std::string text = line(1000000, 0, 0) + line(1100000, 2000, 2000) +
-                           line(1200000, 2000, 2100);
+  // The scan of line k goes with the mean ticks of lines k - 1 and k - 2.
+  // Both wheels 2000 ticks forward between lines 1 and 2: r * (pi + pi) =
+  // 0.077 * 2 pi m straight, half of it at line 3 and all of it at line 4.
+  const std::string text =
+      line(1000000, 0, 0) + line(1100000, 0, 0) + line(1200000, 2000, 2000) +
+      line(1300000, 2000, 2000) + line(1400000, 2000, 2100) +
+      line(1500000, 2000, 2100);
   LaserLog log;
   ASSERT_TRUE(ReadLaserLog(TempFile("exp.dat", text), "auto", &log).ok());
   EXPECT_EQ(log.format, "mines");
-  ASSERT_EQ(log.records.size(), 3u);
-  EXPECT_NEAR(log.records[1].odometry(0), 0.077 * 2 * kPi, 1e-12);
-  EXPECT_NEAR(log.records[1].odometry(2), 0.0, 1e-12);
-  // Right wheel 100 ticks more: dtheta = r * (100 pi / 2000) / h.
-  EXPECT_NEAR(log.records[2].odometry(2), 0.077 * (100 * kPi / 2000) / 0.165,
+  ASSERT_EQ(log.records.size(), 6u);
+  EXPECT_EQ(log.records[2].odometry, Eigen::Vector3d::Zero());
+  EXPECT_NEAR(log.records[3].odometry(0), 0.077 * kPi, 1e-12);
+  EXPECT_NEAR(log.records[4].odometry(0), 0.077 * 2 * kPi, 1e-12);
+  EXPECT_NEAR(log.records[4].odometry(2), 0.0, 1e-12);
+  // Right wheel 100 ticks more at line 4, half of it in the mean of line 5:
+  // dtheta = r * (50 pi / 2000) / h.
+  EXPECT_NEAR(log.records[5].odometry(2), 0.077 * (50 * kPi / 2000) / 0.165,
               1e-12);
   const LaserScan& scan = log.records[0].scan;
   EXPECT_EQ(scan.size(), 682 - 140);  // 70 beams dropped at each edge
@@ -183,8 +190,11 @@ TEST(LaserLogReaderTest, HostileInputsAreClearErrors) {
        "'-1e10'"},
       {"duke", "Odometry 0 0 0\nLaser 2.5 1 2\n", "in:2: Laser num_readings"},
       // 3: wheel ticks whose dead-reckoned pose overflows (was NaN odometry).
-      {"mines", MinesLine(1, "-1e308", "0") + MinesLine(2, "1e308", "0"),
-       "in:2: wheel ticks out of range"},
+      {"mines",
+       MinesLine(1, "1e308", "0") + MinesLine(2, "1e308", "0") +
+           MinesLine(3, "1e308", "0"),
+       "in:3: wheel ticks out of range: left/right '1e308/0' and "
+       "'1e308/0'"},
       // 4: negative ranges, as CARMEN already rejected them.
       {"duke", "Odometry 0 0 0\nLaser 2 1 -0.5\n",
        "in:2: negative range '-0.5'"},
