@@ -9,6 +9,7 @@
 #include <iostream>
 #include <map>
 #include <string>
+#include <unordered_set>
 #include <vector>
 
 #include "bin/commands.h"
@@ -44,6 +45,10 @@ DEFINE_double(odometry_noise_fraction, 0.05,
 DEFINE_double(
     odometry_noise_deg_per_m, 2.0,
     "lines, CARMEN logs: heading noise sigma [deg] per metre travelled");
+DEFINE_double(odometry_noise_turn_fraction, -1,
+              "lines, real logs: heading noise sigma per radian turned (-1: 0 "
+              "for CARMEN logs, whose noise splam adds itself, 0.1 for the "
+              "raw wheel odometry of Duke and Mines)");
 DEFINE_double(
     min_scan_distance, 0.2,
     "lines, real logs: use a scan only after this much travel [m] ...");
@@ -85,6 +90,10 @@ DEFINE_string(loop_closure, "",
               "(default: as --scan_matching)");
 DEFINE_double(loop_radius, 3.0,
               "lines: loop-closure search radius around the estimate [m]");
+DEFINE_string(wide_loop_search, "on",
+              "lines: on|off: when no loop was found for a while, search "
+              "revisits beyond ICP's reach by correlative matching within a "
+              "radius that grows with the path since the earlier scan");
 DEFINE_string(losses, "",
               "lines: robust losses per factor family, e.g. "
               "\"landmark=dcs:4\" (families odom, loop, landmark, prior; "
@@ -122,7 +131,8 @@ of --odometry_noise_fraction of the distance on x and y and
 --odometry_noise_deg_per_m on the heading, with floors of 1 cm and 0.25 deg;
 ATE is against the corrected poses), Duke DP-SLAM loop5.log and Mines
 ParisTech exp1/exp2.dat (raw wheel odometry, modelled with the same noise
-model; no reference trajectory).
+model plus --odometry_noise_turn_fraction 0.1 of the turn on the heading, in
+quadrature: wheels slip in turns; no reference trajectory).
 
 Scan matching (--scan_matching, default on for real logs, off for worlds):
 consecutive used scans are matched by point-to-line ICP from the odometry
@@ -201,6 +211,28 @@ void AddLastScan(const LaserScan& scan, const Eigen::Vector3d& T_w_robot,
           TransformPoint<double>(T_w_sensor, scan.Point(i)));
     }
   }
+}
+
+// Every scan's returns at `poses`, one per 5 cm cell (appended to `cloud`
+// when given); returns the number of cells: the fewer, the sharper the map.
+int64_t CloudCells(const std::vector<LaserScan>& scans,
+                   const std::vector<Eigen::Vector3d>& poses,
+                   std::vector<Eigen::Vector2d>* cloud) {
+  std::unordered_set<int64_t> cells;
+  for (size_t k = 0; k < scans.size() && k < poses.size(); ++k) {
+    const Eigen::Vector3d T_w_sensor =
+        Compose<double>(poses[k], scans[k].T_robot_sensor);
+    for (int i = 0; i < scans[k].size(); ++i) {
+      if (!scans[k].IsReturn(i)) continue;
+      const Eigen::Vector2d q =
+          TransformPoint<double>(T_w_sensor, scans[k].Point(i));
+      const int64_t key =
+          (static_cast<int64_t>(std::floor(q(0) / 0.05)) << 32) ^
+          (static_cast<int64_t>(std::floor(q(1) / 0.05)) & 0xffffffff);
+      if (cells.insert(key).second && cloud != nullptr) cloud->push_back(q);
+    }
+  }
+  return static_cast<int64_t>(cells.size());
 }
 
 LineSlamOptions BaseOptions(bool real) {
@@ -646,10 +678,14 @@ int RunLog(const std::string& out_dir) {
   internal::Rng rng(static_cast<uint32_t>(FLAGS_seed), 21);
   const double frac = FLAGS_odometry_noise_fraction;
   const double deg_per_m = FLAGS_odometry_noise_deg_per_m * kPi / 180;
+  const double turn_frac = FLAGS_odometry_noise_turn_fraction >= 0
+                               ? FLAGS_odometry_noise_turn_fraction
+                               : (has_reference ? 0.0 : 0.1);
   auto covariance_of = [&](const Eigen::Vector3d& delta) {
     const double dist = delta.head<2>().norm();
     const double sxy = std::max(0.01, frac * dist);
-    const double sth = std::max(0.25 * kPi / 180, deg_per_m * dist);
+    const double sth = std::max(
+        0.25 * kPi / 180, std::hypot(deg_per_m * dist, turn_frac * delta(2)));
     return Eigen::Vector3d(sxy * sxy, sxy * sxy, sth * sth)
         .asDiagonal()
         .toDenseMatrix();
@@ -665,6 +701,7 @@ int RunLog(const std::string& out_dir) {
   s = slam.Start(T0, clamp_scan(used[0]->scan));
   if (!s.ok()) return Fail(s.message(), 1);
   std::vector<Eigen::Vector2d> odometry_path{T0.head<2>()};
+  std::vector<Eigen::Vector3d> odometry_poses{T0};
   Eigen::Vector3d dead_reckoning = T0;
   ScanMatching matching(true, T0);
   LaserScan previous_scan = clamp_scan(used[0]->scan);
@@ -674,6 +711,7 @@ int RunLog(const std::string& out_dir) {
       FLAGS_loop_closure.empty() ? matching.on : FLAGS_loop_closure == "on";
   LoopClosureOptions loop_options;
   loop_options.search_radius_m = FLAGS_loop_radius;
+  loop_options.wide_search = FLAGS_wide_loop_search == "on";
   LoopClosureStats loop_stats;
   std::vector<LaserScan> kept_scans{previous_scan};
   std::vector<Eigen::Vector3d> estimates{T0};
@@ -695,6 +733,7 @@ int RunLog(const std::string& out_dir) {
     odo.covariance = cov;
     dead_reckoning = Compose<double>(dead_reckoning, delta);
     odometry_path.push_back(dead_reckoning.head<2>());
+    odometry_poses.push_back(dead_reckoning);
     LaserScan scan = clamp_scan(used[k]->scan);
     RelativePoseWithCovariance factor;
     s = matching.Factor(previous_scan, scan, odo, &factor);
@@ -766,6 +805,11 @@ int RunLog(const std::string& out_dir) {
     json.Set("loop_candidates_matched", loop_stats.candidates);
     json.Set("loop_matches_failed", loop_stats.match_failed);
     json.Set("loop_matches_rejected", loop_stats.rejected);
+    json.Set("wide_loop_search", loop_options.wide_search ? "on" : "off");
+    json.Set("wide_loop_searches", loop_stats.wide_candidates);
+    json.Set("wide_loop_ambiguous", loop_stats.wide_ambiguous);
+    json.Set("wide_loop_closures", loop_stats.wide_accepted);
+    json.Set("wide_loop_unconfirmed", loop_stats.wide_unconfirmed);
   }
   if (matching.on && has_reference) {
     json.Set("ate_scan_matched_odometry_m", AlignedAte(matching.path, ref));
@@ -775,6 +819,13 @@ int RunLog(const std::string& out_dir) {
       "splam lines: " + std::filesystem::path(log.source).filename().string());
   p.reference_trajectory = ref;
   p.odometry_trajectory = odometry_path;
+  std::vector<Eigen::Vector3d> final_poses;
+  for (size_t k = 0; k < kept_scans.size(); ++k) {
+    final_poses.push_back(slam.smoother().Pose(static_cast<PoseId>(k)));
+  }
+  json.Set("cloud_cells", CloudCells(kept_scans, final_poses, &p.cloud_points));
+  json.Set("cloud_cells_odometry",
+           CloudCells(kept_scans, odometry_poses, nullptr));
   AddLastScan(used.back()->scan, slam.smoother().Pose(slam.num_scans() - 1),
               &p);
   char sub[200];
@@ -832,6 +883,9 @@ int LinesCommand(int argc, char** argv) {
       FLAGS_loop_closure != "off") {
     return Fail("--loop_closure must be on or off", 2);
   }
+  if (FLAGS_wide_loop_search != "on" && FLAGS_wide_loop_search != "off") {
+    return Fail("--wide_loop_search must be on or off", 2);
+  }
   {
     LoopClosureOptions lc;
     lc.search_radius_m = FLAGS_loop_radius;
@@ -845,6 +899,11 @@ int LinesCommand(int argc, char** argv) {
   }
   if (FLAGS_runs < 1 || FLAGS_steps < 50)
     return Fail("--runs >= 1 and --steps >= 50", 2);
+  if (!(FLAGS_odometry_noise_turn_fraction >= 0 ||
+        FLAGS_odometry_noise_turn_fraction == -1) ||
+      !std::isfinite(FLAGS_odometry_noise_turn_fraction)) {
+    return Fail("--odometry_noise_turn_fraction must be >= 0 (or -1)", 2);
+  }
   if (!(FLAGS_odometry_noise_fraction > 0) ||
       !(FLAGS_odometry_noise_deg_per_m > 0) || !(FLAGS_max_range > 0)) {
     return Fail(

@@ -29,6 +29,14 @@ std::string RenderLineMapSvg(const LineMapPicture& p) {
   SvgCanvas canvas(min_x, min_y, max_x, max_y, p.width_px);
   const double ui = canvas.ui_scale();
   std::vector<LegendEntry> legend;
+  if (!p.cloud_points.empty()) {
+    for (const auto& q : p.cloud_points) {
+      if (q(0) >= min_x && q(0) <= max_x && q(1) >= min_y && q(1) <= max_y)
+        canvas.Circle(q, 0.9 * ui, "#7f7f7f", 0.5);
+    }
+    legend.push_back(
+        {"#7f7f7f", "all scans (at the estimate)", LegendSymbol::kDot});
+  }
   if (!p.true_walls.empty()) {
     canvas.Segments(p.true_walls, "#9a9a9a", 3.0 * ui, 0.8);
     legend.push_back({"#9a9a9a", "walls (truth)", LegendSymbol::kLine});

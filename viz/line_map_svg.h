@@ -25,6 +25,11 @@ struct LineMapPicture {
   std::vector<Eigen::Vector2d> reference_trajectory;  ///< truth / reference.
   std::vector<Eigen::Vector2d> odometry_trajectory;   ///< dead reckoning.
   std::vector<Eigen::Vector2d> scan_points;           ///< world frame.
+  /// Every scan's returns at its estimated pose (thinned by the caller),
+  /// light grey under everything: walls that do not line up show as a blur
+  /// or a double line. Not used to fit the view (far returns would shrink
+  /// the map).
+  std::vector<Eigen::Vector2d> cloud_points;
   std::vector<Eigen::Vector2d> waypoints;
   bool has_start = false;
   Eigen::Vector3d start = Eigen::Vector3d::Zero();

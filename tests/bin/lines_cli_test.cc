@@ -99,9 +99,9 @@ TEST_F(LinesCliTest, IntelPrefixScanMatchingOnAndOff) {
   EXPECT_DOUBLE_EQ(JsonNumber(json, "ate_odometry_m"), odometry);  // seed 1
 }
 
-// The whole intel log (906 scans, about 4 s), seed 1: with loop closures and
+// The whole intel log (906 scans, about 7 s), seed 1: with loop closures and
 // DCS on the lines (the real-log defaults) the trajectory is within the
-// issue's 0.3 m of the corrected poses (measured 0.081 m); without loop
+// issue's 0.3 m of the corrected poses (measured 0.076 m); without loop
 // closures it is not (measured 2.19 m).
 TEST_F(LinesCliTest, IntelWithLoopClosuresMeetsTheAteTarget) {
   const std::string log = std::string(SPLAM_SHARED_DATASETS_DIR) +
@@ -125,6 +125,64 @@ TEST_F(LinesCliTest, IntelWithLoopClosuresMeetsTheAteTarget) {
   EXPECT_GT(JsonNumber(json, "ate_m"), 3.0 * with_loops) << json;
 }
 
+// Skips with a message when the shared dataset `relative` is absent.
+#define SPLAM_SHARED_LOG_OR_SKIP(var, relative)                              \
+  const std::string var =                                                    \
+      std::string(SPLAM_SHARED_DATASETS_DIR) + "/" + relative;               \
+  if (!std::filesystem::exists(var)) {                                       \
+    GTEST_SKIP() << var << " is absent (the shared datasets are not here); " \
+                 << "skipping";                                              \
+  }
+
+// Duke loop5 (raw odometry, 250 scans, under 1 s): the loop's end drifted
+// about 5 m and 13 deg from its start, beyond the 3 m radius and ICP; the
+// wide search closes it (measured: 2 confirmed closures; without it none).
+// There is no reference trajectory. The closed map is not sharper by the
+// count of 5 cm cells its returns hit (measured 9675 against 9287 without
+// the closures: the correction bends the loop a little everywhere), but a
+// wrong closure would tear it; the bound is 10 %.
+TEST_F(LinesCliTest, DukeLoopIsClosedByTheWideSearch) {
+  SPLAM_SHARED_LOG_OR_SKIP(log, "dpslam_duke_loop5/loop5.log");
+  const std::string common = "lines --input " + log + " --out ";
+  Result r = RunSplam(common + (dir_ / "on").string());
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  const std::string on = Slurp(dir_ / "on" / "summary.json");
+  EXPECT_GE(JsonNumber(on, "wide_loop_closures"), 2) << on;
+  r = RunSplam(common + (dir_ / "off").string() + " --wide_loop_search off");
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  const std::string off = Slurp(dir_ / "off" / "summary.json");
+  EXPECT_EQ(JsonNumber(off, "loop_closures"), 0) << off;
+  EXPECT_LT(JsonNumber(on, "cloud_cells"), 1.1 * JsonNumber(off, "cloud_cells"))
+      << on << off;
+  EXPECT_NE(Slurp(dir_ / "on" / "map.svg").find("all scans (at the estimate)"),
+            std::string::npos);
+}
+
+// Mines exp1 (raw wheel ticks, 205 scans, under 1 s): with the reader's
+// 1.5-line lag of the scans behind the ticks, scan matches and odometry
+// agree (measured: 20 of 184 matches disagree; 99 of 204 with the ticks of
+// the scan's own line), and the turn term of the odometry noise sharpens
+// the map (measured 6864 against 7475 cells with
+// --odometry_noise_turn_fraction 0).
+TEST_F(LinesCliTest, MinesScanMatchesAgreeWithTheOdometry) {
+  SPLAM_SHARED_LOG_OR_SKIP(log, "breezyslam_mines/exp1.dat");
+  const std::string common = "lines --input " + log + " --out ";
+  Result r = RunSplam(common + (dir_ / "on").string());
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  const std::string on = Slurp(dir_ / "on" / "summary.json");
+  EXPECT_LT(JsonNumber(on, "scan_match_disagrees_with_odometry"), 40) << on;
+  EXPECT_GT(JsonNumber(on, "scan_match_fused"), 140) << on;
+  r = RunSplam(common + (dir_ / "flat").string() +
+               " --odometry_noise_turn_fraction 0");
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  const std::string flat = Slurp(dir_ / "flat" / "summary.json");
+  EXPECT_LT(JsonNumber(on, "cloud_cells"), JsonNumber(flat, "cloud_cells"))
+      << on << flat;
+  EXPECT_LT(JsonNumber(on, "cloud_cells"),
+            JsonNumber(on, "cloud_cells_odometry"))
+      << on;
+}
+
 TEST_F(LinesCliTest, BadFlagsAreClearErrors) {
   Result r = RunSplam("lines --world office --scan_matching maybe --out " +
                       dir_.string());
@@ -141,6 +199,18 @@ TEST_F(LinesCliTest, BadFlagsAreClearErrors) {
   r = RunSplam("lines --world office --loop_radius -1 --out " + dir_.string());
   EXPECT_EQ(r.exit_code, 2);
   EXPECT_NE(r.output.find("search radius must be finite and > 0"),
+            std::string::npos)
+      << r.output;
+  r = RunSplam("lines --world office --wide_loop_search maybe --out " +
+               dir_.string());
+  EXPECT_EQ(r.exit_code, 2);
+  EXPECT_NE(r.output.find("--wide_loop_search must be on or off"),
+            std::string::npos)
+      << r.output;
+  r = RunSplam("lines --world office --odometry_noise_turn_fraction -2 --out " +
+               dir_.string());
+  EXPECT_EQ(r.exit_code, 2);
+  EXPECT_NE(r.output.find("--odometry_noise_turn_fraction must be >= 0"),
             std::string::npos)
       << r.output;
   r = RunSplam("lines --world office --losses landmark=magic --out " +
