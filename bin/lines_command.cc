@@ -114,7 +114,8 @@ usage:
   splam lines --input LOG --out DIR [--format auto|carmen|duke|mines]
               [--odometry_noise_fraction 0.05] [--odometry_noise_deg_per_m 2]
               [--scan_matching on|off] [--loop_closure on|off]
-              [--loop_radius 3] [--losses landmark=dcs:4]
+              [--loop_radius 3] [--wide_loop_search on|off]
+              [--odometry_noise_turn_fraction -1] [--losses landmark=dcs:4]
 
 Simulation: the robot drives the world's waypoint route (unicycle, dt 0.055 s,
 control noise sigma_v 0.05 m/s, sigma_omega 2 deg/s), scanning every 50 steps
@@ -146,13 +147,19 @@ matched against up to 6 earlier scans (at least 50 scans back) within
 --loop_radius of its estimate and 0.8 rad of its heading, from 5 headings
 5 deg apart; the best match is kept if it holds >= 60 % of the points with an
 RMS residual <= 2 cm, and becomes a relative-pose factor
-(frontend/loop_closure.h; counts in summary.json, loop_*).
+(frontend/loop_closure.h; counts in summary.json, loop_*). After 20 m without
+a closure, --wide_loop_search (default on) also searches the nearest earlier
+places within 3 m + 15 % of the path since them (at most 6 m) by
+correlative matching (frontend/correlative_matcher.h), refines by ICP (RMS
+<= 3.5 cm) and adds the match once a second scan's match agrees, with 1 m
+more sigma along its weakest direction (counts: wide_loop_*).
 Robust losses (--losses): on real logs the line observations get DCS with
 Phi = 4, so a wrong association that the scan matches contradict loses its
 weight instead of bending the map.
 
 writes:
-  DIR/map.svg       segment map, trajectory (and reference), the last scan
+  DIR/map.svg       segment map, trajectory (and reference), the last scan;
+                    on real logs every scan's returns at the estimate (grey)
   DIR/world.svg     (simulation) the world, its route and the start pose
   DIR/summary.json  scans, lines, poses, seconds, final_cost, ate_m (RMS
                     position error after a rigid 2D alignment) and, in
@@ -161,7 +168,10 @@ writes:
                     (newest-pose NEES averaged over scans and runs), and
                     the EKF's on the same data beside them (ekf_anees,
                     ekf_ate_m, ekf_lines, ekf_nees_inside_fraction),
-                    anees_low, anees_high, nees_inside_fraction
+                    anees_low, anees_high, nees_inside_fraction; on real
+                    logs cloud_cells (5 cm cells hit by the returns at the
+                    estimate: the fewer, the sharper the map) and
+                    cloud_cells_odometry (the same at dead reckoning)
 )";
 
 int Fail(const std::string& message, int code) {
