@@ -46,6 +46,10 @@ DEFINE_double(explored_margin_sigma, 2.0,
               "active mpc+attractor: the planner removes an exploration point "
               "once within sensor range minus this many sigma of the robot "
               "position (0: the thesis' rule)");
+DEFINE_int32(anchor_steps, 30,
+             "active mpc+attractor: plain MPC for this many first steps, "
+             "while the pose is still tied to the known start (0: explore "
+             "from the first step, as the thesis)");
 DEFINE_bool(stage_two_tour, true,
             "active mpc+attractor: in stage (ii) visit the features in turn, "
             "worst first (false: the worst-defined feature every time)");
@@ -75,7 +79,7 @@ usage:
                [--threads 1] [--attractor_placement reachable|line]
                [--attractor_distance M] [--explored_margin_sigma 2]
                [--stage_two_tour=true] [--localise_threshold 0.1]
-               [--map_threshold 0.2]
+               [--map_threshold 0.2] [--anchor_steps 30]
 
 Each trial k (world and noise seed seed + k): simulate -> estimate -> plan ->
 act. The estimator is the EKF or the smoother (one pose per step, odometry
@@ -91,7 +95,10 @@ feasible. mpc+attractor adds the three-mode state machine and the attractor
 (4.5); its thresholds are the thesis' (0.02 / 0.2 / 0.1 / 0.2). Beyond the
 thesis (each can be switched off): the attractor is kept in the field of
 view (reachable), the planner forgets an exploration point only when it is
-in range with 2 sigma of margin, and stage (ii) tours the features.
+in range with 2 sigma of margin, stage (ii) tours the features, and the
+first 30 steps are plain MPC (--anchor_steps): the start is the only
+absolute information, and what is learnt of the first features while the
+pose is still tied to it fixes the whole map's rigid offset for good.
 presets:
   ch4-noise      Table 4-1: 20 features, N_omega 3, T 1000, no sensor limits,
                  --noise_level picks the process noise
@@ -103,7 +110,12 @@ writes:
                       steps_to_full_coverage (-1 if no trial got there; mean
                       over the trials that did), trace_per_row, ms_per_plan,
                       infeasible_stops, features_found, pose_nees (mean
-                      pose NEES over the steps, 3 if consistent), ...
+                      pose NEES over the steps, 3 if consistent),
+                      rigid_fraction (the share of the final features'
+                      covariance trace that is one rigid motion of the map
+                      about the start) with its rotation and translation
+                      sigmas, rigid_rotation_sigma_deg and
+                      rigid_translation_sigma_m, ...
   DIR/trial_K.csv     per step: truth, estimate, trace/rows, pose NEES,
                       coverage, mode, attractor, reference, plan ms,
                       stop reason
@@ -307,6 +319,7 @@ int ActiveCommand(int argc, char** argv) {
   setup.attractor.thresholds.map_feature = FLAGS_map_threshold;
   setup.attractor.explored_margin_sigma = FLAGS_explored_margin_sigma;
   setup.attractor.thresholds.stage_two_tour = FLAGS_stage_two_tour;
+  setup.attractor.anchor_steps = FLAGS_anchor_steps;
   std::string error;
   if (!setup.slam.IsValid(&error)) {
     return Fail("--horizon/--options/--threads: " + error, 2);
@@ -314,7 +327,7 @@ int ActiveCommand(int argc, char** argv) {
   if (!setup.attractor.IsValid(&error)) {
     return Fail(
         "--attractor_distance/--explored_margin_sigma/--localise_threshold/"
-        "--map_threshold: " +
+        "--map_threshold/--anchor_steps: " +
             error,
         2);
   }
@@ -415,6 +428,25 @@ int ActiveCommand(int argc, char** argv) {
   double nees = 0;
   double full_sum = 0;
   int full_count = 0;
+  // The rigid part of the final map's uncertainty (mean over the trials
+  // where it is defined).
+  double rigid_fraction = 0, rigid_theta_deg = 0, rigid_xy_m = 0;
+  int rigid_count = 0;
+  for (const ActiveRunResult& r : results) {
+    RigidMapUncertainty u;
+    if (ComputeRigidMapUncertainty(r.mean, r.covariance, &u).ok()) {
+      rigid_fraction += u.fraction;
+      rigid_theta_deg += u.sigma_theta_rad * 180.0 / kPi;
+      rigid_xy_m += std::sqrt(
+          0.5 * (u.sigma_x_m * u.sigma_x_m + u.sigma_y_m * u.sigma_y_m));
+      ++rigid_count;
+    }
+  }
+  if (rigid_count > 0) {
+    rigid_fraction /= rigid_count;
+    rigid_theta_deg /= rigid_count;
+    rigid_xy_m /= rigid_count;
+  }
   for (const ActiveRunResult& r : results) {
     coverage += r.coverage_pct / trials;
     trace += r.final_trace_per_row / trials;
@@ -449,6 +481,9 @@ int ActiveCommand(int argc, char** argv) {
        << ",\n  \"infeasible_stops\": " << JsonNumber(stops)
        << ",\n  \"features_found\": " << JsonNumber(found)
        << ",\n  \"pose_nees\": " << JsonNumber(nees)
+       << ",\n  \"rigid_fraction\": " << JsonNumber(rigid_fraction)
+       << ",\n  \"rigid_rotation_sigma_deg\": " << JsonNumber(rigid_theta_deg)
+       << ",\n  \"rigid_translation_sigma_m\": " << JsonNumber(rigid_xy_m)
        << ",\n  \"mode_changes\": " << JsonNumber(changes) << "\n}\n";
   s = WriteTextFile(FLAGS_out + "/summary.json", json.str(), "summary");
   if (!s.ok()) return Fail(s.message(), 1);

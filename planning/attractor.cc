@@ -28,6 +28,10 @@ bool AttractorOptions::IsValid(std::string* error) const {
     *error = "grid spacing factor must be finite and > 0";
     return false;
   }
+  if (anchor_steps < 0) {
+    *error = "anchor steps must be >= 0";
+    return false;
+  }
   return thresholds.IsValid(error);
 }
 
@@ -149,6 +153,11 @@ Status AttractorMpcPlanner::Plan(const Belief& belief,
   RemoveExplored(
       options_, setup_.sensor, real.mean.head<3>(), &grid_,
       options_.explored_margin_sigma * std::sqrt(input.robot_max_eigenvalue));
+  if (step_ < options_.anchor_steps) {
+    ++step_;
+    last_state_ = real;
+    return mpc_.Plan(belief, constraints, result);
+  }
   const ModeDecision& d = machine_.Step(step_++, input, grid_);
   if (d.mode == ActiveMode::kNone) {
     last_state_ = real;

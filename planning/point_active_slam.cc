@@ -3,9 +3,11 @@
 #include <ceres/jet.h>
 
 #include <Eigen/Cholesky>
+#include <Eigen/Eigenvalues>
 #include <algorithm>
 #include <cmath>
 #include <limits>
+#include <string>
 #include <utility>
 
 #include "factors/angle.h"
@@ -255,6 +257,52 @@ int PredictStepUnderAssumptions(const ActiveSlamSetup& setup,
 double TracePerRow(const Eigen::MatrixXd& covariance) {
   if (covariance.rows() == 0) return 0.0;
   return covariance.trace() / static_cast<double>(covariance.rows());
+}
+
+Status ComputeRigidMapUncertainty(const Eigen::VectorXd& mean,
+                                  const Eigen::MatrixXd& covariance,
+                                  RigidMapUncertainty* out) {
+  const Eigen::Index n = mean.size();
+  if (out == nullptr) return Status::Error("rigid map uncertainty: no output");
+  if (n < 7 || (n - 3) % 2 != 0 || covariance.rows() != n ||
+      covariance.cols() != n) {
+    return Status::Error(
+        "rigid map uncertainty: need a state (x, y, theta, features) with "
+        "at least 2 features and a matching covariance, got " +
+        std::to_string(n) + " and " + std::to_string(covariance.rows()) +
+        " x " + std::to_string(covariance.cols()));
+  }
+  if (!mean.allFinite() || !covariance.allFinite()) {
+    return Status::Error(
+        "rigid map uncertainty: non-finite mean or covariance");
+  }
+  const Eigen::Index J = (n - 3) / 2;
+  Eigen::MatrixXd G(2 * J, 3);
+  for (Eigen::Index i = 0; i < J; ++i) {
+    const double x = mean(3 + 2 * i), y = mean(4 + 2 * i);
+    G.row(2 * i) << 1.0, 0.0, -y;
+    G.row(2 * i + 1) << 0.0, 1.0, x;
+  }
+  const Eigen::Matrix3d GtG = G.transpose() * G;
+  const Eigen::Vector3d eig =
+      Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d>(GtG).eigenvalues();
+  const Eigen::LDLT<Eigen::Matrix3d> ldlt(GtG);
+  if (ldlt.info() != Eigen::Success || !(eig(0) > 1e-12 * eig(2))) {
+    return Status::Error(
+        "rigid map uncertainty: the features do not fix a rotation (all at "
+        "one point)");
+  }
+  const Eigen::MatrixXd A = ldlt.solve(G.transpose());
+  const Eigen::MatrixXd P = covariance.bottomRightCorner(2 * J, 2 * J);
+  const Eigen::Matrix3d S = A * P * A.transpose();
+  const double total = P.trace();
+  RigidMapUncertainty r;
+  r.fraction = total > 0.0 ? (G * S * G.transpose()).trace() / total : 0.0;
+  r.sigma_x_m = std::sqrt(std::max(0.0, S(0, 0)));
+  r.sigma_y_m = std::sqrt(std::max(0.0, S(1, 1)));
+  r.sigma_theta_rad = std::sqrt(std::max(0.0, S(2, 2)));
+  *out = r;
+  return Status::Ok();
 }
 
 Status PredictionFromBelief(const Belief& belief, SlamPrediction* state) {

@@ -89,6 +89,23 @@ int PredictStepUnderAssumptions(const ActiveSlamSetup& setup,
 /// trace(P) / rows.
 double TracePerRow(const Eigen::MatrixXd& covariance);
 
+/// How much of a map's uncertainty is one rigid motion of the whole map
+/// about the world origin (the start): the least-squares rigid part
+/// g = (G^T G)^-1 G^T e of the feature errors e, G the 2J x 3 Jacobian of
+/// the features' positions with respect to a small motion (tx, ty, theta)
+/// about the origin, has covariance S = A P_ff A^T, A = (G^T G)^-1 G^T.
+struct RigidMapUncertainty {
+  /// trace(G S G^T) / trace(P_ff): 1 when all the uncertainty is rigid.
+  double fraction = 0.0;
+  double sigma_x_m = 0.0, sigma_y_m = 0.0, sigma_theta_rad = 0.0;
+};
+/// Of the state (x, y, theta, f_1x, f_1y, ...) with covariance P; errors:
+/// sizes that do not match, fewer than 2 features, non-finite input,
+/// features that do not fix a rotation (G^T G singular: all at one point).
+Status ComputeRigidMapUncertainty(const Eigen::VectorXd& mean,
+                                  const Eigen::MatrixXd& covariance,
+                                  RigidMapUncertainty* out);
+
 /// Copies a Belief (agent_states[0] pose, feature_means, joint_covariance)
 /// into a SlamPrediction. Error on inconsistent sizes.
 Status PredictionFromBelief(const Belief& belief, SlamPrediction* state);

@@ -35,9 +35,14 @@ TEST_F(ActiveCliTest, AttractorPresetWritesSummaryCsvAndPictures) {
   for (const char* key :
        {"\"coverage_pct\"", "\"steps_to_full_coverage\"", "\"trace_per_row\"",
         "\"ms_per_plan\"", "\"infeasible_stops\"",
-        "\"planner\": \"mpc+attractor\""}) {
+        "\"planner\": \"mpc+attractor\"", "\"rigid_rotation_sigma_deg\""}) {
     EXPECT_NE(json.find(key), std::string::npos) << key << "\n" << json;
   }
+  // Most of a 200-step map's uncertainty is its rigid offset from the start.
+  const double rigid = splam::cli_test::JsonNumber(json, "rigid_fraction");
+  EXPECT_GT(rigid, 0.3) << json;
+  EXPECT_LE(rigid, 1.0) << json;
+  EXPECT_GT(splam::cli_test::JsonNumber(json, "rigid_rotation_sigma_deg"), 0.0);
   for (const char* f : {"trial_0.csv", "trial_1.csv", "trial_0.svg",
                         "trial_0_modes.txt", "coverage.svg", "table.md"}) {
     EXPECT_TRUE(std::filesystem::exists(dir_ / f)) << f;
@@ -118,6 +123,10 @@ TEST_F(ActiveCliTest, BadFlagsAreClearErrors) {
   EXPECT_EQ(r.exit_code, 2);
   EXPECT_NE(r.output.find("margin (sigma) must be finite and >= 0"),
             std::string::npos)
+      << r.output;
+  r = RunActive("--preset ch4-attractor --anchor_steps -5" + out);
+  EXPECT_EQ(r.exit_code, 2);
+  EXPECT_NE(r.output.find("anchor steps must be >= 0"), std::string::npos)
       << r.output;
   r = RunActive("--preset ch4-attractor --localise_threshold 0" + out);
   EXPECT_EQ(r.exit_code, 2);

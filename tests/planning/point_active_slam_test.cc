@@ -161,6 +161,47 @@ TEST(PointActiveSlamTest, BadBeliefIsAnError) {
   EXPECT_EQ(plan.controls[0](0), 7.0);  // untouched
 }
 
+// A covariance that is one rigid motion of the map is all rigid; independent
+// isotropic feature errors are rigid only in the 3 of their 2J dimensions
+// the motion spans (G S G^T is then sigma^2 times a rank-3 projection).
+TEST(PointActiveSlamTest, RigidMapUncertaintySeparatesTheRigidPart) {
+  const int J = 5;
+  Eigen::VectorXd mean(3 + 2 * J);
+  mean << 0.3, -0.2, 0.1, 1.0, 2.0, -3.0, 1.0, 4.0, -2.0, 0.5, 6.0, -1.0, -4.0;
+  Eigen::MatrixXd G(2 * J, 3);
+  for (int i = 0; i < J; ++i) {
+    G.row(2 * i) << 1.0, 0.0, -mean(4 + 2 * i);
+    G.row(2 * i + 1) << 0.0, 1.0, mean(3 + 2 * i);
+  }
+  Eigen::Matrix3d S;
+  S << 0.004, 0.001, 0.0002, 0.001, 0.002, -0.0001, 0.0002, -0.0001, 0.0003;
+  Eigen::MatrixXd P = Eigen::MatrixXd::Identity(3 + 2 * J, 3 + 2 * J);
+  P.bottomRightCorner(2 * J, 2 * J) = G * S * G.transpose();
+  RigidMapUncertainty r;
+  ASSERT_TRUE(ComputeRigidMapUncertainty(mean, P, &r).ok());
+  EXPECT_NEAR(r.fraction, 1.0, 1e-9);
+  EXPECT_NEAR(r.sigma_x_m, std::sqrt(0.004), 1e-9);
+  EXPECT_NEAR(r.sigma_y_m, std::sqrt(0.002), 1e-9);
+  EXPECT_NEAR(r.sigma_theta_rad, std::sqrt(0.0003), 1e-9);
+  P.bottomRightCorner(2 * J, 2 * J) =
+      0.01 * Eigen::MatrixXd::Identity(2 * J, 2 * J);
+  ASSERT_TRUE(ComputeRigidMapUncertainty(mean, P, &r).ok());
+  EXPECT_NEAR(r.fraction, 3.0 / (2.0 * J), 1e-9);
+  // Bad input.
+  EXPECT_FALSE(ComputeRigidMapUncertainty(mean.head(5), P, &r).ok());
+  EXPECT_FALSE(
+      ComputeRigidMapUncertainty(mean, P.topLeftCorner(5, 5), &r).ok());
+  Eigen::VectorXd nan = mean;
+  nan(4) = std::nan("");
+  EXPECT_FALSE(ComputeRigidMapUncertainty(nan, P, &r).ok());
+  Eigen::VectorXd one_point = mean;
+  for (int i = 0; i < J; ++i) one_point.segment<2>(3 + 2 * i) << 1.0, 1.0;
+  const Status s = ComputeRigidMapUncertainty(one_point, P, &r);
+  ASSERT_FALSE(s.ok());
+  EXPECT_NE(s.message().find("do not fix a rotation"), std::string::npos)
+      << s.message();
+}
+
 TEST(AttractorTest, DisabledAttractorPlansExactlyLikePlainMpc) {
   const ActiveSlamSetup setup = TestSetup();
   AttractorOptions off;
@@ -187,12 +228,46 @@ TEST(AttractorTest, DisabledAttractorPlansExactlyLikePlainMpc) {
     EXPECT_FALSE(with_off.has_attractor());
   }
   // Enabled, it plans on a different (artificial) state.
-  AttractorMpcPlanner with_on(setup, AttractorOptions());
+  AttractorOptions on;
+  on.anchor_steps = 0;
+  AttractorMpcPlanner with_on(setup, on);
   Ekf ekf = MakeEkf(setup, 1);
   const Belief belief = BeliefFromSlamState(ekf.mean(), ekf.covariance());
   PlanResult a;
   ASSERT_TRUE(with_on.Plan(belief, PlanningConstraints(), &a).ok());
   EXPECT_TRUE(with_on.has_attractor());
+}
+
+// The anchor phase: the first anchor_steps plans are exactly plain MPC's,
+// with no attractor and the mode machine not started; the next one uses the
+// attractor.
+TEST(AttractorTest, AnchorPhaseIsPlainMpc) {
+  const ActiveSlamSetup setup = TestSetup();
+  AttractorOptions o;
+  o.anchor_steps = 3;
+  AttractorMpcPlanner planner(setup, o);
+  PointMpcPlanner mpc(setup);
+  Ekf ekf = MakeEkf(setup, 2);
+  const Belief belief = BeliefFromSlamState(ekf.mean(), ekf.covariance());
+  for (int step = 0; step < 3; ++step) {
+    PlanResult a, b;
+    ASSERT_TRUE(planner.Plan(belief, PlanningConstraints(), &a).ok());
+    ASSERT_TRUE(mpc.Plan(belief, PlanningConstraints(), &b).ok());
+    EXPECT_EQ(a.controls[0], b.controls[0]) << step;
+    EXPECT_EQ(a.summary.best_value, b.summary.best_value) << step;
+    EXPECT_FALSE(planner.has_attractor()) << step;
+    EXPECT_TRUE(planner.machine().transitions().empty()) << step;
+  }
+  PlanResult a;
+  ASSERT_TRUE(planner.Plan(belief, PlanningConstraints(), &a).ok());
+  EXPECT_TRUE(planner.has_attractor());
+  ASSERT_FALSE(planner.machine().transitions().empty());
+  EXPECT_EQ(planner.machine().transitions()[0].step, 3);
+  AttractorOptions bad;
+  bad.anchor_steps = -1;
+  std::string error;
+  EXPECT_FALSE(bad.IsValid(&error));
+  EXPECT_NE(error.find("anchor steps"), std::string::npos) << error;
 }
 
 TEST(AttractorTest, ExploreAugmentsImproveMovesTheFeature) {
@@ -298,6 +373,7 @@ TEST(AttractorTest, PlannerKeepsTheAttractorReachable) {
   for (bool keep : {true, false}) {
     AttractorOptions options = preset.planner_setup.attractor;
     options.keep_reachable = keep;
+    options.anchor_steps = 0;  // the attractor from the first plan
     AttractorMpcPlanner planner(slam, options);
     Ekf ekf = MakeEkf(slam, 3);
     const Belief belief = BeliefFromSlamState(ekf.mean(), ekf.covariance());
