@@ -107,13 +107,9 @@ Status CorrelativeMatch(const LaserScan& scan_a, const LaserScan& scan_b,
   if (result == nullptr) {
     return Status::Error("correlative matching: no result");
   }
-  Status s = CheckScanForMatching(scan_a, "correlative matching: scan a");
+  const Status s =
+      CheckMatchInputs(scan_a, scan_b, T_a_b_guess, "correlative matching");
   if (!s.ok()) return s;
-  s = CheckScanForMatching(scan_b, "correlative matching: scan b");
-  if (!s.ok()) return s;
-  if (!T_a_b_guess.allFinite()) {
-    return Status::Error("correlative matching: the guess is not finite");
-  }
   *result = CorrelativeMatchResult();
   result->T_a_b = T_a_b_guess;
   const std::vector<Eigen::Vector2d> a = RobotFramePoints(scan_a);

@@ -309,7 +309,9 @@ const char* ToString(ScanMatchOutcome outcome) {
   return "unknown";
 }
 
-Status CheckScanForMatching(const LaserScan& scan, const std::string& what) {
+namespace {
+
+Status CheckScan(const LaserScan& scan, const std::string& what) {
   if (scan.ranges_m.empty()) return Status::Error(what + " is empty");
   if (scan.bearings_rad.size() != scan.ranges_m.size()) {
     return Status::Error(
@@ -329,19 +331,29 @@ Status CheckScanForMatching(const LaserScan& scan, const std::string& what) {
   return Status::Ok();
 }
 
+}  // namespace
+
+Status CheckMatchInputs(const LaserScan& scan_a, const LaserScan& scan_b,
+                        const Eigen::Vector3d& T_a_b_guess,
+                        const std::string& who) {
+  Status s = CheckScan(scan_a, who + ": scan a");
+  if (!s.ok()) return s;
+  s = CheckScan(scan_b, who + ": scan b");
+  if (!s.ok()) return s;
+  if (!T_a_b_guess.allFinite()) {
+    return Status::Error(who + ": the guess is not finite");
+  }
+  return Status::Ok();
+}
+
 Status MatchScans(const LaserScan& scan_a, const LaserScan& scan_b,
                   const Eigen::Vector3d& T_a_b_guess,
                   const ScanMatcherOptions& options, ScanMatchResult* result) {
   if (result == nullptr) return Status::Error("scan matching: null result");
   std::string error;
   if (!options.IsValid(&error)) return Status::Error(error);
-  Status s = CheckScanForMatching(scan_a, "scan matching: scan a");
+  Status s = CheckMatchInputs(scan_a, scan_b, T_a_b_guess, "scan matching");
   if (!s.ok()) return s;
-  s = CheckScanForMatching(scan_b, "scan matching: scan b");
-  if (!s.ok()) return s;
-  if (!T_a_b_guess.allFinite()) {
-    return Status::Error("scan matching: the initial guess is not finite");
-  }
   *result = ScanMatchResult();
   result->T_a_b = T_a_b_guess;
   result->T_a_b(2) = WrapAngle(result->T_a_b(2));

@@ -126,10 +126,13 @@ double PointToLineResidual(const Eigen::Vector2d& normal_a,
                            const Eigen::Vector3d& T_a_b,
                            Eigen::Vector3d* d_r_d_T_a_b);
 
-/// The bad-input checks of MatchScans (an empty scan, bearings and ranges of
-/// different lengths, a NaN bearing or range, a non-finite sensor pose or
-/// range limit); errors start with `what` ("scan matching: scan a").
-Status CheckScanForMatching(const LaserScan& scan, const std::string& what);
+/// The bad-input checks of MatchScans and CorrelativeMatch: for each scan an
+/// empty scan, bearings and ranges of different lengths, a NaN bearing or
+/// range, a non-finite sensor pose or range limit; a non-finite guess.
+/// Errors start with `who` ("scan matching: scan a ...").
+Status CheckMatchInputs(const LaserScan& scan_a, const LaserScan& scan_b,
+                        const Eigen::Vector3d& T_a_b_guess,
+                        const std::string& who);
 
 /// Matches scan b against scan a from the guess T_a_b_guess (file comment).
 Status MatchScans(const LaserScan& scan_a, const LaserScan& scan_b,
