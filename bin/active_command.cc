@@ -115,7 +115,9 @@ writes:
                       covariance trace that is one rigid motion of the map
                       about the start) with its rotation and translation
                       sigmas, rigid_rotation_sigma_deg and
-                      rigid_translation_sigma_m, ...
+                      rigid_translation_sigma_m (means over the
+                      rigid_trials trials with 2 or more features; -1 if
+                      none), ...
   DIR/trial_K.csv     per step: truth, estimate, trace/rows, pose NEES,
                       coverage, mode, attractor, reference, plan ms,
                       stop reason
@@ -446,6 +448,8 @@ int ActiveCommand(int argc, char** argv) {
     rigid_fraction /= rigid_count;
     rigid_theta_deg /= rigid_count;
     rigid_xy_m /= rigid_count;
+  } else {  // undefined (fewer than 2 features in every trial)
+    rigid_fraction = rigid_theta_deg = rigid_xy_m = -1.0;
   }
   for (const ActiveRunResult& r : results) {
     coverage += r.coverage_pct / trials;
@@ -481,6 +485,7 @@ int ActiveCommand(int argc, char** argv) {
        << ",\n  \"infeasible_stops\": " << JsonNumber(stops)
        << ",\n  \"features_found\": " << JsonNumber(found)
        << ",\n  \"pose_nees\": " << JsonNumber(nees)
+       << ",\n  \"rigid_trials\": " << rigid_count
        << ",\n  \"rigid_fraction\": " << JsonNumber(rigid_fraction)
        << ",\n  \"rigid_rotation_sigma_deg\": " << JsonNumber(rigid_theta_deg)
        << ",\n  \"rigid_translation_sigma_m\": " << JsonNumber(rigid_xy_m)

@@ -228,7 +228,7 @@ void AddLastScan(const LaserScan& scan, const Eigen::Vector3d& T_w_robot,
 int64_t CloudCells(const std::vector<LaserScan>& scans,
                    const std::vector<Eigen::Vector3d>& poses,
                    std::vector<Eigen::Vector2d>* cloud) {
-  std::unordered_set<int64_t> cells;
+  std::unordered_set<uint64_t> cells;
   for (size_t k = 0; k < scans.size() && k < poses.size(); ++k) {
     const Eigen::Vector3d T_w_sensor =
         Compose<double>(poses[k], scans[k].T_robot_sensor);
@@ -236,9 +236,14 @@ int64_t CloudCells(const std::vector<LaserScan>& scans,
       if (!scans[k].IsReturn(i)) continue;
       const Eigen::Vector2d q =
           TransformPoint<double>(T_w_sensor, scans[k].Point(i));
-      const int64_t key =
-          (static_cast<int64_t>(std::floor(q(0) / 0.05)) << 32) ^
-          (static_cast<int64_t>(std::floor(q(1) / 0.05)) & 0xffffffff);
+      if (!q.allFinite() || !(q.cwiseAbs().maxCoeff() < 1e6)) continue;
+      // Two 32-bit cell indices in one key (shifting a negative value is
+      // undefined before C++20, hence the unsigned casts).
+      const uint64_t key =
+          (static_cast<uint64_t>(static_cast<uint32_t>(
+               static_cast<int32_t>(std::floor(q(0) / 0.05))))
+           << 32) |
+          static_cast<uint32_t>(static_cast<int32_t>(std::floor(q(1) / 0.05)));
       if (cells.insert(key).second && cloud != nullptr) cloud->push_back(q);
     }
   }

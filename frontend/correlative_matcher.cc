@@ -18,8 +18,9 @@ std::vector<Eigen::Vector2d> RobotFramePoints(const LaserScan& scan) {
   std::vector<Eigen::Vector2d> points;
   const Eigen::Matrix2d R = Rotation2(scan.T_robot_sensor(2));
   for (int i = 0; i < scan.size(); ++i) {
-    if (!scan.IsReturn(i) || !(scan.ranges_m[i] < 1e6)) continue;
-    points.push_back(scan.T_robot_sensor.head<2>() + R * scan.Point(i));
+    if (!scan.IsReturn(i) || !(std::abs(scan.ranges_m[i]) < 1e6)) continue;
+    const Eigen::Vector2d p = scan.T_robot_sensor.head<2>() + R * scan.Point(i);
+    if (p.allFinite() && p.cwiseAbs().maxCoeff() < 1e6) points.push_back(p);
   }
   return points;
 }
@@ -127,8 +128,27 @@ Status CorrelativeMatch(const LaserScan& scan_a, const LaserScan& scan_b,
   const double step =
       std::max(o.min_angular_step_rad,
                std::min(o.max_angular_step_rad, res / std::max(reach, res)));
-  const int M = static_cast<int>(std::floor(o.window_theta_rad / step));
-  const int N = static_cast<int>(std::ceil(o.window_xy_m / res));
+  // Sizes in double first: the options are only required to be positive,
+  // and a window of 1e9 m would overflow an int.
+  const double M_d = std::floor(o.window_theta_rad / step);
+  const double N_d = std::ceil(o.window_xy_m / res);
+  const double kernel_d = std::ceil(3.0 * o.sigma_m / res);
+  const double n_d = static_cast<double>(b.size());
+  const double blocks_d =
+      (2 * M_d + 1) * std::pow(std::floor(2 * N_d / K) + 1, 2.0);
+  const double limit = static_cast<double>(o.max_cells);
+  if ((2 * M_d + 1) * n_d > limit || blocks_d > limit || kernel_d > 1e4 ||
+      N_d > 1e6) {
+    return Status::Error(
+        "correlative matching: the search (" +
+        std::to_string(static_cast<long>(2 * M_d + 1)) + " rotations, " +
+        std::to_string(static_cast<long>(2 * N_d + 1)) +
+        " translations a side, " + std::to_string(b.size()) +
+        " points) needs more than max_cells = " + std::to_string(o.max_cells) +
+        " entries; narrow the window or coarsen the grid");
+  }
+  const int M = static_cast<int>(M_d);
+  const int N = static_cast<int>(N_d);
   const int n = static_cast<int>(b.size());
   std::vector<std::vector<Eigen::Vector2d>> rotated(2 * M + 1);
   Eigen::Vector2d lo_b = T_a_b_guess.head<2>(), hi_b = lo_b;
@@ -145,7 +165,7 @@ Status CorrelativeMatch(const LaserScan& scan_a, const LaserScan& scan_b,
   // 1. The fine field covers a's returns (padded so that the K - 1 cells
   //    below the origin are empty: the coarse bound then needs no special
   //    case) and every translated point of b (lookups need no bounds check).
-  const int kernel = static_cast<int>(std::ceil(3.0 * o.sigma_m / res));
+  const int kernel = static_cast<int>(kernel_d);
   Eigen::Vector2d lo = a[0], hi = a[0];
   for (const Eigen::Vector2d& p : a) {
     lo = lo.cwiseMin(p);
@@ -214,9 +234,9 @@ Status CorrelativeMatch(const LaserScan& scan_a, const LaserScan& scan_b,
   }
   auto score = [&](const Field& f, int m, int di, int dj) {
     const long offset = di + static_cast<long>(dj) * f.w;
-    const float* v = f.v.data() + offset;
     double sum = 0.0;
-    for (const long c : cell[m + M]) sum += v[c];
+    for (const long c : cell[m + M])
+      sum += f.v[static_cast<size_t>(c + offset)];
     return sum / n;
   };
   // Blocks in order of their bounds, popped from a heap only as far as the
@@ -268,7 +288,8 @@ Status CorrelativeMatch(const LaserScan& scan_a, const LaserScan& scan_b,
   const Best second = search([&](int m, int i, int j) {
     const double d2 =
         res * res * ((i - best.i) * (i - best.i) + (j - best.j) * (j - best.j));
-    return d2 < ex2 && std::abs(m - best.m) * step < o.exclusion_rad;
+    return d2 < ex2 &&
+           std::abs(WrapAngle((m - best.m) * step)) < o.exclusion_rad;
   });
   result->score = std::max(0.0, best.score);
   result->second_score = std::max(0.0, second.score);

@@ -40,8 +40,8 @@
 //
 // Bad input (an empty scan, bearings and ranges of different lengths, a NaN
 // bearing or range, a non-finite guess or sensor pose, invalid options, a
-// window whose grid would exceed max_cells) is a Status error; a scan b
-// without returns gives score 0, points 0.
+// search that would exceed max_cells) is a Status error; a scan b without
+// returns gives score 0, points 0.
 #pragma once
 
 #include <Eigen/Core>
@@ -64,7 +64,9 @@ struct CorrelativeMatcherOptions {
   int max_points = 300;
   double exclusion_m = 0.5;
   double exclusion_rad = 0.17;
-  /// Refuses fields larger than this many fine cells (memory).
+  /// Refuses a search whose fine field (held three times: fine, row
+  /// maximum, coarse), rotated points or coarse blocks exceed this many
+  /// entries (memory and time).
   long max_cells = 16L * 1000 * 1000;
 
   bool IsValid(std::string* error) const;

@@ -75,6 +75,12 @@ bool LoopClosureOptions::IsValid(std::string* error) const {
         ">= 1, confirm bounds finite and >= 0";
     return false;
   }
+  if (wide_every_scans > wide_confirm_scans) {
+    *error = "loop closure: wide searches every " +
+             std::to_string(wide_every_scans) + " scans could never confirm " +
+             "within " + std::to_string(wide_confirm_scans) + " scans";
+    return false;
+  }
   if (!correlative.IsValid(error)) return false;
   return true;
 }
@@ -190,7 +196,7 @@ Status WideSearch(const std::vector<LaserScan>& scans,
                                           slide.transpose();
     const LoopClosure c = MakeClosure(m, j, k);
     LoopClosure& p = st->pending;
-    if (p.from >= 0 && k - p.to <= options.wide_confirm_scans) {
+    if (p.from >= 0 && k > p.to && k - p.to <= options.wide_confirm_scans) {
       const Eigen::Vector3d implied =
           Between<double>(Compose<double>(poses[p.from], p.T_from_to.T_a_b),
                           Compose<double>(poses[j], c.T_from_to.T_a_b));
@@ -245,11 +251,13 @@ Status FindLoopClosures(const std::vector<LaserScan>& scans,
   ++st->calls;
   const Eigen::Vector3d& x_k = poses[k];
   std::vector<std::pair<double, int>> candidates;
-  for (int j = 0; j + options.min_gap_scans <= k; ++j) {
+  for (int j = 0; j < k; ++j) {  // the wide search reads them all
     if (!poses[j].allFinite()) {
       return Status::Error("loop closure: pose of scan " + std::to_string(j) +
                            " is not finite");
     }
+  }
+  for (int j = 0; j + options.min_gap_scans <= k; ++j) {
     const double d = (poses[j].head<2>() - x_k.head<2>()).norm();
     if (d < options.search_radius_m &&
         std::abs(WrapAngle(poses[j](2) - x_k(2))) <

@@ -44,8 +44,9 @@
 // the relative pose of k and k' the two matches imply, Between(x_j T_jk,
 // x_j' T_j'k'), is within wide_confirm_m and wide_confirm_rad of the
 // estimate's Between(x_k, x_k') (locally the estimate is good; two wrong
-// matches rarely agree). Both are then returned. Their covariance gets
-// wide_slide_sigma_m^2 more along its weakest translation direction: a
+// matches rarely agree). Both are then returned (so a call can return two
+// closures, and the first one's `to` is the earlier scan k'). Their covariance
+// gets wide_slide_sigma_m^2 more along its weakest translation direction: a
 // revisit found from metres away is mostly a corridor seen again, sure
 // across the walls and in heading, unsure along them (on Duke loop5 the
 // along-corridor offset of one revisit was 0.5 m from one guess and 5.2 m
@@ -101,7 +102,9 @@ struct LoopClosureOptions {
 
 struct LoopClosure {
   int from = -1;  ///< the earlier scan j.
-  int to = -1;    ///< the newest scan k.
+  /// The newest scan k; for the first of two confirmed wide closures, the
+  /// earlier scan whose match was pending.
+  int to = -1;
   RelativePoseWithCovariance T_from_to;
   double inlier_fraction = 0.0;
   double rms_residual_m = 0.0;

@@ -132,12 +132,27 @@ TEST(CorrelativeMatcherCorridorTest, BadInputIsAnError) {
   bad.min_angular_step_rad = 1.0;  // above the max step
   EXPECT_FALSE(
       CorrelativeMatch(good, good, Eigen::Vector3d::Zero(), bad, &r).ok());
+  // Windows whose sizes would overflow an int or the memory are refused.
+  for (int k = 0; k < 2; ++k) {
+    bad = CorrelativeMatcherOptions();
+    if (k == 0) bad.window_xy_m = 1e9;
+    if (k == 1) bad.min_angular_step_rad = bad.max_angular_step_rad = 1e-7;
+    const Status huge =
+        CorrelativeMatch(good, good, Eigen::Vector3d::Zero(), bad, &r);
+    ASSERT_FALSE(huge.ok()) << k;
+    EXPECT_NE(huge.message().find("needs more than max_cells"),
+              std::string::npos)
+        << huge.message();
+  }
+  // A small search over a field too large: 10 m x 2 m of walls at 5 cm.
   bad = CorrelativeMatcherOptions();
-  bad.max_cells = 100;
+  bad.window_xy_m = 0.1;
+  bad.window_theta_rad = 0.0;
+  bad.max_cells = 5000;
   const Status big =
       CorrelativeMatch(good, good, Eigen::Vector3d::Zero(), bad, &r);
   ASSERT_FALSE(big.ok());
-  EXPECT_NE(big.message().find("more than 100"), std::string::npos)
+  EXPECT_NE(big.message().find("cells, more than 5000"), std::string::npos)
       << big.message();
   // No returns in b: not an error, nothing matched.
   LaserScan none = good;

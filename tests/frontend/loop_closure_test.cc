@@ -141,6 +141,10 @@ TEST_F(LoopClosureTest, WideSearchFindsAndConfirmsALongDrift) {
         FindLoopClosures(h.scans, h.poses, 60, m, o, &closures, &stats).ok());
     EXPECT_TRUE(closures.empty()) << "one wide match is only pending";
     EXPECT_GE(stats.wide_candidates, 1);
+    // The same scan again does not confirm itself.
+    ASSERT_TRUE(
+        FindLoopClosures(h.scans, h.poses, 60, m, o, &closures, &stats).ok());
+    EXPECT_TRUE(closures.empty()) << "a match confirmed itself";
     ASSERT_TRUE(
         FindLoopClosures(h.scans, h.poses, 61, m, o, &closures, &stats).ok());
     if (closures.empty()) continue;  // a corridor view: ambiguous
@@ -236,6 +240,18 @@ TEST_F(LoopClosureTest, BadInputIsAnError) {
   bad = LoopClosureOptions();
   bad.wide_confirm_scans = 0;
   EXPECT_FALSE(bad.IsValid(&error));
+  bad = LoopClosureOptions();
+  bad.wide_every_scans = 6;  // > wide_confirm_scans: never confirmed
+  EXPECT_FALSE(bad.IsValid(&error));
+  EXPECT_NE(error.find("could never confirm"), std::string::npos) << error;
+  // A pose the wide search would read (within the 50-scan gap) is checked.
+  nan = h;
+  nan.poses[40](1) = std::numeric_limits<double>::quiet_NaN();
+  const Status gap = FindLoopClosures(nan.scans, nan.poses, 60, m,
+                                      LoopClosureOptions(), &closures, nullptr);
+  ASSERT_FALSE(gap.ok());
+  EXPECT_NE(gap.message().find("pose of scan 40"), std::string::npos)
+      << gap.message();
   bad = LoopClosureOptions();
   bad.correlative.sigma_m = -1.0;
   EXPECT_FALSE(bad.IsValid(&error));
