@@ -84,6 +84,10 @@ DEFINE_double(scan_match_extra_sigma, -1,
 DEFINE_double(scan_match_extra_sigma_deg, -1,
               "lines: added to the scan match's heading sigma [deg] (-1: 0.1 "
               "real, 0 sim)");
+DEFINE_int32(loop_submap_half_window, 5,
+             "lines, real logs: match a loop candidate j (ICP stage) against "
+             "the returns of scans j - h .. j + h at their estimates (0: scan "
+             "j alone)");
 DEFINE_string(loop_closure, "",
               "lines: on|off: match each scan against earlier scans near its "
               "estimate and add accepted matches as loop-closure factors "
@@ -727,6 +731,7 @@ int RunLog(const std::string& out_dir) {
   LoopClosureOptions loop_options;
   loop_options.search_radius_m = FLAGS_loop_radius;
   loop_options.wide_search = FLAGS_wide_loop_search == "on";
+  loop_options.submap_half_window = FLAGS_loop_submap_half_window;
   LoopClosureStats loop_stats;
   std::vector<LaserScan> kept_scans{previous_scan};
   std::vector<Eigen::Vector3d> estimates{T0};
@@ -820,6 +825,7 @@ int RunLog(const std::string& out_dir) {
     json.Set("loop_candidates_matched", loop_stats.candidates);
     json.Set("loop_matches_failed", loop_stats.match_failed);
     json.Set("loop_matches_rejected", loop_stats.rejected);
+    json.Set("loop_submap_half_window", loop_options.submap_half_window);
     json.Set("wide_loop_search", loop_options.wide_search ? "on" : "off");
     json.Set("wide_loop_searches", loop_stats.wide_candidates);
     json.Set("wide_loop_ambiguous", loop_stats.wide_ambiguous);
@@ -890,6 +896,12 @@ int LinesCommand(int argc, char** argv) {
   if (!FLAGS_scan_matching.empty() && FLAGS_scan_matching != "on" &&
       FLAGS_scan_matching != "off") {
     return Fail("--scan_matching must be on or off", 2);
+  }
+  if (FLAGS_loop_submap_half_window < 0 ||
+      FLAGS_loop_submap_half_window > 100) {
+    return Fail("--loop_submap_half_window must be in [0, 100], not " +
+                    std::to_string(FLAGS_loop_submap_half_window),
+                2);
   }
   if (!(FLAGS_scan_match_gate > 0 && FLAGS_scan_match_gate < 1)) {
     return Fail("--scan_match_gate must be in (0, 1)", 2);

@@ -81,6 +81,10 @@ bool LoopClosureOptions::IsValid(std::string* error) const {
              "within " + std::to_string(wide_confirm_scans) + " scans";
     return false;
   }
+  if (submap_half_window < 0 || submap_half_window > 100) {
+    *error = "loop closure: submap half window must be in [0, 100]";
+    return false;
+  }
   if (!correlative.IsValid(error)) return false;
   return true;
 }
@@ -116,6 +120,24 @@ bool Accept(const ScanMatchResult& best, int j, int k,
 Status MatchError(int j, int k, const Status& s) {
   return Status::Error("loop closure " + std::to_string(j) + " -> " +
                        std::to_string(k) + ": " + s.message());
+}
+
+// The reference for candidate j: scan j, or its submap (submap_half_window),
+// which never reaches scans within min_gap_scans / 2 of k.
+Status Reference(const std::vector<LaserScan>& scans,
+                 const std::vector<Eigen::Vector3d>& poses, int j, int k,
+                 const LoopClosureOptions& options, LaserScan* submap,
+                 const LaserScan** reference) {
+  *reference = &scans[j];
+  if (options.submap_half_window == 0) return Status::Ok();
+  const int last = std::max(j, std::min(j + options.submap_half_window,
+                                        k - options.min_gap_scans / 2));
+  Status s =
+      MakeSubmapScan(scans, poses, j,
+                     std::max(0, j - options.submap_half_window), last, submap);
+  if (!s.ok()) return MatchError(j, k, s);
+  *reference = submap;
+  return Status::Ok();
 }
 
 // Distance travelled along the estimates from scan a to scan b >= a.
@@ -274,13 +296,17 @@ Status FindLoopClosures(const std::vector<LaserScan>& scans,
     if (accepted >= options.max_closures_per_scan) break;
     ++st->candidates;
     const Eigen::Vector3d guess = Between<double>(poses[j], x_k);
+    LaserScan submap;
+    const LaserScan* reference = nullptr;
+    Status rs = Reference(scans, poses, j, k, options, &submap, &reference);
+    if (!rs.ok()) return rs;
     ScanMatchResult best;
     bool any = false;
     for (int o = -options.heading_offsets; o <= options.heading_offsets; ++o) {
       Eigen::Vector3d g = guess;
       g(2) = WrapAngle(g(2) + o * options.heading_offset_step_rad);
       ScanMatchResult m;
-      Status s = MatchScans(scans[j], scans[k], g, matcher, &m);
+      Status s = MatchScans(*reference, scans[k], g, matcher, &m);
       if (!s.ok()) return MatchError(j, k, s);
       if (m.ok() && (!any || m.inlier_fraction > best.inlier_fraction)) {
         best = m;

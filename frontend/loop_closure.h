@@ -94,6 +94,15 @@ struct LoopClosureOptions {
   int wide_confirm_scans = 5;
   double wide_confirm_m = 0.3;
   double wide_confirm_rad = 3.0 * kPi / 180.0;
+  /// h > 0: in the ICP stage, candidate j is matched against a submap, the
+  /// returns of scans j - h .. j + h (never nearer k than min_gap_scans / 2)
+  /// moved with their estimates (frontend/scan_matcher.h MakeSubmapScan),
+  /// not scan j alone: a revisit shares more with several views of a place
+  /// than with one. NOT in the wide stage: there, from metres away, a submap
+  /// made wrong places score as well as right ones (intel, h = 5: wide
+  /// closures that took the trajectory error from 0.08 to 1.2-1.4 m on two
+  /// of three seeds).
+  int submap_half_window = 0;
   /// Its window_xy_m is replaced by r_j per candidate.
   CorrelativeMatcherOptions correlative;
 

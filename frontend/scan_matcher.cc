@@ -346,6 +346,62 @@ Status CheckMatchInputs(const LaserScan& scan_a, const LaserScan& scan_b,
   return Status::Ok();
 }
 
+Status MakeSubmapScan(const std::vector<LaserScan>& scans,
+                      const std::vector<Eigen::Vector3d>& poses, int center,
+                      int first, int last, LaserScan* out) {
+  if (out == nullptr) return Status::Error("submap scan: null output");
+  const int n = static_cast<int>(std::min(scans.size(), poses.size()));
+  if (first < 0 || first > center || center > last || last >= n) {
+    return Status::Error("submap scan: scans " + std::to_string(first) + ".." +
+                         std::to_string(last) + " around " +
+                         std::to_string(center) + " with " +
+                         std::to_string(scans.size()) + " scans and " +
+                         std::to_string(poses.size()) + " poses");
+  }
+  std::vector<int> order{center};
+  for (int d = 1; center - d >= first || center + d <= last; ++d) {
+    if (center - d >= first) order.push_back(center - d);
+    if (center + d <= last) order.push_back(center + d);
+  }
+  LaserScan submap;
+  double farthest = 0;
+  for (const int j : order) {
+    const std::string what = "submap scan: scan " + std::to_string(j);
+    Status s = CheckScan(scans[j], what);
+    if (!s.ok()) return s;
+    if (!poses[j].allFinite() || !poses[center].allFinite()) {
+      return Status::Error(what + " or the centre " + std::to_string(center) +
+                           " has a non-finite pose");
+    }
+    const Eigen::Vector3d T_c_s = Compose<double>(
+        Between<double>(poses[center], poses[j]), scans[j].T_robot_sensor);
+    const Eigen::Matrix2d R = Rotation2(T_c_s(2));
+    double bearing = 0;
+    auto no_return = [&]() {
+      submap.bearings_rad.push_back(bearing);
+      submap.ranges_m.push_back(std::numeric_limits<double>::infinity());
+    };
+    if (j != center) {
+      for (int g = 0; g < 3; ++g) no_return();
+    }
+    for (int i = 0; i < scans[j].size(); ++i) {
+      if (!scans[j].IsReturn(i) || !(scans[j].ranges_m[i] < 1e6)) {
+        no_return();
+        continue;
+      }
+      const Eigen::Vector2d p = T_c_s.head<2>() + R * scans[j].Point(i);
+      bearing = std::atan2(p(1), p(0));
+      submap.bearings_rad.push_back(bearing);
+      submap.ranges_m.push_back(p.norm());
+      farthest = std::max(farthest, p.norm());
+    }
+  }
+  submap.min_range_m = 0.0;
+  submap.max_range_m = farthest + 1.0;
+  *out = std::move(submap);
+  return Status::Ok();
+}
+
 Status MatchScans(const LaserScan& scan_a, const LaserScan& scan_b,
                   const Eigen::Vector3d& T_a_b_guess,
                   const ScanMatcherOptions& options, ScanMatchResult* result) {

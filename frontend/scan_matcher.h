@@ -61,6 +61,7 @@
 
 #include <Eigen/Core>
 #include <string>
+#include <vector>
 
 #include "factors/laser_scan.h"
 #include "factors/motion_model.h"
@@ -138,6 +139,23 @@ Status CheckMatchInputs(const LaserScan& scan_a, const LaserScan& scan_b,
 Status MatchScans(const LaserScan& scan_a, const LaserScan& scan_b,
                   const Eigen::Vector3d& T_a_b_guess,
                   const ScanMatcherOptions& options, ScanMatchResult* result);
+
+/// A submap as one virtual scan for MatchScans' scan a: the returns of
+/// scans[first..last] moved into the robot frame of poses[center] with
+/// Between(poses[center], poses[j]) (each scan's own T_robot_sensor applied),
+/// scan `center` first, then the others nearest index first. Bearings and
+/// ranges are about the robot origin (T_robot_sensor = 0, min_range_m 0,
+/// max_range_m 1 m beyond the farthest return). Beams without a return stay
+/// as +inf ranges and three more separate the scans, so each source scan is
+/// one run of beams and MatchScans' local lines are still fitted within one
+/// scan: a wall seen by several scans is several thin runs, not one blurred
+/// band. A place seen again matches more of several views of it than of one
+/// (clutter, occlusion, a narrow field of view). Errors: first > center,
+/// center > last, indices outside scans or poses, a non-finite pose, a scan
+/// failing CheckMatchInputs' scan checks.
+Status MakeSubmapScan(const std::vector<LaserScan>& scans,
+                      const std::vector<Eigen::Vector3d>& poses, int center,
+                      int first, int last, LaserScan* out);
 
 /// Information-weighted fusion of two independent estimates of one T_a_b:
 /// Sigma = (Sigma_1^-1 + Sigma_2^-1)^-1, T = T_1 + Sigma Sigma_2^-1 (T_2 - T_1)

@@ -207,6 +207,12 @@ TEST_F(LinesCliTest, BadFlagsAreClearErrors) {
   EXPECT_NE(r.output.find("--wide_loop_search must be on or off"),
             std::string::npos)
       << r.output;
+  r = RunSplam("lines --world office --loop_submap_half_window -3 --out " +
+               dir_.string());
+  EXPECT_EQ(r.exit_code, 2);
+  EXPECT_NE(r.output.find("--loop_submap_half_window must be in [0, 100]"),
+            std::string::npos)
+      << r.output;
   r = RunSplam("lines --world office --odometry_noise_turn_fraction -2 --out " +
                dir_.string());
   EXPECT_EQ(r.exit_code, 2);

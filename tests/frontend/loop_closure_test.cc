@@ -107,6 +107,67 @@ TEST_F(LoopClosureTest, ADifferentPlaceIsNotALoop) {
   EXPECT_GE(other_places, 5);
 }
 
+// Scans 0..5 along the route (estimated right), scan 2's view half occluded
+// (its left half has no returns), and a revisit of scan 2's place as scan 60,
+// scan 2 the only candidate. Matched against scan 2 alone, half of the
+// revisit finds nothing; against the submap of scans 0..5
+// (submap_half_window 3; the reference stops short of the recent scans) it
+// does, and the closure is accurate and within 3 sigma.
+TEST_F(LoopClosureTest, SubmapOfTheCandidateSeesPastAnOcclusion) {
+  const double three_sigma = ChiSquareQuantile(0.9973, 3.0);
+  const Eigen::Vector3d b = route_[route_.size() / 2];
+  int compared = 0;
+  for (size_t i = 2; i + 6 < route_.size() && compared < 6; i += 9) {
+    if ((route_[i].head<2>() - b.head<2>()).norm() < 8.0) continue;
+    History h;
+    for (size_t r = i; r < i + 6; ++r) {
+      h.scans.push_back(Scan(route_[r]));
+      h.poses.push_back(route_[r]);
+    }
+    for (int beam = 0; beam < h.scans[2].size(); ++beam) {
+      if (h.scans[2].bearings_rad[beam] > 0) {
+        h.scans[2].ranges_m[beam] = std::numeric_limits<double>::infinity();
+      }
+    }
+    const LaserScan far = Scan(b);
+    while (h.scans.size() < 60) {
+      h.scans.push_back(far);
+      h.poses.push_back(b);
+    }
+    const Eigen::Vector3d revisit = Compose<double>(
+        route_[i + 2], Eigen::Vector3d(0.1, 0.05, 2.0 * kPi / 180.0));
+    h.scans.push_back(Scan(revisit));
+    h.poses.push_back(route_[i + 2]);
+    LoopClosureOptions alone;
+    alone.max_candidates = 1;  // scan 2, the nearest
+    LoopClosureOptions submap = alone;
+    submap.submap_half_window = 3;
+    std::vector<LoopClosure> c_alone, c_submap;
+    ASSERT_TRUE(FindLoopClosures(h.scans, h.poses, 60, ScanMatcherOptions(),
+                                 alone, &c_alone, nullptr)
+                    .ok());
+    ASSERT_TRUE(FindLoopClosures(h.scans, h.poses, 60, ScanMatcherOptions(),
+                                 submap, &c_submap, nullptr)
+                    .ok());
+    if (c_submap.empty()) continue;  // a corridor view: degenerate
+    ++compared;
+    ASSERT_EQ(c_submap[0].from, 2);
+    EXPECT_GE(c_submap[0].inlier_fraction, 0.9) << route_[i].transpose();
+    if (!c_alone.empty()) {
+      EXPECT_LT(c_alone[0].inlier_fraction, c_submap[0].inlier_fraction - 0.2)
+          << route_[i].transpose();
+    }
+    const Eigen::Vector3d truth = Between<double>(route_[i + 2], revisit);
+    Eigen::Vector3d e = c_submap[0].T_from_to.T_a_b - truth;
+    e(2) = WrapAngle(e(2));
+    EXPECT_LT(e.head<2>().norm(), 0.03) << route_[i].transpose();
+    EXPECT_LT(std::abs(e(2)), 0.01);
+    EXPECT_LT(e.dot(c_submap[0].T_from_to.covariance.inverse() * e),
+              three_sigma);
+  }
+  EXPECT_GE(compared, 3);
+}
+
 // A revisit whose estimate drifted 3.2 m and 15 deg: beyond the 3 m radius
 // and ICP's basin, so only the wide search finds it, and only once a second
 // scan confirms it. Both closures are then returned, each near the truth; with
@@ -240,6 +301,10 @@ TEST_F(LoopClosureTest, BadInputIsAnError) {
   bad = LoopClosureOptions();
   bad.wide_confirm_scans = 0;
   EXPECT_FALSE(bad.IsValid(&error));
+  bad = LoopClosureOptions();
+  bad.submap_half_window = -1;
+  EXPECT_FALSE(bad.IsValid(&error));
+  EXPECT_NE(error.find("submap half window"), std::string::npos) << error;
   bad = LoopClosureOptions();
   bad.wide_every_scans = 6;  // > wide_confirm_scans: never confirmed
   EXPECT_FALSE(bad.IsValid(&error));

@@ -351,6 +351,138 @@ TEST(ScanMatcherTest, BadInputIsAnError) {
   EXPECT_TRUE(m.ok());
 }
 
+// Three consecutive simulated scans with the Mines laser's 0.145 m offset.
+struct SubmapFixture {
+  std::vector<LaserScan> scans;
+  std::vector<Eigen::Vector3d> poses;
+  Eigen::Vector3d next_pose;
+  LaserScan next;
+};
+
+SubmapFixture ThreeScans(const Eigen::Vector3d& sensor, int first = 20) {
+  const World w = Office();
+  LaserWorldRun run;
+  EXPECT_TRUE(SimulateLaserWorld(w, LaserWorldOptions(), 1, &run).ok());
+  internal::Rng rng(5, 3);
+  auto g = [&rng]() { return rng.Gaussian(); };
+  auto scan_at = [&](const Eigen::Vector3d& pose) {
+    LaserScan s = SimulateScan(w, Compose<double>(pose, sensor), LaserOptions(),
+                               &g, nullptr);
+    s.T_robot_sensor = sensor;
+    return s;
+  };
+  SubmapFixture f;
+  for (int i = first; i < first + 3; ++i) {
+    f.poses.push_back(run.true_poses[i]);
+    f.scans.push_back(scan_at(run.true_poses[i]));
+  }
+  f.next_pose = run.true_poses[first + 3];
+  f.next = scan_at(f.next_pose);
+  return f;
+}
+
+TEST(ScanMatcherTest, SubmapScanPutsEachReturnWhereItsPoseSays) {
+  const Eigen::Vector3d sensor(0.145, 0.0, 0.0);
+  const SubmapFixture f = ThreeScans(sensor);
+  LaserScan submap;
+  ASSERT_TRUE(MakeSubmapScan(f.scans, f.poses, 1, 0, 2, &submap).ok());
+  EXPECT_EQ(submap.T_robot_sensor, Eigen::Vector3d::Zero());
+  ASSERT_EQ(submap.size(),
+            f.scans[0].size() + f.scans[1].size() + f.scans[2].size() + 6);
+  // The centre first, then the others nearest first, each after three
+  // separating no-returns; every return at the world point its pose gives.
+  int at = 0, returns = 0;
+  for (const int j : {1, 0, 2}) {
+    for (int sep = 0; j != 1 && sep < 3; ++sep) {
+      EXPECT_FALSE(submap.IsReturn(at++));
+    }
+    const Eigen::Vector3d T_w_s = Compose<double>(f.poses[j], sensor);
+    for (int i = 0; i < f.scans[j].size(); ++i, ++at) {
+      ASSERT_EQ(submap.IsReturn(at), f.scans[j].IsReturn(i)) << j << " " << i;
+      if (!f.scans[j].IsReturn(i)) continue;
+      ++returns;
+      const Eigen::Vector2d world =
+          T_w_s.head<2>() + Rotation2(T_w_s(2)) * f.scans[j].Point(i);
+      const Eigen::Vector2d expected =
+          Rotation2(f.poses[1](2)).transpose() * (world - f.poses[1].head<2>());
+      EXPECT_LT((submap.Point(at) - expected).norm(), 1e-9) << j << " " << i;
+    }
+  }
+  EXPECT_GT(returns, 600);
+}
+
+TEST(ScanMatcherTest, SubmapMatchesLikeItsScansAndAtLeastAsWell) {
+  // A one-scan submap (sensor at the robot centre) is that scan: the same
+  // match to 1e-9. The first stretch of the run that is not a corridor.
+  SubmapFixture f;
+  Eigen::Vector3d truth, guess;
+  const ScanMatcherOptions o;
+  ScanMatchResult alone, as_submap;
+  for (int first = 5; first < 60; first += 5) {
+    f = ThreeScans(Eigen::Vector3d::Zero(), first);
+    truth = Between<double>(f.poses[1], f.next_pose);
+    guess = truth + Eigen::Vector3d(0.03, -0.02, 0.015);
+    ASSERT_TRUE(MatchScans(f.scans[1], f.next, guess, o, &alone).ok());
+    if (alone.ok()) break;
+  }
+  ASSERT_TRUE(alone.ok()) << ToString(alone.outcome);
+  LaserScan one;
+  ASSERT_TRUE(MakeSubmapScan(f.scans, f.poses, 1, 1, 1, &one).ok());
+  ASSERT_TRUE(MatchScans(one, f.next, guess, o, &as_submap).ok());
+  ASSERT_TRUE(as_submap.ok());
+  EXPECT_LT((alone.T_a_b - as_submap.T_a_b).norm(), 1e-9);
+  EXPECT_LT((alone.covariance - as_submap.covariance).norm(),
+            1e-9 * alone.covariance.norm());
+  EXPECT_EQ(alone.correspondences, as_submap.correspondences);
+  // Three scans: as accurate (millimetres, within 3 sigma), and no fewer of
+  // the new scan's points find a wall (to one point in a hundred: the
+  // simulated walls are all seen already).
+  LaserScan three;
+  ASSERT_TRUE(MakeSubmapScan(f.scans, f.poses, 1, 0, 2, &three).ok());
+  ScanMatchResult m;
+  ASSERT_TRUE(MatchScans(three, f.next, guess, o, &m).ok());
+  ASSERT_TRUE(m.ok()) << ToString(m.outcome);
+  const Eigen::Vector3d e = Error(m.T_a_b, truth);
+  EXPECT_LT(e.head<2>().norm(), 0.02);
+  EXPECT_LT(std::abs(e(2)), 0.005);
+  EXPECT_LT(e.dot(m.covariance.inverse() * e), ChiSquareQuantile(0.9973, 3));
+  EXPECT_GE(m.inlier_fraction, alone.inlier_fraction - 0.01);
+}
+
+TEST(ScanMatcherTest, SubmapBadInputIsAnError) {
+  const SubmapFixture f = ThreeScans(Eigen::Vector3d::Zero());
+  LaserScan out;
+  EXPECT_FALSE(MakeSubmapScan(f.scans, f.poses, 1, 2, 2, &out).ok());
+  EXPECT_FALSE(MakeSubmapScan(f.scans, f.poses, 1, 0, 0, &out).ok());
+  EXPECT_FALSE(MakeSubmapScan(f.scans, f.poses, 1, -1, 2, &out).ok());
+  Status s = MakeSubmapScan(f.scans, f.poses, 1, 0, 3, &out);
+  EXPECT_FALSE(s.ok());
+  EXPECT_NE(s.message().find("0..3"), std::string::npos) << s.message();
+  EXPECT_FALSE(MakeSubmapScan(f.scans, f.poses, 1, 0, 2, nullptr).ok());
+  std::vector<Eigen::Vector3d> poses = f.poses;
+  poses[2](2) = std::numeric_limits<double>::quiet_NaN();
+  s = MakeSubmapScan(f.scans, poses, 1, 0, 2, &out);
+  EXPECT_FALSE(s.ok());
+  EXPECT_NE(s.message().find("scan 2"), std::string::npos) << s.message();
+  std::vector<LaserScan> scans = f.scans;
+  scans[0].ranges_m[7] = std::numeric_limits<double>::quiet_NaN();
+  s = MakeSubmapScan(scans, f.poses, 1, 0, 2, &out);
+  EXPECT_FALSE(s.ok());
+  EXPECT_NE(s.message().find("scan 0 beam 7"), std::string::npos)
+      << s.message();
+  // Scans without a return give a submap without one, not an error.
+  scans = f.scans;
+  for (LaserScan& scan : scans) {
+    for (double& r : scan.ranges_m) r = std::numeric_limits<double>::infinity();
+  }
+  ASSERT_TRUE(MakeSubmapScan(scans, f.poses, 1, 0, 2, &out).ok());
+  ScanMatchResult m;
+  ASSERT_TRUE(
+      MatchScans(out, f.next, Eigen::Vector3d::Zero(), ScanMatcherOptions(), &m)
+          .ok());
+  EXPECT_EQ(m.outcome, ScanMatchOutcome::kTooFewPoints);
+}
+
 TEST(ScanMatcherTest, FusionIsInformationWeightedAndChecksItsInput) {
   RelativePoseWithCovariance p, q, f;
   p.T_a_b = Eigen::Vector3d(1.0, 0.0, kPi - 0.01);
