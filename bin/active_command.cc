@@ -56,6 +56,12 @@ DEFINE_bool(stage_two_tour, true,
 DEFINE_double(localise_threshold, 0.1,
               "active mpc+attractor: improve localisation when the robot "
               "position's max eigenvalue exceeds this, m^2 (thesis 4.5.4)");
+DEFINE_double(localise_release, -1,
+              "active mpc+attractor: once improving localisation, keep on "
+              "until the robot is below this fraction of the threshold, in "
+              "(0, 1] (1: the thesis; -1: 1 with the EKF, 0.5 with the "
+              "smoother, whose trials otherwise cycle between the improve "
+              "modes)");
 DEFINE_double(map_threshold, 0.2,
               "active mpc+attractor: improve the map when a feature's max "
               "eigenvalue exceeds this, m^2 (thesis 4.5.4)");
@@ -79,7 +85,8 @@ usage:
                [--threads 1] [--attractor_placement reachable|line]
                [--attractor_distance M] [--explored_margin_sigma 2]
                [--stage_two_tour=true] [--localise_threshold 0.1]
-               [--map_threshold 0.2] [--anchor_steps 30]
+               [--localise_release -1] [--map_threshold 0.2]
+               [--anchor_steps 30]
 
 Each trial k (world and noise seed seed + k): simulate -> estimate -> plan ->
 act. The estimator is the EKF or the smoother (one pose per step, odometry
@@ -318,6 +325,9 @@ int ActiveCommand(int argc, char** argv) {
   setup.attractor.keep_reachable = FLAGS_attractor_placement == "reachable";
   setup.attractor.distance_m = FLAGS_attractor_distance;
   setup.attractor.thresholds.localise_robot = FLAGS_localise_threshold;
+  setup.attractor.thresholds.localise_release =
+      FLAGS_localise_release == -1 ? (estimator.name == "smoother" ? 0.5 : 1.0)
+                                   : FLAGS_localise_release;
   setup.attractor.thresholds.map_feature = FLAGS_map_threshold;
   setup.attractor.explored_margin_sigma = FLAGS_explored_margin_sigma;
   setup.attractor.thresholds.stage_two_tour = FLAGS_stage_two_tour;
@@ -329,7 +339,7 @@ int ActiveCommand(int argc, char** argv) {
   if (!setup.attractor.IsValid(&error)) {
     return Fail(
         "--attractor_distance/--explored_margin_sigma/--localise_threshold/"
-        "--map_threshold/--anchor_steps: " +
+        "--localise_release/--map_threshold/--anchor_steps: " +
             error,
         2);
   }
@@ -483,6 +493,8 @@ int ActiveCommand(int argc, char** argv) {
        << ",\n  \"trace_per_row\": " << JsonNumber(trace)
        << ",\n  \"ms_per_plan\": " << JsonNumber(ms)
        << ",\n  \"infeasible_stops\": " << JsonNumber(stops)
+       << ",\n  \"localise_release\": "
+       << JsonNumber(setup.attractor.thresholds.localise_release)
        << ",\n  \"features_found\": " << JsonNumber(found)
        << ",\n  \"pose_nees\": " << JsonNumber(nees)
        << ",\n  \"rigid_trials\": " << rigid_count

@@ -44,6 +44,10 @@ bool ModeThresholds::IsValid(std::string* error) const {
       return false;
     }
   }
+  if (!(localise_release > 0.0 && localise_release <= 1.0)) {
+    *error = "localise_release must be in (0, 1]";
+    return false;
+  }
   if (!(well_defined < poorly_defined)) {
     *error = "well-defined threshold must be below the poorly-defined one";
     return false;
@@ -157,15 +161,20 @@ ModeDecision ModeMachine::Decide(const ModeInput& in,
     d.reason = why + "; feature " + std::to_string(d.feature) + " max eig " +
                Num(in.feature_max_eigenvalue[d.feature]);
   };
-  if (J > 0 && in.robot_max_eigenvalue > thresholds_.localise_robot) {
+  // Hysteresis: once improving localisation, it goes on until the robot is
+  // below localise_release times the threshold.
+  const double localise_at =
+      current_.mode == ActiveMode::kImproveLocalisation
+          ? thresholds_.localise_release * thresholds_.localise_robot
+          : thresholds_.localise_robot;
+  if (J > 0 && in.robot_max_eigenvalue > localise_at) {
     d.mode = ActiveMode::kImproveLocalisation;
     d.feature = select([&](double e) { return e < thresholds_.well_defined; },
                        [](double a, double b) { return a < b; });
     d.reference = in.features[d.feature];
     d.reason = "robot max eig " + Num(in.robot_max_eigenvalue) + " > " +
-               Num(thresholds_.localise_robot) + "; feature " +
-               std::to_string(d.feature) + " max eig " +
-               Num(in.feature_max_eigenvalue[d.feature]);
+               Num(localise_at) + "; feature " + std::to_string(d.feature) +
+               " max eig " + Num(in.feature_max_eigenvalue[d.feature]);
   } else if (J > 0 && worst > thresholds_.map_feature) {
     improve_map("feature max eig " + Num(worst) + " > " +
                 Num(thresholds_.map_feature));

@@ -42,6 +42,10 @@ struct ModeThresholds {
   double poorly_defined = 0.2;  ///< feature max eigenvalue [m^2]
   double localise_robot = 0.1;  ///< robot position max eigenvalue [m^2]
   double map_feature = 0.2;     ///< feature max eigenvalue [m^2]
+  /// Hysteresis of improve localisation: once in it, a decision keeps it
+  /// until the robot is below localise_release * localise_robot (1: the
+  /// thesis, which leaves as soon as the robot is below the threshold).
+  double localise_release = 1.0;
   /// Stage (ii) visits the features in turn, worst first (see above); false:
   /// the worst-defined feature every time.
   bool stage_two_tour = true;

@@ -133,6 +133,11 @@ TEST_F(ActiveCliTest, BadFlagsAreClearErrors) {
   EXPECT_NE(r.output.find("thresholds must be finite and > 0"),
             std::string::npos)
       << r.output;
+  r = RunActive("--preset ch4-attractor --localise_release 1.5" + out);
+  EXPECT_EQ(r.exit_code, 2);
+  EXPECT_NE(r.output.find("localise_release must be in (0, 1]"),
+            std::string::npos)
+      << r.output;
   r = RunActive("--preset ch4-attractor --noise_level 2" + out);
   EXPECT_EQ(r.exit_code, 2);
   r = RunActive("--preset ch4-attractor --world lines" + out);

@@ -168,6 +168,45 @@ TEST(ModeMachineTest, HoldsModeUntilReachedOrLost) {
   EXPECT_EQ(m.transitions().back().reason.rfind("event a", 0), 0u);
 }
 
+// Hysteresis: with localise_release 0.5 the robot, once improving its
+// localisation, keeps at it on reaching its reference until it is below
+// 0.05 (half the 0.1 threshold); with the thesis' 1 it leaves at 0.08.
+TEST(ModeMachineTest, LocaliseReleaseKeepsLocalisingBelowTheThreshold) {
+  for (double release : {1.0, 0.5}) {
+    ModeThresholds t;
+    t.localise_release = release;
+    ModeMachine m(t, Sensor());
+    ExplorationGrid grid(10.0, 2.5);
+    // Lost, a well-defined feature behind the robot.
+    auto in = Input(0.12, {0.01}, {{-2, 0}});
+    ASSERT_EQ(m.Step(0, in, grid).mode, ActiveMode::kImproveLocalisation);
+    // Turned round: the feature is in view (reached) at 0.08.
+    in.pose = Eigen::Vector3d(0, 0, kPi);
+    in.robot_max_eigenvalue = 0.08;
+    grid.RemoveSeen(in.pose, Sensor());
+    const ModeDecision& d = m.Step(1, in, grid);
+    if (release == 1.0) {
+      EXPECT_EQ(d.mode, ActiveMode::kExplore);
+    } else {
+      EXPECT_EQ(d.mode, ActiveMode::kImproveLocalisation);
+      EXPECT_NE(d.reason.find("> 0.05"), std::string::npos) << d.reason;
+      // Below the release: explore.
+      in.robot_max_eigenvalue = 0.04;
+      EXPECT_EQ(m.Step(2, in, grid).mode, ActiveMode::kExplore);
+    }
+    // Outside improve localisation the threshold is still 0.1: 0.08 is fine.
+    in.robot_max_eigenvalue = 0.08;
+    EXPECT_EQ(m.Step(3, in, grid).mode, ActiveMode::kExplore);
+  }
+  ModeThresholds bad;
+  std::string error;
+  bad.localise_release = 0.0;
+  EXPECT_FALSE(bad.IsValid(&error));
+  bad.localise_release = 1.5;
+  EXPECT_FALSE(bad.IsValid(&error));
+  EXPECT_NE(error.find("localise_release"), std::string::npos) << error;
+}
+
 TEST(ModeMachineTest, ThresholdsAreConfigurableAndValidated) {
   ModeThresholds t;
   t.localise_robot = 0.5;
