@@ -118,7 +118,8 @@ usage:
   splam lines --input LOG --out DIR [--format auto|carmen|duke|mines]
               [--odometry_noise_fraction 0.05] [--odometry_noise_deg_per_m 2]
               [--scan_matching on|off] [--loop_closure on|off]
-              [--loop_radius 3] [--wide_loop_search on|off]
+              [--loop_radius 3] [--loop_submap_half_window 5]
+              [--wide_loop_search on|off]
               [--odometry_noise_turn_fraction -1] [--losses landmark=dcs:4]
 
 Simulation: the robot drives the world's waypoint route (unicycle, dt 0.055 s,
@@ -151,7 +152,9 @@ matched against up to 6 earlier scans (at least 50 scans back) within
 --loop_radius of its estimate and 0.8 rad of its heading, from 5 headings
 5 deg apart; the best match is kept if it holds >= 60 % of the points with an
 RMS residual <= 2 cm, and becomes a relative-pose factor
-(frontend/loop_closure.h; counts in summary.json, loop_*). After 20 m without
+(frontend/loop_closure.h; counts in summary.json, loop_*). On real logs the
+earlier scan j is matched together with its neighbours j - h .. j + h
+(--loop_submap_half_window h, default 5; 0: scan j alone). After 20 m without
 a closure, --wide_loop_search (default on) also searches the nearest earlier
 places within 3 m + 15 % of the path since them (at most 6 m) by
 correlative matching (frontend/correlative_matcher.h), refines by ICP (RMS

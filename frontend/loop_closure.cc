@@ -123,15 +123,17 @@ Status MatchError(int j, int k, const Status& s) {
 }
 
 // The reference for candidate j: scan j, or its submap (submap_half_window),
-// which never reaches scans within min_gap_scans / 2 of k.
+// which never reaches scans within ceil(min_gap_scans / 2) of k (so never k
+// itself, whose own returns would confirm its estimate).
 Status Reference(const std::vector<LaserScan>& scans,
                  const std::vector<Eigen::Vector3d>& poses, int j, int k,
                  const LoopClosureOptions& options, LaserScan* submap,
                  const LaserScan** reference) {
   *reference = &scans[j];
   if (options.submap_half_window == 0) return Status::Ok();
-  const int last = std::max(j, std::min(j + options.submap_half_window,
-                                        k - options.min_gap_scans / 2));
+  const int last =
+      std::max(j, std::min(j + options.submap_half_window,
+                           k - std::max(1, (options.min_gap_scans + 1) / 2)));
   Status s =
       MakeSubmapScan(scans, poses, j,
                      std::max(0, j - options.submap_half_window), last, submap);

@@ -95,13 +95,16 @@ struct LoopClosureOptions {
   double wide_confirm_m = 0.3;
   double wide_confirm_rad = 3.0 * kPi / 180.0;
   /// h > 0: in the ICP stage, candidate j is matched against a submap, the
-  /// returns of scans j - h .. j + h (never nearer k than min_gap_scans / 2)
-  /// moved with their estimates (frontend/scan_matcher.h MakeSubmapScan),
-  /// not scan j alone: a revisit shares more with several views of a place
-  /// than with one. NOT in the wide stage: there, from metres away, a submap
-  /// made wrong places score as well as right ones (intel, h = 5: wide
-  /// closures that took the trajectory error from 0.08 to 1.2-1.4 m on two
-  /// of three seeds).
+  /// returns of scans j - h .. j + h (never nearer k than
+  /// ceil(min_gap_scans / 2) scans) moved with their estimates
+  /// (frontend/scan_matcher.h MakeSubmapScan), not scan j alone: a revisit
+  /// shares more with several views of a place than with one. The match's
+  /// covariance leaves out the error of the neighbours' estimates, and the
+  /// inlier and RMS bounds were set for single scans, so a submap closure is
+  /// somewhat more trusted than it should be. NOT in the wide stage: there,
+  /// from metres away, a submap made wrong places score as well as right ones
+  /// (intel, h = 5: wide closures that took the trajectory error from 0.08
+  /// to 1.2-1.4 m on two of three seeds).
   int submap_half_window = 0;
   /// Its window_xy_m is replaced by r_j per candidate.
   CorrelativeMatcherOptions correlative;

@@ -150,9 +150,14 @@ Status MatchScans(const LaserScan& scan_a, const LaserScan& scan_b,
 /// one run of beams and MatchScans' local lines are still fitted within one
 /// scan: a wall seen by several scans is several thin runs, not one blurred
 /// band. A place seen again matches more of several views of it than of one
-/// (clutter, occlusion, a narrow field of view). Errors: first > center,
-/// center > last, indices outside scans or poses, a non-finite pose, a scan
-/// failing CheckMatchInputs' scan checks.
+/// (clutter, occlusion, a narrow field of view). An approximation: MatchScans
+/// orients every local line's normal towards the centre robot and takes the
+/// beam directions from there, not from the source scan's own sensor. For a
+/// window of nearby scans that differs only where a wall lies between the
+/// centre and a source pose (a doorway), and there it costs correspondences
+/// (the normals disagree) rather than adding wrong ones. Errors: first >
+/// center, center > last, indices outside scans or poses, a non-finite pose, a
+/// scan failing CheckMatchInputs' scan checks.
 Status MakeSubmapScan(const std::vector<LaserScan>& scans,
                       const std::vector<Eigen::Vector3d>& poses, int center,
                       int first, int last, LaserScan* out);

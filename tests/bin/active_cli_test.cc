@@ -38,6 +38,8 @@ TEST_F(ActiveCliTest, AttractorPresetWritesSummaryCsvAndPictures) {
         "\"planner\": \"mpc+attractor\"", "\"rigid_rotation_sigma_deg\""}) {
     EXPECT_NE(json.find(key), std::string::npos) << key << "\n" << json;
   }
+  // The EKF keeps the thesis' rule: no hysteresis.
+  EXPECT_EQ(splam::cli_test::JsonNumber(json, "localise_release"), 1.0) << json;
   // Most of a 200-step map's uncertainty is its rigid offset from the start.
   const double rigid = splam::cli_test::JsonNumber(json, "rigid_fraction");
   EXPECT_GT(rigid, 0.3) << json;
@@ -76,6 +78,9 @@ TEST_F(ActiveCliTest, SmootherEstimatorRunsTheLoop) {
       dir_.string());
   ASSERT_EQ(r.exit_code, 0) << r.output;
   const std::string json = Slurp(dir_ / "summary.json");
+  // The smoother's default release is 0.5 (README: its trials otherwise
+  // cycle between the improve modes).
+  EXPECT_EQ(splam::cli_test::JsonNumber(json, "localise_release"), 0.5) << json;
   for (const char* key : {"\"estimator\": \"smoother\"",
                           "\"marginalisation\": \"lag:30\"", "\"pose_nees\""}) {
     EXPECT_NE(json.find(key), std::string::npos) << key << "\n" << json;

@@ -116,7 +116,7 @@ TEST_F(LoopClosureTest, ADifferentPlaceIsNotALoop) {
 TEST_F(LoopClosureTest, SubmapOfTheCandidateSeesPastAnOcclusion) {
   const double three_sigma = ChiSquareQuantile(0.9973, 3.0);
   const Eigen::Vector3d b = route_[route_.size() / 2];
-  int compared = 0;
+  int compared = 0, alone_found = 0;
   for (size_t i = 2; i + 6 < route_.size() && compared < 6; i += 9) {
     if ((route_[i].head<2>() - b.head<2>()).norm() < 8.0) continue;
     History h;
@@ -154,6 +154,7 @@ TEST_F(LoopClosureTest, SubmapOfTheCandidateSeesPastAnOcclusion) {
     ASSERT_EQ(c_submap[0].from, 2);
     EXPECT_GE(c_submap[0].inlier_fraction, 0.9) << route_[i].transpose();
     if (!c_alone.empty()) {
+      ++alone_found;
       EXPECT_LT(c_alone[0].inlier_fraction, c_submap[0].inlier_fraction - 0.2)
           << route_[i].transpose();
     }
@@ -166,6 +167,39 @@ TEST_F(LoopClosureTest, SubmapOfTheCandidateSeesPastAnOcclusion) {
               three_sigma);
   }
   EXPECT_GE(compared, 3);
+  EXPECT_LT(alone_found, compared) << "scan 2 alone is half occluded";
+}
+
+// With min_gap_scans 1 the newest scan k may be the candidate's neighbour:
+// its submap must stop before k, whose own returns would match it perfectly.
+// Scans 0..5 of another place, all estimated where scan 6 is: no closure.
+TEST_F(LoopClosureTest, SubmapNeverHoldsTheNewestScan) {
+  const Eigen::Vector3d b = route_[route_.size() / 2];
+  size_t i = 0;
+  while (i < route_.size() && (route_[i].head<2>() - b.head<2>()).norm() < 6.0)
+    ++i;
+  ASSERT_LT(i, route_.size());
+  const Eigen::Vector3d a = route_[i];
+  History h;
+  const LaserScan elsewhere = Scan(b);
+  for (int j = 0; j < 6; ++j) {
+    h.scans.push_back(elsewhere);
+    h.poses.push_back(a);
+  }
+  h.scans.push_back(Scan(a));
+  h.poses.push_back(a);
+  LoopClosureOptions o;
+  o.min_gap_scans = 1;
+  o.submap_half_window = 5;
+  o.heading_offsets = 0;
+  std::vector<LoopClosure> closures;
+  LoopClosureStats stats;
+  ASSERT_TRUE(FindLoopClosures(h.scans, h.poses, 6, ScanMatcherOptions(), o,
+                               &closures, &stats)
+                  .ok());
+  EXPECT_EQ(stats.candidates, 6);
+  EXPECT_TRUE(closures.empty())
+      << "scan 6 matched itself, from scan " << closures[0].from;
 }
 
 // A revisit whose estimate drifted 3.2 m and 15 deg: beyond the 3 m radius

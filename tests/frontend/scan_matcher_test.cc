@@ -382,7 +382,9 @@ SubmapFixture ThreeScans(const Eigen::Vector3d& sensor, int first = 20) {
 }
 
 TEST(ScanMatcherTest, SubmapScanPutsEachReturnWhereItsPoseSays) {
-  const Eigen::Vector3d sensor(0.145, 0.0, 0.0);
+  // The Mines offset, plus a sideways offset and a yaw, so that a wrong
+  // order of composition shows.
+  const Eigen::Vector3d sensor(0.145, 0.02, 0.1);
   const SubmapFixture f = ThreeScans(sensor);
   LaserScan submap;
   ASSERT_TRUE(MakeSubmapScan(f.scans, f.poses, 1, 0, 2, &submap).ok());

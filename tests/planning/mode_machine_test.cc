@@ -194,9 +194,14 @@ TEST(ModeMachineTest, LocaliseReleaseKeepsLocalisingBelowTheThreshold) {
       in.robot_max_eigenvalue = 0.04;
       EXPECT_EQ(m.Step(2, in, grid).mode, ActiveMode::kExplore);
     }
-    // Outside improve localisation the threshold is still 0.1: 0.08 is fine.
+    // Outside improve localisation the threshold is still 0.1: at 0.08 the
+    // next decision (the exploration point reached: removed) explores again.
     in.robot_max_eigenvalue = 0.08;
-    EXPECT_EQ(m.Step(3, in, grid).mode, ActiveMode::kExplore);
+    ASSERT_EQ(m.current().mode, ActiveMode::kExplore);
+    ASSERT_EQ(grid.RemoveInRange(m.current().reference, 0.01), 1);
+    const ModeDecision& next = m.Step(3, in, grid);
+    EXPECT_EQ(next.mode, ActiveMode::kExplore);
+    EXPECT_EQ(next.reason.rfind("event a", 0), 0u) << next.reason;
   }
   ModeThresholds bad;
   std::string error;
