@@ -8,6 +8,7 @@
 #include <filesystem>
 #include <iostream>
 #include <map>
+#include <set>
 #include <string>
 #include <unordered_set>
 #include <vector>
@@ -206,11 +207,30 @@ double AlignedAte(const std::vector<Eigen::Vector2d>& estimate,
   return std::sqrt(sum / n);
 }
 
+// The features whose observations the robust loss mostly rejects: mean
+// weight below 0.5 (DCS on real logs; none under least squares).
+std::set<int64_t> RejectedFeatures(const LineSlam& slam) {
+  std::map<int64_t, std::pair<double, int>> sum;  // weight sum, count
+  for (const FactorWeight& w : slam.smoother().LandmarkWeights()) {
+    sum[w.b].first += w.weight;
+    ++sum[w.b].second;
+  }
+  std::set<int64_t> rejected;
+  for (const auto& [id, ws] : sum) {
+    if (ws.first < 0.5 * ws.second) rejected.insert(id);
+  }
+  return rejected;
+}
+
 LineMapPicture MapPicture(const LineSlam& slam, const std::string& title) {
   LineMapPicture p;
   p.title = title;
+  const std::set<int64_t> rejected = RejectedFeatures(slam);
   for (const auto& [id, segs] : slam.segments().features()) {
-    for (const Segment2& s : segs) p.map_segments.push_back({s.a, s.b});
+    for (const Segment2& s : segs) {
+      (rejected.count(id) ? p.rejected_segments : p.map_segments)
+          .push_back({s.a, s.b});
+    }
   }
   const int n = slam.smoother().num_poses();
   for (int i = 0; i < n; ++i)
@@ -802,6 +822,8 @@ int RunLog(const std::string& out_dir) {
   json.Set("scans", slam.num_scans());
   json.Set("scans_in_log", static_cast<int64_t>(log.records.size()));
   json.Set("lines", static_cast<int64_t>(slam.features().size()));
+  json.Set("lines_rejected",
+           static_cast<int64_t>(RejectedFeatures(slam).size()));
   json.Set("poses", slam.smoother().num_poses());
   json.Set("seconds", seconds);
   json.Set("final_cost", final_solve.final_cost);

@@ -5,6 +5,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <functional>
 #include <limits>
 #include <sstream>
 #include <unordered_set>
@@ -667,11 +668,24 @@ double Smoother::FactorCost(const Factor& f) const {
 
 std::vector<FactorWeight> Smoother::RelativePoseWeights(
     FactorFamily family) const {
+  return Weights([&](const Factor& f) {
+    return f.kind == EdgeKind::kRelativePose && f.family == family;
+  });
+}
+
+std::vector<FactorWeight> Smoother::LandmarkWeights() const {
+  return Weights([](const Factor& f) {
+    return f.kind != EdgeKind::kRelativePose &&
+           f.kind != EdgeKind::kPosePrior && !f.marginal_prior &&
+           f.variables.size() == 2;
+  });
+}
+
+std::vector<FactorWeight> Smoother::Weights(
+    const std::function<bool(const Factor&)>& wanted) const {
   std::vector<FactorWeight> weights;
   for (const auto& f : factors_) {
-    if (f == nullptr || f->kind != EdgeKind::kRelativePose ||
-        f->family != family)
-      continue;
+    if (f == nullptr || !wanted(*f)) continue;
     std::vector<const double*> blocks;
     for (const Variable* v : f->variables) blocks.push_back(v->value);
     std::vector<double> r(f->dim);
@@ -679,7 +693,7 @@ std::vector<FactorWeight> Smoother::RelativePoseWeights(
     FactorWeight w;
     w.a = f->variables[0]->id;
     w.b = f->variables[1]->id;
-    w.family = family;
+    w.family = f->family;
     for (double v : r) w.chi2 += v * v;
     if (f->loss != nullptr) {
       double rho[3];

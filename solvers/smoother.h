@@ -49,6 +49,7 @@
 
 #include <Eigen/Core>
 #include <array>
+#include <functional>
 #include <memory>
 #include <set>
 #include <string>
@@ -211,12 +212,13 @@ struct UpdateSummary {
 
 const char* UpdateKindName(UpdateSummary::Kind kind);
 
-/// A relative-pose factor's standing at the current estimate: its squared
-/// whitened residual and the weight its robust loss gives it (rho'(s), 1 for
-/// least squares). A loop closure with weight near 0 has been rejected.
+/// A relative-pose or landmark factor's standing at the current estimate:
+/// its squared whitened residual and the weight its robust loss gives it
+/// (rho'(s), 1 for least squares). A loop closure or an observation with
+/// weight near 0 has been rejected.
 struct FactorWeight {
-  PoseId a = 0;
-  PoseId b = 0;
+  PoseId a = 0;   ///< the (first) pose.
+  int64_t b = 0;  ///< the second pose, or the landmark.
   FactorFamily family = FactorFamily::kOdometry;
   double chi2 = 0.0;
   double weight = 1.0;
@@ -332,6 +334,9 @@ class Smoother {
   /// FactorWeight of every live relative-pose factor of `family`, in the
   /// order they were added.
   std::vector<FactorWeight> RelativePoseWeights(FactorFamily family) const;
+  /// FactorWeight of every live landmark observation (a: the pose, b: the
+  /// landmark), in the order they were added.
+  std::vector<FactorWeight> LandmarkWeights() const;
 
   /// Joint marginal covariance of the given poses and landmarks, in that
   /// order (3 rows per pose, 2 per landmark), over the whole problem
@@ -360,6 +365,8 @@ class Smoother {
   struct Variable;
   struct Factor;
 
+  std::vector<FactorWeight> Weights(
+      const std::function<bool(const Factor&)>& wanted) const;
   Variable* FindPose(PoseId id) const;
   Variable* FindLandmark(LandmarkId id) const;
   Status AddFactor(std::unique_ptr<ceres::CostFunction> cost,

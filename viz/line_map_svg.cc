@@ -21,6 +21,7 @@ std::string RenderLineMapSvg(const LineMapPicture& p) {
   };
   for (const auto& s : p.true_walls) add(s.first), add(s.second);
   for (const auto& s : p.map_segments) add(s.first), add(s.second);
+  for (const auto& s : p.rejected_segments) add(s.first), add(s.second);
   for (const auto& q : p.trajectory) add(q);
   for (const auto& q : p.reference_trajectory) add(q);
   for (const auto& q : p.scan_points) add(q);
@@ -57,6 +58,11 @@ std::string RenderLineMapSvg(const LineMapPicture& p) {
   if (!p.map_segments.empty()) {
     canvas.Segments(p.map_segments, "#d62728", 2.0 * ui, 0.9);
     legend.push_back({"#d62728", "line segments (map)", LegendSymbol::kLine});
+  }
+  if (!p.rejected_segments.empty()) {
+    canvas.Segments(p.rejected_segments, "#f2a0a0", 1.0 * ui, 0.9);
+    legend.push_back({"#f2a0a0", "line segments rejected by the robust loss",
+                      LegendSymbol::kLine});
   }
   if (!p.scan_points.empty()) {
     for (const auto& q : p.scan_points)

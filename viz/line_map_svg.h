@@ -19,9 +19,12 @@ struct LineMapPicture {
   std::string title;
   std::string subtitle;
   using SegmentList = std::vector<std::pair<Eigen::Vector2d, Eigen::Vector2d>>;
-  SegmentList true_walls;                   ///< grey, behind everything.
-  SegmentList map_segments;                 ///< the estimated segment map.
-  std::vector<Eigen::Vector2d> trajectory;  ///< estimate.
+  SegmentList true_walls;    ///< grey, behind everything.
+  SegmentList map_segments;  ///< the estimated segment map.
+  /// Segments of features whose observations the robust loss has mostly
+  /// rejected (drawn thin and pale: not walls the estimate relies on).
+  SegmentList rejected_segments;
+  std::vector<Eigen::Vector2d> trajectory;            ///< estimate.
   std::vector<Eigen::Vector2d> reference_trajectory;  ///< truth / reference.
   std::vector<Eigen::Vector2d> odometry_trajectory;   ///< dead reckoning.
   std::vector<Eigen::Vector2d> scan_points;           ///< world frame.

@@ -148,6 +148,9 @@ TEST_F(LinesCliTest, DukeLoopIsClosedByTheWideSearch) {
   ASSERT_EQ(r.exit_code, 0) << r.output;
   const std::string on = Slurp(dir_ / "on" / "summary.json");
   EXPECT_GE(JsonNumber(on, "wide_loop_closures"), 2) << on;
+  // DCS rejects few of the lines it keeps (1 of 24, measured).
+  EXPECT_LE(JsonNumber(on, "lines_rejected"), 0.2 * JsonNumber(on, "lines"))
+      << on;
   r = RunSplam(common + (dir_ / "off").string() + " --wide_loop_search off");
   ASSERT_EQ(r.exit_code, 0) << r.output;
   const std::string off = Slurp(dir_ / "off" / "summary.json");

@@ -11,6 +11,7 @@
 #include "factors/random.h"
 #include "factors/se2.h"
 #include "solvers/graph_runner.h"
+#include "solvers/smoother.h"
 
 namespace splam {
 namespace {
@@ -26,11 +27,13 @@ Graph TwoLaps(uint32_t seed) {
   const Eigen::Vector3d T_ab(chord, 0.0, step);
   const double sigma_t = 0.02;
   const double sigma_r = 0.005;
-  Eigen::Matrix3d info = Eigen::Vector3d(1 / (sigma_t * sigma_t), 1 / (sigma_t * sigma_t),
-                                         1 / (sigma_r * sigma_r))
-                             .asDiagonal();
+  Eigen::Matrix3d info =
+      Eigen::Vector3d(1 / (sigma_t * sigma_t), 1 / (sigma_t * sigma_t),
+                      1 / (sigma_r * sigma_r))
+          .asDiagonal();
   auto noisy = [&](const Eigen::Vector3d& t) {
-    return Eigen::Vector3d(t(0) + sigma_t * rng.Gaussian(), t(1) + sigma_t * rng.Gaussian(),
+    return Eigen::Vector3d(t(0) + sigma_t * rng.Gaussian(),
+                           t(1) + sigma_t * rng.Gaussian(),
                            WrapAngle(t(2) + sigma_r * rng.Gaussian()));
   };
   Graph g;
@@ -74,11 +77,16 @@ double PositionRmse(const Estimate& a, const Estimate& b) {
 TEST(RobustLossSmootherTest, ParsesFamilyLossesAndRejectsBadItems) {
   SmootherOptions o;
   ASSERT_TRUE(ParseFamilyLosses("loop=dcs:2,odom=huber:3", &o).ok());
-  EXPECT_EQ(o.losses[static_cast<int>(FactorFamily::kLoop)].kind, LossKind::kDcs);
-  EXPECT_EQ(o.losses[static_cast<int>(FactorFamily::kOdometry)].kind, LossKind::kHuber);
-  EXPECT_DOUBLE_EQ(o.losses[static_cast<int>(FactorFamily::kOdometry)].scale, 3.0);
-  EXPECT_EQ(o.losses[static_cast<int>(FactorFamily::kLandmark)].kind, LossKind::kNone);
-  for (const char* bad : {"loop", "wheel=huber", "loop=tukey", "loop=huber,", ""}) {
+  EXPECT_EQ(o.losses[static_cast<int>(FactorFamily::kLoop)].kind,
+            LossKind::kDcs);
+  EXPECT_EQ(o.losses[static_cast<int>(FactorFamily::kOdometry)].kind,
+            LossKind::kHuber);
+  EXPECT_DOUBLE_EQ(o.losses[static_cast<int>(FactorFamily::kOdometry)].scale,
+                   3.0);
+  EXPECT_EQ(o.losses[static_cast<int>(FactorFamily::kLandmark)].kind,
+            LossKind::kNone);
+  for (const char* bad :
+       {"loop", "wheel=huber", "loop=tukey", "loop=huber,", ""}) {
     SmootherOptions before = o;
     const Status s = ParseFamilyLosses(bad, &o);
     EXPECT_FALSE(s.ok()) << bad;
@@ -90,7 +98,8 @@ TEST(RobustLossSmootherTest, ParsesFamilyLossesAndRejectsBadItems) {
 
 TEST(RobustLossSmootherTest, ReportedCostIsTheRobustCost) {
   Graph g = TwoLaps(3);
-  g.edges.back().measurement = Eigen::Vector3d(3.0, -2.0, 1.0);  // one bad closure
+  g.edges.back().measurement =
+      Eigen::Vector3d(3.0, -2.0, 1.0);  // one bad closure
   RunOptions plain;
   RunOptions robust;
   ASSERT_TRUE(ParseFamilyLosses("loop=cauchy:1", &robust.smoother).ok());
@@ -115,7 +124,8 @@ TEST(RobustLossSmootherTest, ReportedCostIsTheRobustCost) {
   EXPECT_NEAR(run.final_cost, c.Cost(), 1e-9 * run.final_cost);
 }
 
-TEST(RobustLossSmootherTest, DcsRejectsFalseLoopClosuresThatLeastSquaresFollows) {
+TEST(RobustLossSmootherTest,
+     DcsRejectsFalseLoopClosuresThatLeastSquaresFollows) {
   const Graph clean = TwoLaps(11);
   RunOptions plain;
   Smoother reference(plain.smoother);
@@ -131,7 +141,8 @@ TEST(RobustLossSmootherTest, DcsRejectsFalseLoopClosuresThatLeastSquaresFollows)
   ASSERT_TRUE(AddFalseLoopClosures(fo, &corrupted, &added).ok());
   ASSERT_EQ(added.size(), 4u);
   std::set<std::pair<PoseId, PoseId>> false_pairs;
-  for (size_t i : added) false_pairs.insert({corrupted.edges[i].pose, corrupted.edges[i].other});
+  for (size_t i : added)
+    false_pairs.insert({corrupted.edges[i].pose, corrupted.edges[i].other});
 
   Smoother ls(plain.smoother);
   ASSERT_TRUE(RunBatch(corrupted, plain, &ls, &run).ok());
@@ -145,7 +156,8 @@ TEST(RobustLossSmootherTest, DcsRejectsFalseLoopClosuresThatLeastSquaresFollows)
   EXPECT_TRUE(run.converged) << run.message;
   EXPECT_LT(PositionRmse(robust.GetEstimate(), optimum), 0.01);
   int rejected_false = 0;
-  for (const FactorWeight& w : robust.RelativePoseWeights(FactorFamily::kLoop)) {
+  for (const FactorWeight& w :
+       robust.RelativePoseWeights(FactorFamily::kLoop)) {
     if (false_pairs.count({w.a, w.b}) != 0) {
       rejected_false += w.weight < 0.1 ? 1 : 0;
     } else {
@@ -164,10 +176,62 @@ TEST(RobustLossSmootherTest, DcsRejectsFalseLoopClosuresThatLeastSquaresFollows)
 // the resulting prior Gaussian (never robust). On data without outliers,
 // losses whose knee lies beyond every residual give weight 1 everywhere, so a
 // fixed-lag run with them must match the least-squares fixed-lag run.
+// Four poses observe one point; the last observation is 2 m off. With DCS on
+// the landmark family that observation's weight falls near 0 and the others
+// stay near 1; with least squares every weight is 1.
+TEST(RobustLossSmootherTest, LandmarkWeightsShowTheRejectedObservation) {
+  for (const bool robust : {false, true}) {
+    SmootherOptions o;
+    if (robust) {
+      ASSERT_TRUE(ParseFamilyLosses("landmark=dcs:1", &o).ok());
+    }
+    Smoother s(o);
+    const Eigen::Vector2d point(2.0, 1.0);
+    const Eigen::Matrix3d odometry_information =
+        Eigen::Vector3d(1e4, 1e4, 1e4).asDiagonal();
+    const Eigen::Matrix2d observation_information =
+        Eigen::Vector2d(100.0, 100.0).asDiagonal();
+    ASSERT_TRUE(s.AddLandmark(100, LandmarkKind::kPoint).ok());
+    for (int i = 0; i < 4; ++i) {
+      const Eigen::Vector3d pose(0.5 * i, 0.0, 0.0);
+      ASSERT_TRUE(s.AddPose(i, pose).ok());
+      if (i > 0) {
+        ASSERT_TRUE(s.AddRelativePose(i - 1, i, Eigen::Vector3d(0.5, 0, 0),
+                                      odometry_information)
+                        .ok());
+      }
+      Eigen::Vector2d p_a = point - pose.head<2>();
+      if (i == 3) p_a += Eigen::Vector2d(2.0, 0.0);  // the outlier
+      ASSERT_TRUE(
+          s.AddPointObservation(i, 100, p_a, observation_information).ok());
+      s.Update();
+    }
+    s.Solve();
+    const std::vector<FactorWeight> w = s.LandmarkWeights();
+    ASSERT_EQ(w.size(), 4u);
+    for (int i = 0; i < 4; ++i) {
+      EXPECT_EQ(w[i].a, i);
+      EXPECT_EQ(w[i].b, 100);
+      EXPECT_EQ(w[i].family, FactorFamily::kLandmark);
+      if (!robust) {
+        EXPECT_EQ(w[i].weight, 1.0);
+      } else if (i < 3) {
+        EXPECT_GT(w[i].weight, 0.9) << i << " chi2 " << w[i].chi2;
+      } else {
+        EXPECT_LT(w[i].weight, 0.01) << "chi2 " << w[i].chi2;
+        EXPECT_GT(w[i].chi2, 100.0);
+      }
+    }
+    // No relative-pose factor is a landmark weight, and vice versa.
+    EXPECT_EQ(s.RelativePoseWeights(FactorFamily::kOdometry).size(), 3u);
+  }
+}
+
 TEST(RobustLossSmootherTest, RobustLossesWorkWithMarginalisation) {
   Graph g = TwoLaps(2);
   RunOptions robust;
-  ASSERT_TRUE(ParseFamilyLosses("odom=huber:10,loop=dcs:30", &robust.smoother).ok());
+  ASSERT_TRUE(
+      ParseFamilyLosses("odom=huber:10,loop=dcs:30", &robust.smoother).ok());
   robust.marginalization.policy = MarginalizationPolicy::kFixedLag;
   // Lag 50 > the 40 poses a loop closure spans: every closure is kept, and
   // the 30 poses marginalised carry robust odometry and loop factors.
@@ -185,7 +249,8 @@ TEST(RobustLossSmootherTest, RobustLossesWorkWithMarginalisation) {
   EXPECT_EQ(a.RelativePoseWeights(FactorFamily::kLoop).size(),
             b.RelativePoseWeights(FactorFamily::kLoop).size());
   for (const FactorWeight& w : a.RelativePoseWeights(FactorFamily::kLoop)) {
-    EXPECT_DOUBLE_EQ(w.weight, 1.0) << w.a << " -> " << w.b << " chi2 " << w.chi2;
+    EXPECT_DOUBLE_EQ(w.weight, 1.0)
+        << w.a << " -> " << w.b << " chi2 " << w.chi2;
   }
   // Not bit-identical: Ceres takes its robust-loss code path, and the window
   // solves stop at a relative cost change of 1e-6.

@@ -26,6 +26,14 @@ TEST(LineMapSvgTest, DrawsEveryLayerAsWellFormedSvg) {
   EXPECT_NE(svg.find("line segments (map)"), std::string::npos);
   EXPECT_NE(svg.find("last scan"), std::string::npos);
   EXPECT_EQ(svg.find("reference trajectory"), std::string::npos);  // not given
+  EXPECT_EQ(svg.find("rejected by the robust loss"), std::string::npos);
+  p.rejected_segments = {{Eigen::Vector2d(2, 3), Eigen::Vector2d(4, 3)}};
+  const std::string with_rejected = RenderLineMapSvg(p);
+  ASSERT_TRUE(testing_util::IsWellFormedXml(with_rejected, &error)) << error;
+  EXPECT_NE(with_rejected.find("line segments rejected by the robust loss"),
+            std::string::npos);
+  EXPECT_EQ(testing_util::CountOf(with_rejected, "#f2a0a0"),
+            testing_util::CountOf(svg, "#f2a0a0") + 2);  // segment + legend
   EXPECT_GE(testing_util::CountOf(svg, "<circle"),
             3u);  // 2 scan points + start
 }
