@@ -110,8 +110,6 @@ class FixedPoseObservations final : public ceres::CostFunction {
 // rows * n^2 and a 200-dimensional window took 39 ms a step (fixed-lag
 // latency benchmark) against ~1 ms with the sparse solver.
 constexpr int kDenseWindowTangent = 48;
-// SolveWindowDense: dense normal equations up to this size, sparse above.
-constexpr int kDenseLocalTangent = 120;
 
 double Milliseconds(std::chrono::steady_clock::time_point since) {
   return std::chrono::duration<double, std::milli>(
