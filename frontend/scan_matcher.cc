@@ -282,6 +282,10 @@ bool ScanMatcherOptions::IsValid(std::string* error) const {
   if (!(min_normalized_eigenvalue >= 0 && min_normalized_eigenvalue < 1)) {
     return fail("min_normalized_eigenvalue must be in [0, 1)");
   }
+  if (!(degenerate_slide_sigma_m >= 0) ||
+      !std::isfinite(degenerate_slide_sigma_m)) {
+    return fail("degenerate_slide_sigma_m must be finite and >= 0");
+  }
   if (!(convergence_sigmas > 0)) {
     return fail("convergence_sigmas must be positive");
   }
@@ -530,12 +534,22 @@ Status MatchScans(const LaserScan& scan_a, const LaserScan& scan_b,
   const double L = std::sqrt(radius2 / n);
   const Eigen::Vector3d scale(1.0, 1.0, 1.0 / std::max(L, 1e-3));
   const Eigen::Matrix3d Hs = scale.asDiagonal() * H * scale.asDiagonal() / n;
-  const double lmin =
-      Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d>(Hs).eigenvalues()(0);
+  const Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> hs_eigen(Hs);
+  const double lmin = hs_eigen.eigenvalues()(0);
   result->min_normalized_eigenvalue = lmin;
   if (!(lmin >= options.min_normalized_eigenvalue) || !(lmin > 0)) {
-    result->outcome = ScanMatchOutcome::kDegenerate;
-    return Status::Ok();
+    // A corridor: one weak direction, mostly a translation.
+    const Eigen::Vector3d weak = hs_eigen.eigenvectors().col(0);
+    const bool corridor =
+        options.degenerate_slide_sigma_m > 0 && lmin > 0 && converged &&
+        hs_eigen.eigenvalues()(1) >= options.min_normalized_eigenvalue &&
+        std::abs(weak(2)) < 0.5;
+    if (!corridor) {
+      result->outcome = ScanMatchOutcome::kDegenerate;
+      return Status::Ok();
+    }
+    result->slid = true;
+    result->slide_direction = weak.head<2>().normalized();
   }
   if (!converged) {
     result->outcome = ScanMatchOutcome::kNotConverged;
@@ -556,6 +570,13 @@ Status MatchScans(const LaserScan& scan_a, const LaserScan& scan_b,
       options.extra_sigma_translation_m * options.extra_sigma_translation_m;
   cov(2, 2) +=
       options.extra_sigma_rotation_rad * options.extra_sigma_rotation_rad;
+  if (result->slid) {
+    const Eigen::Vector2d u = result->slide_direction;
+    x.head<2>() += u * u.dot(result->T_a_b.head<2>() - x.head<2>());
+    cov.topLeftCorner<2, 2>() += options.degenerate_slide_sigma_m *
+                                 options.degenerate_slide_sigma_m * u *
+                                 u.transpose();
+  }
   if (!cov.allFinite() || cov.llt().info() != Eigen::Success) {
     result->outcome = ScanMatchOutcome::kDegenerate;
     return Status::Ok();

@@ -87,6 +87,15 @@ struct ScanMatcherOptions {
   int freeze_after_iterations = 8;
   double extra_sigma_translation_m = 0.0;
   double extra_sigma_rotation_rad = 0.0;
+  /// A corridor: > 0 keeps a converged match whose geometry is degenerate in
+  /// one direction only, and that direction mostly a translation (its
+  /// heading component below 0.5 in the scaled H), instead of failing it.
+  /// Its translation along that direction is put back to the guess's (ICP's
+  /// value there is arbitrary), and its covariance gets this sigma more along
+  /// it (ScanMatchResult::slide_direction), so a fusion keeps the guess
+  /// along the corridor and the match across it and in heading. 0: every
+  /// degenerate geometry is kDegenerate.
+  double degenerate_slide_sigma_m = 0.0;
 
   bool IsValid(std::string* error) const;
 };
@@ -113,6 +122,10 @@ struct ScanMatchResult {
   double rms_residual_m = 0.0;
   double sigma_m = 0.0;  ///< the sigma of step 3.
   double min_normalized_eigenvalue = 0.0;
+  /// Set when a degenerate match was kept (degenerate_slide_sigma_m > 0):
+  /// the unit translation direction left to the guess.
+  bool slid = false;
+  Eigen::Vector2d slide_direction = Eigen::Vector2d::Zero();
   /// sigma^2 H^-1 (the Gauss-Newton Hessian alone), for comparison only.
   Eigen::Matrix3d hessian_covariance = Eigen::Matrix3d::Identity();
 

@@ -288,6 +288,84 @@ TEST(ScanMatcherTest, CorridorIsDegenerate) {
             0.02);
 }
 
+TEST(ScanMatcherTest, CorridorSlidesWhenAllowed) {
+  // The corridor of CorridorIsDegenerate, with degenerate_slide_sigma_m: the
+  // match is kept across the corridor and in heading, its translation along
+  // the corridor is the guess's, and its covariance there is the slide's.
+  const World w = Parse(
+      "bounds -100 -5 100 5\nstart 0 0 0\nwall -100 -1 100 -1\n"
+      "wall -100 1 100 1\n");
+  const LaserOptions laser;
+  internal::Rng rng(9, 5);
+  auto g = [&rng]() { return rng.Gaussian(); };
+  const Eigen::Vector3d T_w_a(0, 0, 0), T_w_b(0.3, 0.05, 0.02);
+  const Eigen::Vector3d truth = Between<double>(T_w_a, T_w_b);
+  // The guess is 10 cm off along, 4 cm across and 1 deg in heading.
+  const Eigen::Vector3d guess = truth + Eigen::Vector3d(0.1, -0.04, 0.0175);
+  ScanMatcherOptions o;
+  o.degenerate_slide_sigma_m = 1.0;
+  int matched = 0;
+  for (int trial = 0; trial < 20; ++trial) {
+    const LaserScan a = SimulateScan(w, T_w_a, laser, &g, nullptr);
+    const LaserScan b = SimulateScan(w, T_w_b, laser, &g, nullptr);
+    ScanMatchResult m;
+    ASSERT_TRUE(MatchScans(a, b, guess, o, &m).ok());
+    ASSERT_TRUE(m.ok()) << ToString(m.outcome) << " eigenvalue "
+                        << m.min_normalized_eigenvalue;
+    ASSERT_TRUE(m.slid);
+    ++matched;
+    // The weak direction is the corridor's axis.
+    EXPECT_GT(std::abs(m.slide_direction.x()), 0.999) << m.slide_direction;
+    const Eigen::Vector2d u = m.slide_direction;
+    EXPECT_NEAR(u.dot(m.T_a_b.head<2>()), u.dot(guess.head<2>()), 1e-9);
+    EXPECT_GE(u.dot(m.covariance.topLeftCorner<2, 2>() * u), 1.0);
+    // Across and in heading: the truth within 4 sigma of the covariance.
+    const Eigen::Vector2d n(-u.y(), u.x());
+    const Eigen::Vector3d e = Error(m.T_a_b, truth);
+    const double across_sigma =
+        std::sqrt(n.dot(m.covariance.topLeftCorner<2, 2>() * n));
+    EXPECT_LT(std::abs(n.dot(e.head<2>())), 4.0 * across_sigma + 1e-3)
+        << "trial " << trial;
+    EXPECT_LT(std::abs(e(2)), 4.0 * std::sqrt(m.covariance(2, 2)))
+        << "trial " << trial;
+    // The guess was 4 cm and 1 deg off; the match is much nearer.
+    EXPECT_LT(std::abs(n.dot(e.head<2>())), 0.01) << "trial " << trial;
+    EXPECT_LT(std::abs(e(2)), 0.003) << "trial " << trial;
+    // Fused with an odometry of 5 cm sigma, the result keeps the odometry
+    // along the corridor (to 1 % of the slide's weight) and the match across.
+    RelativePoseWithCovariance odo, out;
+    odo.T_a_b = guess;
+    odo.covariance =
+        Eigen::Vector3d(0.05 * 0.05, 0.05 * 0.05, 0.03 * 0.03).asDiagonal();
+    OdometrySource source;
+    ASSERT_TRUE(ScanMatchedOdometry(odo, m, 0.999, &out, &source).ok());
+    EXPECT_EQ(source, OdometrySource::kFused);
+    EXPECT_NEAR(out.T_a_b(0), guess(0), 0.01);
+    EXPECT_LT(std::abs(Error(out.T_a_b, truth)(1)), 0.01);
+  }
+  EXPECT_EQ(matched, 20);
+  // Where the geometry is not degenerate nothing slides.
+  const World w2 = Parse(
+      "bounds -100 -5 100 5\nstart 0 0 0\nwall -100 -1 100 -1\n"
+      "wall -100 1 100 1\nwall 4 -1 4 1\n");
+  ScanMatchResult m2;
+  ASSERT_TRUE(MatchScans(SimulateScan(w2, T_w_a, laser, &g, nullptr),
+                         SimulateScan(w2, T_w_b, laser, &g, nullptr), guess, o,
+                         &m2)
+                  .ok());
+  EXPECT_TRUE(m2.ok());
+  EXPECT_FALSE(m2.slid);
+  EXPECT_LT(Error(m2.T_a_b, truth).head<2>().norm(), 0.02);
+  // A slide sigma must be finite and >= 0.
+  ScanMatcherOptions bad = o;
+  bad.degenerate_slide_sigma_m = -1.0;
+  std::string error;
+  EXPECT_FALSE(bad.IsValid(&error));
+  EXPECT_NE(error.find("degenerate_slide_sigma_m"), std::string::npos) << error;
+  bad.degenerate_slide_sigma_m = std::numeric_limits<double>::quiet_NaN();
+  EXPECT_FALSE(bad.IsValid(&error));
+}
+
 TEST(ScanMatcherTest, TooFewReturnsIsAFallbackNotAnError) {
   LaserScan a;
   for (int i = 0; i < 181; ++i) {
