@@ -7,6 +7,7 @@
 #include <cstdio>
 #include <filesystem>
 #include <iostream>
+#include <limits>
 #include <map>
 #include <set>
 #include <string>
@@ -82,6 +83,10 @@ DEFINE_string(scan_matching, "",
 DEFINE_double(scan_match_extra_sigma, -1,
               "lines: added to the scan match's x and y sigma [m] (-1: 0.005 "
               "real, 0 sim)");
+DEFINE_double(scan_match_slide_sigma, -1,
+              "lines: a corridor's scan match is kept with this sigma [m] "
+              "more along the corridor, where the odometry decides (-1: 1 "
+              "real, 0 sim; 0: a corridor is a failed match)");
 DEFINE_double(scan_match_extra_sigma_deg, -1,
               "lines: added to the scan match's heading sigma [deg] (-1: 0.1 "
               "real, 0 sim)");
@@ -144,10 +149,13 @@ quadrature: wheels slip in turns; no reference trajectory).
 Scan matching (--scan_matching, default on for real logs, off for worlds):
 consecutive used scans are matched by point-to-line ICP from the odometry
 (frontend/scan_matcher.h); a match is fused with the odometry (information
-weighted) and the result is the odometry factor. A match that fails
-(too few points, poor overlap, a corridor, no convergence) or disagrees with
-the odometry beyond --scan_match_gate leaves the odometry alone; the counts
-are in summary.json (scan_match_*).
+weighted) and the result is the odometry factor. In a corridor (one
+direction degenerate) the match is kept across the corridor and in heading,
+with --scan_match_slide_sigma (default 1 m on real logs) more sigma along it,
+where the odometry then decides (scan_match_fused_corridor). A match that
+fails (too few points, poor overlap, a degenerate geometry otherwise, no
+convergence) or disagrees with the odometry beyond --scan_match_gate leaves
+the odometry alone; the counts are in summary.json (scan_match_*).
 Loop closures (--loop_closure, default as --scan_matching): each scan is also
 matched against up to 6 earlier scans (at least 50 scans back) within
 --loop_radius of its estimate and 0.8 rad of its heading, from 5 headings
@@ -250,13 +258,16 @@ void AddLastScan(const LaserScan& scan, const Eigen::Vector3d& T_w_robot,
   }
 }
 
-// Every scan's returns at `poses`, one per 5 cm cell (appended to `cloud`
-// when given); returns the number of cells: the fewer, the sharper the map.
+// The returns of scans [first, last) (all by default) at `poses`, one per
+// 5 cm cell (appended to `cloud` when given); returns the number of cells:
+// the fewer, the sharper the map.
 int64_t CloudCells(const std::vector<LaserScan>& scans,
                    const std::vector<Eigen::Vector3d>& poses,
-                   std::vector<Eigen::Vector2d>* cloud) {
+                   std::vector<Eigen::Vector2d>* cloud, size_t first = 0,
+                   size_t last = std::numeric_limits<size_t>::max()) {
   std::unordered_set<uint64_t> cells;
-  for (size_t k = 0; k < scans.size() && k < poses.size(); ++k) {
+  for (size_t k = first; k < last && k < scans.size() && k < poses.size();
+       ++k) {
     const Eigen::Vector3d T_w_sensor =
         Compose<double>(poses[k], scans[k].T_robot_sensor);
     for (int i = 0; i < scans[k].size(); ++i) {
@@ -323,7 +334,8 @@ LineSlamOptions BaseOptions(bool real) {
 struct ScanMatching {
   bool on = false;
   ScanMatcherOptions options;
-  int fused = 0, disagrees = 0;
+  ScanMatcherOptions loop_options;  ///< for FindLoopClosures.
+  int fused = 0, disagrees = 0, slid = 0;
   std::map<std::string, int> failed;  // by outcome
   double seconds = 0;
   std::vector<Eigen::Vector2d> path;  // composed factor poses
@@ -337,6 +349,13 @@ struct ScanMatching {
                                             ? FLAGS_scan_match_extra_sigma_deg
                                             : (real ? 0.1 : 0.0)) *
                                        kPi / 180;
+    options.degenerate_slide_sigma_m = FLAGS_scan_match_slide_sigma >= 0
+                                           ? FLAGS_scan_match_slide_sigma
+                                           : (real ? 1.0 : 0.0);
+    // Loop closures never slide: a corridor seen again can be metres off
+    // along itself (frontend/loop_closure.h).
+    loop_options = options;
+    loop_options.degenerate_slide_sigma_m = 0.0;
     pose_ = T0;
   }
 
@@ -358,6 +377,7 @@ struct ScanMatching {
                      std::chrono::steady_clock::now() - start)
                      .count();
       if (source == OdometrySource::kFused) ++fused;
+      if (source == OdometrySource::kFused && match.slid) ++slid;
       if (source == OdometrySource::kMatchDisagrees) ++disagrees;
       if (source == OdometrySource::kMatchFailed)
         ++failed[ToString(match.outcome)];
@@ -371,6 +391,7 @@ struct ScanMatching {
     json->Set("scan_matching", on ? "on" : "off");
     if (!on) return;
     json->Set("scan_match_fused", fused);
+    json->Set("scan_match_fused_corridor", slid);
     json->Set("scan_match_disagrees_with_odometry", disagrees);
     for (const auto& [outcome, count] : failed)
       json->Set("scan_match_failed_" + outcome, count);
@@ -792,7 +813,7 @@ int RunLog(const std::string& out_dir) {
       }
       std::vector<LoopClosure> closures;
       s = FindLoopClosures(kept_scans, estimates, static_cast<int>(k),
-                           matching.options, loop_options, &closures,
+                           matching.loop_options, loop_options, &closures,
                            &loop_stats);
       for (size_t c = 0; s.ok() && c < closures.size(); ++c) {
         s = slam.smoother().AddRelativePose(
@@ -872,6 +893,15 @@ int RunLog(const std::string& out_dir) {
   json.Set("cloud_cells", CloudCells(kept_scans, final_poses, &p.cloud_points));
   json.Set("cloud_cells_odometry",
            CloudCells(kept_scans, odometry_poses, nullptr));
+  // Where a loop's end meets its start: the first and last scans' returns in
+  // their own colours.
+  const size_t ends = std::min<size_t>(20, kept_scans.size() / 4);
+  if (ends > 0) {
+    CloudCells(kept_scans, final_poses, &p.first_scan_points, 0, ends);
+    CloudCells(kept_scans, final_poses, &p.last_scan_points,
+               kept_scans.size() - ends);
+    p.end_scans = static_cast<int>(ends);
+  }
   AddLastScan(used.back()->scan, slam.smoother().Pose(slam.num_scans() - 1),
               &p);
   char sub[200];
@@ -930,6 +960,14 @@ int LinesCommand(int argc, char** argv) {
   }
   if (!(FLAGS_scan_match_gate > 0 && FLAGS_scan_match_gate < 1)) {
     return Fail("--scan_match_gate must be in (0, 1)", 2);
+  }
+  if (!std::isfinite(FLAGS_scan_match_slide_sigma) ||
+      !(FLAGS_scan_match_slide_sigma >= 0 ||
+        FLAGS_scan_match_slide_sigma == -1)) {
+    return Fail(
+        "--scan_match_slide_sigma must be -1 (default) or a finite "
+        "sigma >= 0 [m]",
+        2);
   }
   if (!FLAGS_loop_closure.empty() && FLAGS_loop_closure != "on" &&
       FLAGS_loop_closure != "off") {

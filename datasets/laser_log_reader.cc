@@ -197,6 +197,9 @@ Status ParseCarmenLog(const std::string& text, const std::string& path,
   return Status::Ok();
 }
 
+// The fraction of a record by which a Duke scan lags its Odometry line.
+constexpr double kDukeScanLag = 1.0 / 3.0;
+
 Status ParseDukeLog(const std::string& text, const std::string& path,
                     LaserLog* log) {
   Status s;
@@ -256,6 +259,8 @@ Status ParseDukeLog(const std::string& text, const std::string& path,
       }
       r.scan.max_range_m = 7.95;
       r.scan.min_range_m = 0.02;
+      // DP-SLAM's TURN_RADIUS (file comment of laser_log_reader.h).
+      r.scan.T_robot_sensor = Eigen::Vector3d(0.40, 0.0, 0.0);
       out.records.push_back(std::move(r));
       have_odometry = false;
     } else {
@@ -266,6 +271,16 @@ Status ParseDukeLog(const std::string& text, const std::string& path,
   if (reader.read_error()) return Status::Error(path + ": read error");
   if (out.records.empty()) {
     return Status::Error(AtEnd(path, reader) + ": no Laser lines");
+  }
+  // The scan lags its Odometry line by a third of a record (file comment of
+  // laser_log_reader.h): its pose is interpolated that far back towards the
+  // previous Odometry line (the first record keeps its own).
+  for (size_t k = out.records.size(); k-- > 1;) {
+    const Eigen::Vector3d& before = out.records[k - 1].odometry;
+    Eigen::Vector3d& at = out.records[k].odometry;
+    Eigen::Vector3d v = at + kDukeScanLag * (before - at);
+    v(2) = WrapAngle(at(2) + kDukeScanLag * WrapAngle(before(2) - at(2)));
+    at = v;
   }
   *log = std::move(out);
   return Status::Ok();

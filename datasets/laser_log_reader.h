@@ -10,7 +10,26 @@
 //           minus 0.5 m) are "no return".
 //   Duke    DP-SLAM loop5.log: "Odometry x y theta" followed by
 //           "Laser 181 r_1 ... r_181" (1 deg steps, -90..90 deg; ranges
-//           >= 7.95 m unusable). Raw wheel odometry; no reference.
+//           >= 7.95 m unusable). Raw wheel odometry; no reference. The
+//           laser sits 0.40 m ahead of the odometry's pivot
+//           (T_robot_sensor), as DP-SLAM's own motion model has it
+//           (ThisRobot.h TURN_RADIUS: "the displacement of the sensor from
+//           the robot's center of rotation"). The data agree: matched by
+//           ICP with the laser at the pivot, the steps of the log's first
+//           turn in place (scans 1-14 of `splam lines`, 10-16 deg each)
+//           move the laser sideways by 2-13 cm (about 8 cm per 13 deg, a
+//           lever of about 0.35 m); with 0.40 m, by at most 2 cm.
+//           Timing: a scan lags its Odometry line by about a third of a
+//           record, so its pose is the log's odometry interpolated 1/3 of
+//           the way back to the previous Odometry line (x, y and the wrapped
+//           heading; record 0 keeps its own). Evidence (`splam lines`,
+//           2026-12-22, laser at 0.40 m): in that turn, ICP turns 6.8 deg in
+//           the first step, where the odometry turns 10.5, and 7.6 deg in
+//           the last, where it turns 3.2; over the 237 matched pairs the RMS
+//           of ICP's rotation minus the odometry's is 0.84 deg at lag 0,
+//           0.68-0.76 at lags 0.25-0.4, 0.88 at 0.5 and 1.00 at 1; and the
+//           returns at dead reckoning hit 11914 5 cm cells at lag 0 against
+//           11210-11284 at lags 0.25-0.4.
 //   Mines   BreezySLAM exp1/exp2.dat: per line timestamp [us], unused,
 //           left and right cumulative wheel ticks, 20 unused fields, 682
 //           Hokuyo ranges [mm] (index i at -120 deg + i * 240 deg / 681; 0 and

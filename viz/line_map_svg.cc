@@ -3,6 +3,8 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
+#include <string>
+#include <tuple>
 
 #include "viz/svg.h"
 #include "viz/text_file.h"
@@ -37,6 +39,19 @@ std::string RenderLineMapSvg(const LineMapPicture& p) {
     }
     legend.push_back(
         {"#7f7f7f", "all scans (at the estimate)", LegendSymbol::kDot});
+  }
+  const std::string n = std::to_string(p.end_scans);
+  for (const auto& [points, colour, label] :
+       {std::make_tuple(&p.first_scan_points, "#ff7f0e",
+                        "first " + n + " scans"),
+        std::make_tuple(&p.last_scan_points, "#9467bd",
+                        "last " + n + " scans")}) {
+    if (points->empty()) continue;
+    for (const auto& q : *points) {
+      if (q(0) >= min_x && q(0) <= max_x && q(1) >= min_y && q(1) <= max_y)
+        canvas.Circle(q, 1.1 * ui, colour, 0.7);
+    }
+    legend.push_back({colour, label, LegendSymbol::kDot});
   }
   if (!p.true_walls.empty()) {
     canvas.Segments(p.true_walls, "#9a9a9a", 3.0 * ui, 0.8);

@@ -33,6 +33,12 @@ struct LineMapPicture {
   /// or a double line. Not used to fit the view (far returns would shrink
   /// the map).
   std::vector<Eigen::Vector2d> cloud_points;
+  /// The returns of the first and of the last `end_scans` scans, drawn over
+  /// the grey cloud in their own colours: where a loop's end meets its
+  /// start, the two must lie on the same walls.
+  std::vector<Eigen::Vector2d> first_scan_points;
+  std::vector<Eigen::Vector2d> last_scan_points;
+  int end_scans = 0;
   std::vector<Eigen::Vector2d> waypoints;
   bool has_start = false;
   Eigen::Vector3d start = Eigen::Vector3d::Zero();

@@ -68,8 +68,12 @@ TEST_F(LinesCliTest, OfficeTwentySeedsSmootherAndEkfConsistent) {
 
 // The first 150 scans of intel (0.8 s): with scan matching, most pairs are
 // fused and the fused odometry alone is closer to the corrected poses than
-// the noisy odometry (measured 0.99 m against 1.53 m); with it off no pair
-// is matched, and the noisy odometry (same seed) is the same.
+// the noisy odometry (measured 1.26 m against 1.53 m); with it off no pair
+// is matched, and the noisy odometry (same seed) is the same. It was 0.99 m
+// before corridor matches: per pair their heading is better than the
+// odometry's (RMS 0.55 against 1.02 deg over the 18 of this prefix), but
+// on average they turn 0.26 deg per pair more than the corrected poses do
+// (the other matches 0.10), and dead reckoning adds that up.
 TEST_F(LinesCliTest, IntelPrefixScanMatchingOnAndOff) {
   const std::string log = std::string(SPLAM_SHARED_DATASETS_DIR) +
                           "/radish_corrected_logs/intel-corrected.log.gz";
@@ -87,7 +91,7 @@ TEST_F(LinesCliTest, IntelPrefixScanMatchingOnAndOff) {
   EXPECT_GT(JsonNumber(json, "scan_match_fused"), 100) << json;  // of 149
   const double matched = JsonNumber(json, "ate_scan_matched_odometry_m");
   const double odometry = JsonNumber(json, "ate_odometry_m");
-  EXPECT_LT(matched, 0.8 * odometry) << json;
+  EXPECT_LT(matched, 0.9 * odometry) << json;
   EXPECT_TRUE(std::isfinite(JsonNumber(json, "ate_m"))) << json;
 
   r = RunSplam(common + (dir_ / "off").string() + " --scan_matching off");
@@ -134,29 +138,38 @@ TEST_F(LinesCliTest, IntelWithLoopClosuresMeetsTheAteTarget) {
                  << "skipping";                                              \
   }
 
-// Duke loop5 (raw odometry, 250 scans, under 1 s): the loop's end drifted
-// about 5 m and 13 deg from its start, beyond the 3 m radius and ICP; the
-// wide search closes it (measured: 2 confirmed closures; without it none).
-// There is no reference trajectory. The closed map is not sharper by the
-// count of 5 cm cells its returns hit (measured 9675 against 9287 without
-// the closures: the correction bends the loop a little everywhere), but a
-// wrong closure would tear it; the bound is 10 %.
-TEST_F(LinesCliTest, DukeLoopIsClosedByTheWideSearch) {
+// Duke loop5 (raw odometry, 251 scans, under 1 s; no reference trajectory).
+// With the reader's laser offset and scan lag and the corridor matches, the
+// loop's end meets its start without any loop closure: measured 5494 cells
+// of 5 cm hit by the returns at the estimate, 6206 without the corridor
+// matches (--scan_match_slide_sigma 0), 11259 at dead reckoning. The end
+// stops 5 m short of the start, in a corridor whose doors repeat: the wide
+// search's best match there, 6 m along it, is a look-alike (the pipeline
+// before the reader's fixes accepted it and the map got less sharp), so no
+// closure may be accepted.
+TEST_F(LinesCliTest, DukeLoopMeetsItsStartWithoutAFalseClosure) {
   SPLAM_SHARED_LOG_OR_SKIP(log, "dpslam_duke_loop5/loop5.log");
   const std::string common = "lines --input " + log + " --out ";
   Result r = RunSplam(common + (dir_ / "on").string());
   ASSERT_EQ(r.exit_code, 0) << r.output;
   const std::string on = Slurp(dir_ / "on" / "summary.json");
-  EXPECT_GE(JsonNumber(on, "wide_loop_closures"), 2) << on;
+  EXPECT_EQ(JsonNumber(on, "loop_closures"), 0) << on;
+  EXPECT_GT(JsonNumber(on, "scan_match_fused_corridor"), 50) << on;
+  EXPECT_LT(JsonNumber(on, "scan_match_disagrees_with_odometry"), 10) << on;
+  EXPECT_LT(JsonNumber(on, "cloud_cells"),
+            0.55 * JsonNumber(on, "cloud_cells_odometry"))
+      << on;
   // DCS rejects few of the lines it keeps (1 of 24, measured).
   EXPECT_LE(JsonNumber(on, "lines_rejected"), 0.2 * JsonNumber(on, "lines"))
       << on;
-  r = RunSplam(common + (dir_ / "off").string() + " --wide_loop_search off");
+  r = RunSplam(common + (dir_ / "rigid").string() +
+               " --scan_match_slide_sigma 0");
   ASSERT_EQ(r.exit_code, 0) << r.output;
-  const std::string off = Slurp(dir_ / "off" / "summary.json");
-  EXPECT_EQ(JsonNumber(off, "loop_closures"), 0) << off;
-  EXPECT_LT(JsonNumber(on, "cloud_cells"), 1.1 * JsonNumber(off, "cloud_cells"))
-      << on << off;
+  const std::string rigid = Slurp(dir_ / "rigid" / "summary.json");
+  EXPECT_EQ(JsonNumber(rigid, "scan_match_fused_corridor"), 0) << rigid;
+  EXPECT_LT(JsonNumber(on, "cloud_cells"),
+            0.95 * JsonNumber(rigid, "cloud_cells"))
+      << on << rigid;
   EXPECT_NE(Slurp(dir_ / "on" / "map.svg").find("all scans (at the estimate)"),
             std::string::npos);
 }
@@ -214,6 +227,12 @@ TEST_F(LinesCliTest, BadFlagsAreClearErrors) {
                dir_.string());
   EXPECT_EQ(r.exit_code, 2);
   EXPECT_NE(r.output.find("--loop_submap_half_window must be in [0, 100]"),
+            std::string::npos)
+      << r.output;
+  r = RunSplam("lines --world office --scan_match_slide_sigma -0.5 --out " +
+               dir_.string());
+  EXPECT_EQ(r.exit_code, 2);
+  EXPECT_NE(r.output.find("--scan_match_slide_sigma must be -1 (default)"),
             std::string::npos)
       << r.output;
   r = RunSplam("lines --world office --odometry_noise_turn_fraction -2 --out " +

@@ -105,6 +105,25 @@ TEST(LaserLogReaderTest, ReadsDukeAndReportsErrors) {
   EXPECT_FALSE(log.records[0].has_reference);
   EXPECT_EQ(log.records[0].odometry, Eigen::Vector3d(1, 2, 0.5));
   EXPECT_NEAR(log.records[0].scan.bearings_rad[90], 0.0, 1e-12);
+  // The laser 0.40 m ahead of the pivot (DP-SLAM's TURN_RADIUS).
+  EXPECT_EQ(log.records[0].scan.T_robot_sensor, Eigen::Vector3d(0.4, 0, 0));
+  // Each later scan lags its Odometry line by a third of a record: its pose
+  // is a third of the way back to the previous one, the heading the short
+  // way round (from -3.0 towards 3.0 is -0.28 rad, not +6).
+  std::ostringstream three;
+  for (const char* odometry : {"0 0 3.0", "3 0 -3.0", "3 3 0.3"}) {
+    three << "Odometry " << odometry << "\nLaser 3 1 1 1\n";
+  }
+  ASSERT_TRUE(ReadDukeLog(TempFile("lag.log", three.str()), &log).ok());
+  ASSERT_EQ(log.records.size(), 3u);
+  EXPECT_EQ(log.records[0].odometry, Eigen::Vector3d(0, 0, 3.0));
+  EXPECT_NEAR(log.records[1].odometry(0), 2.0, 1e-12);
+  EXPECT_NEAR(log.records[1].odometry(1), 0.0, 1e-12);
+  EXPECT_NEAR(log.records[1].odometry(2), -3.0 - (2 * kPi - 6.0) / 3, 1e-12);
+  EXPECT_NEAR(log.records[2].odometry(0), 3.0, 1e-12);
+  EXPECT_NEAR(log.records[2].odometry(1), 2.0, 1e-12);
+  EXPECT_NEAR(log.records[2].odometry(2), 0.3 + (-3.0 - 0.3 + 2 * kPi) / 3,
+              1e-12);
   Status s = ReadDukeLog(TempFile("h.log", "Laser 2 1 1\n"), &log);
   ASSERT_FALSE(s.ok());
   EXPECT_NE(

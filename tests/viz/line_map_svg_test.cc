@@ -36,6 +36,18 @@ TEST(LineMapSvgTest, DrawsEveryLayerAsWellFormedSvg) {
             testing_util::CountOf(svg, "#f2a0a0") + 2);  // segment + legend
   EXPECT_GE(testing_util::CountOf(svg, "<circle"),
             3u);  // 2 scan points + start
+  // The first and last scans' returns: one dot each plus a legend entry.
+  EXPECT_EQ(svg.find("first "), std::string::npos);
+  p.first_scan_points = {Eigen::Vector2d(5, 0.1), Eigen::Vector2d(6, 0.1),
+                         Eigen::Vector2d(7, 0.1)};
+  p.last_scan_points = {Eigen::Vector2d(5, 0.2), Eigen::Vector2d(6, 0.2)};
+  p.end_scans = 20;
+  const std::string with_ends = RenderLineMapSvg(p);
+  ASSERT_TRUE(testing_util::IsWellFormedXml(with_ends, &error)) << error;
+  EXPECT_NE(with_ends.find("first 20 scans"), std::string::npos);
+  EXPECT_NE(with_ends.find("last 20 scans"), std::string::npos);
+  EXPECT_EQ(testing_util::CountOf(with_ends, "#ff7f0e"), 3u + 1u);
+  EXPECT_EQ(testing_util::CountOf(with_ends, "#9467bd"), 2u + 1u);
 }
 
 TEST(LineMapSvgTest, WriteReportsTheBadPath) {
