@@ -51,6 +51,10 @@ DEFINE_double(odometry_noise_turn_fraction, -1,
               "lines, real logs: heading noise sigma per radian turned (-1: 0 "
               "for CARMEN logs, whose noise splam adds itself, 0.1 for the "
               "raw wheel odometry of Duke and Mines)");
+DEFINE_double(odometry_noise_turn_m_per_rad, -1,
+              "lines, real logs: x and y noise sigma [m] per radian turned, "
+              "in quadrature (-1: 0 for CARMEN logs, 0.3 for the raw wheel "
+              "odometry of Duke and Mines: wheels scrub in turns)");
 DEFINE_double(
     min_scan_distance, 0.2,
     "lines, real logs: use a scan only after this much travel [m] ...");
@@ -126,7 +130,8 @@ usage:
               [--scan_matching on|off] [--loop_closure on|off]
               [--loop_radius 3] [--loop_submap_half_window 5]
               [--wide_loop_search on|off]
-              [--odometry_noise_turn_fraction -1] [--losses landmark=dcs:4]
+              [--odometry_noise_turn_fraction -1]
+              [--odometry_noise_turn_m_per_rad -1] [--losses landmark=dcs:4]
 
 Simulation: the robot drives the world's waypoint route (unicycle, dt 0.055 s,
 control noise sigma_v 0.05 m/s, sigma_omega 2 deg/s), scanning every 50 steps
@@ -143,8 +148,9 @@ of --odometry_noise_fraction of the distance on x and y and
 --odometry_noise_deg_per_m on the heading, with floors of 1 cm and 0.25 deg;
 ATE is against the corrected poses), Duke DP-SLAM loop5.log and Mines
 ParisTech exp1/exp2.dat (raw wheel odometry, modelled with the same noise
-model plus --odometry_noise_turn_fraction 0.1 of the turn on the heading, in
-quadrature: wheels slip in turns; no reference trajectory).
+model plus --odometry_noise_turn_fraction 0.1 of the turn on the heading and
+--odometry_noise_turn_m_per_rad 0.3 m per radian of turn on x and y, in
+quadrature: wheels slip and scrub in turns; no reference trajectory).
 
 Scan matching (--scan_matching, default on for real logs, off for worlds):
 consecutive used scans are matched by point-to-line ICP from the odometry
@@ -744,9 +750,13 @@ int RunLog(const std::string& out_dir) {
   const double turn_frac = FLAGS_odometry_noise_turn_fraction >= 0
                                ? FLAGS_odometry_noise_turn_fraction
                                : (has_reference ? 0.0 : 0.1);
+  const double turn_m_per_rad = FLAGS_odometry_noise_turn_m_per_rad >= 0
+                                    ? FLAGS_odometry_noise_turn_m_per_rad
+                                    : (has_reference ? 0.0 : 0.3);
   auto covariance_of = [&](const Eigen::Vector3d& delta) {
     const double dist = delta.head<2>().norm();
-    const double sxy = std::max(0.01, frac * dist);
+    const double sxy =
+        std::hypot(std::max(0.01, frac * dist), turn_m_per_rad * delta(2));
     const double sth = std::max(
         0.25 * kPi / 180, std::hypot(deg_per_m * dist, turn_frac * delta(2)));
     return Eigen::Vector3d(sxy * sxy, sxy * sxy, sth * sth)
@@ -993,6 +1003,11 @@ int LinesCommand(int argc, char** argv) {
         FLAGS_odometry_noise_turn_fraction == -1) ||
       !std::isfinite(FLAGS_odometry_noise_turn_fraction)) {
     return Fail("--odometry_noise_turn_fraction must be >= 0 (or -1)", 2);
+  }
+  if (!(FLAGS_odometry_noise_turn_m_per_rad >= 0 ||
+        FLAGS_odometry_noise_turn_m_per_rad == -1) ||
+      !std::isfinite(FLAGS_odometry_noise_turn_m_per_rad)) {
+    return Fail("--odometry_noise_turn_m_per_rad must be >= 0 (or -1)", 2);
   }
   if (!(FLAGS_odometry_noise_fraction > 0) ||
       !(FLAGS_odometry_noise_deg_per_m > 0) || !(FLAGS_max_range > 0)) {
