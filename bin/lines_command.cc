@@ -53,7 +53,7 @@ DEFINE_double(odometry_noise_turn_fraction, -1,
               "raw wheel odometry of Duke and Mines)");
 DEFINE_double(odometry_noise_turn_m_per_rad, -1,
               "lines, real logs: x and y noise sigma [m] per radian turned, "
-              "in quadrature (-1: 0 for CARMEN logs, 0.3 for the raw wheel "
+              "in quadrature (-1: 0 for CARMEN logs, 0.05 for the raw wheel "
               "odometry of Duke and Mines: wheels scrub in turns)");
 DEFINE_double(
     min_scan_distance, 0.2,
@@ -149,7 +149,7 @@ of --odometry_noise_fraction of the distance on x and y and
 ATE is against the corrected poses), Duke DP-SLAM loop5.log and Mines
 ParisTech exp1/exp2.dat (raw wheel odometry, modelled with the same noise
 model plus --odometry_noise_turn_fraction 0.1 of the turn on the heading and
---odometry_noise_turn_m_per_rad 0.3 m per radian of turn on x and y, in
+--odometry_noise_turn_m_per_rad 0.05 m per radian of turn on x and y, in
 quadrature: wheels slip and scrub in turns; no reference trajectory).
 
 Scan matching (--scan_matching, default on for real logs, off for worlds):
@@ -752,7 +752,7 @@ int RunLog(const std::string& out_dir) {
                                : (has_reference ? 0.0 : 0.1);
   const double turn_m_per_rad = FLAGS_odometry_noise_turn_m_per_rad >= 0
                                     ? FLAGS_odometry_noise_turn_m_per_rad
-                                    : (has_reference ? 0.0 : 0.3);
+                                    : (has_reference ? 0.0 : 0.05);
   auto covariance_of = [&](const Eigen::Vector3d& delta) {
     const double dist = delta.head<2>().norm();
     const double sxy =
