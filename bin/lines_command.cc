@@ -2,6 +2,7 @@
 #include <gflags/gflags.h>
 
 #include <Eigen/Dense>
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
@@ -129,6 +130,7 @@ usage:
               [--odometry_noise_fraction 0.05] [--odometry_noise_deg_per_m 2]
               [--scan_matching on|off] [--loop_closure on|off]
               [--loop_radius 3] [--loop_submap_half_window 5]
+              [--scan_match_slide_sigma -1]
               [--wide_loop_search on|off]
               [--odometry_noise_turn_fraction -1]
               [--odometry_noise_turn_m_per_rad -1] [--losses landmark=dcs:4]
@@ -167,7 +169,8 @@ matched against up to 6 earlier scans (at least 50 scans back) within
 --loop_radius of its estimate and 0.8 rad of its heading, from 5 headings
 5 deg apart; the best match is kept if it holds >= 60 % of the points with an
 RMS residual <= 2 cm, and becomes a relative-pose factor
-(frontend/loop_closure.h; counts in summary.json, loop_*). On real logs the
+(frontend/loop_closure.h; counts in summary.json, loop_*; a corridor is
+never a loop match). On real logs the
 earlier scan j is matched together with its neighbours j - h .. j + h
 (--loop_submap_half_window h, default 5; 0: scan j alone). After 20 m without
 a closure, --wide_loop_search (default on) also searches the nearest earlier
@@ -181,7 +184,8 @@ weight instead of bending the map.
 
 writes:
   DIR/map.svg       segment map, trajectory (and reference), the last scan;
-                    on real logs every scan's returns at the estimate (grey)
+                    on real logs every scan's returns at the estimate (grey),
+                    those of the first and last 20 scans in colour
   DIR/world.svg     (simulation) the world, its route and the start pose
   DIR/summary.json  scans, lines, poses, seconds, final_cost, ate_m (RMS
                     position error after a rigid 2D alignment) and, in
@@ -340,7 +344,6 @@ LineSlamOptions BaseOptions(bool real) {
 struct ScanMatching {
   bool on = false;
   ScanMatcherOptions options;
-  ScanMatcherOptions loop_options;  ///< for FindLoopClosures.
   int fused = 0, disagrees = 0, slid = 0;
   std::map<std::string, int> failed;  // by outcome
   double seconds = 0;
@@ -358,10 +361,6 @@ struct ScanMatching {
     options.degenerate_slide_sigma_m = FLAGS_scan_match_slide_sigma >= 0
                                            ? FLAGS_scan_match_slide_sigma
                                            : (real ? 1.0 : 0.0);
-    // Loop closures never slide: a corridor seen again can be metres off
-    // along itself (frontend/loop_closure.h).
-    loop_options = options;
-    loop_options.degenerate_slide_sigma_m = 0.0;
     pose_ = T0;
   }
 
@@ -823,7 +822,7 @@ int RunLog(const std::string& out_dir) {
       }
       std::vector<LoopClosure> closures;
       s = FindLoopClosures(kept_scans, estimates, static_cast<int>(k),
-                           matching.loop_options, loop_options, &closures,
+                           matching.options, loop_options, &closures,
                            &loop_stats);
       for (size_t c = 0; s.ok() && c < closures.size(); ++c) {
         s = slam.smoother().AddRelativePose(

@@ -248,12 +248,16 @@ Status WideSearch(const std::vector<LaserScan>& scans,
 
 Status FindLoopClosures(const std::vector<LaserScan>& scans,
                         const std::vector<Eigen::Vector3d>& poses, int k,
-                        const ScanMatcherOptions& matcher,
+                        const ScanMatcherOptions& matcher_options,
                         const LoopClosureOptions& options,
                         std::vector<LoopClosure>* closures,
                         LoopClosureStats* stats) {
   std::string error;
   if (!options.IsValid(&error)) return Status::Error(error);
+  // A corridor seen again can be metres off along itself: loop matches never
+  // slide (ScanMatcherOptions::degenerate_slide_sigma_m).
+  ScanMatcherOptions matcher = matcher_options;
+  matcher.degenerate_slide_sigma_m = 0.0;
   if (!matcher.IsValid(&error)) {
     return Status::Error("loop closure: " + error);
   }

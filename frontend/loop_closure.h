@@ -37,8 +37,9 @@
 // is <= wide_max_ambiguity times it (a corridor slides); ICP then refines it
 // from the peak; it needs min_inlier_fraction and an RMS residual <=
 // wide_max_rms_residual_m (a revisit seen from metres away matches worse
-// than a neighbour: on Duke loop5 the true loop has 2.6-3.1 cm where
-// consecutive scans have a median of 1.1 cm). Such a match is a correction
+// than a neighbour: 2.6-3.1 cm on a Duke loop5 corridor, where consecutive
+// scans have a median of 1.1 cm; that match was a look-alike 6 m along a
+// corridor whose doors repeat, README). Such a match is a correction
 // of metres, so one is not enough: it is held as pending until a second
 // wide match, of a scan k' at most wide_confirm_scans later, agrees with it:
 // the relative pose of k and k' the two matches imply, Between(x_j T_jk,
@@ -142,10 +143,11 @@ struct LoopClosureStats {
 /// Loop closures of scan k against scans[0 .. k - min_gap_scans] (file
 /// comment). `poses[i]` is the current estimate of scan i's robot pose
 /// (T_w_i); scans and poses must hold at least k + 1 entries. Appends to
-/// `closures`; `stats` (optional) accumulates.
+/// `closures`; `stats` (optional) accumulates. The matcher's
+/// degenerate_slide_sigma_m is ignored (0): loop matches never slide.
 Status FindLoopClosures(const std::vector<LaserScan>& scans,
                         const std::vector<Eigen::Vector3d>& poses, int k,
-                        const ScanMatcherOptions& matcher,
+                        const ScanMatcherOptions& matcher_options,
                         const LoopClosureOptions& options,
                         std::vector<LoopClosure>* closures,
                         LoopClosureStats* stats);

@@ -537,9 +537,13 @@ Status MatchScans(const LaserScan& scan_a, const LaserScan& scan_b,
   const Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> hs_eigen(Hs);
   const double lmin = hs_eigen.eigenvalues()(0);
   result->min_normalized_eigenvalue = lmin;
+  // A kept corridor (degenerate_slide_sigma_m): the weak eigenvector of Hs
+  // and the same direction in (x, y, theta), its translation of unit length.
+  bool slide = false;
+  Eigen::Vector3d weak = Eigen::Vector3d::Zero(), slide_dir = weak;
   if (!(lmin >= options.min_normalized_eigenvalue) || !(lmin > 0)) {
     // A corridor: one weak direction, mostly a translation.
-    const Eigen::Vector3d weak = hs_eigen.eigenvectors().col(0);
+    weak = hs_eigen.eigenvectors().col(0);
     const bool corridor =
         options.degenerate_slide_sigma_m > 0 && lmin > 0 && converged &&
         hs_eigen.eigenvalues()(1) >= options.min_normalized_eigenvalue &&
@@ -548,8 +552,9 @@ Status MatchScans(const LaserScan& scan_a, const LaserScan& scan_b,
       result->outcome = ScanMatchOutcome::kDegenerate;
       return Status::Ok();
     }
-    result->slid = true;
-    result->slide_direction = weak.head<2>().normalized();
+    slide = true;
+    slide_dir = scale.asDiagonal() * weak;
+    slide_dir /= slide_dir.head<2>().norm();
   }
   if (!converged) {
     result->outcome = ScanMatchOutcome::kNotConverged;
@@ -570,12 +575,17 @@ Status MatchScans(const LaserScan& scan_a, const LaserScan& scan_b,
       options.extra_sigma_translation_m * options.extra_sigma_translation_m;
   cov(2, 2) +=
       options.extra_sigma_rotation_rad * options.extra_sigma_rotation_rad;
-  if (result->slid) {
-    const Eigen::Vector2d u = result->slide_direction;
-    x.head<2>() += u * u.dot(result->T_a_b.head<2>() - x.head<2>());
-    cov.topLeftCorner<2, 2>() += options.degenerate_slide_sigma_m *
-                                 options.degenerate_slide_sigma_m * u *
-                                 u.transpose();
+  if (slide) {
+    // Back to the guess along the weak direction, measured where it is an
+    // eigenvector (x, y, theta scaled by the RMS radius); the heading moves
+    // with it by its own share.
+    Eigen::Vector3d dz = result->T_a_b - x;  // still the guess
+    dz(2) = WrapAngle(dz(2));
+    dz = scale.cwiseInverse().asDiagonal() * dz;
+    x += scale.asDiagonal() * weak * weak.dot(dz);
+    x(2) = WrapAngle(x(2));
+    cov += options.degenerate_slide_sigma_m * options.degenerate_slide_sigma_m *
+           slide_dir * slide_dir.transpose();
   }
   if (!cov.allFinite() || cov.llt().info() != Eigen::Success) {
     result->outcome = ScanMatchOutcome::kDegenerate;
@@ -583,6 +593,8 @@ Status MatchScans(const LaserScan& scan_a, const LaserScan& scan_b,
   }
   result->T_a_b = x;
   result->covariance = cov;
+  result->slid = slide;
+  result->slide_direction = slide_dir.head<2>();
   result->outcome = ScanMatchOutcome::kMatched;
   return Status::Ok();
 }

@@ -52,8 +52,8 @@
 //      far-off guess), a degenerate geometry: the smallest eigenvalue of
 //      H / n with theta scaled by the RMS point radius (H of unit normals, so
 //      1 is the most a direction can get) below min_normalized_eigenvalue (a
-//      corridor whose walls are all parallel), or no convergence within
-//      max_iterations.
+//      corridor whose walls are all parallel; but see
+//      degenerate_slide_sigma_m), or no convergence within max_iterations.
 // Bad input (an empty scan, bearings and ranges of different lengths, a NaN
 // bearing or range, a non-finite guess or sensor pose, invalid options) is a
 // Status error. +Inf ranges are "no return" (factors/laser_scan.h).
@@ -89,12 +89,13 @@ struct ScanMatcherOptions {
   double extra_sigma_rotation_rad = 0.0;
   /// A corridor: > 0 keeps a converged match whose geometry is degenerate in
   /// one direction only, and that direction mostly a translation (its
-  /// heading component below 0.5 in the scaled H), instead of failing it.
-  /// Its translation along that direction is put back to the guess's (ICP's
-  /// value there is arbitrary), and its covariance gets this sigma more along
-  /// it (ScanMatchResult::slide_direction), so a fusion keeps the guess
-  /// along the corridor and the match across it and in heading. 0: every
-  /// degenerate geometry is kDegenerate.
+  /// heading component below 0.5 in the scaled H of step 4), instead of
+  /// failing it. The estimate is put back to the guess along that direction
+  /// (ICP's value there rests on little), and the covariance gets this sigma
+  /// more along it (per metre of its translation; ScanMatchResult::
+  /// slide_direction), so a fusion keeps the guess along the corridor and the
+  /// match across it and in heading. 0: every degenerate geometry is
+  /// kDegenerate. Loop closures never slide (frontend/loop_closure.h).
   double degenerate_slide_sigma_m = 0.0;
 
   bool IsValid(std::string* error) const;

@@ -44,7 +44,7 @@ std::string RenderLineMapSvg(const LineMapPicture& p) {
   for (const auto& [points, colour, label] :
        {std::make_tuple(&p.first_scan_points, "#ff7f0e",
                         "first " + n + " scans"),
-        std::make_tuple(&p.last_scan_points, "#9467bd",
+        std::make_tuple(&p.last_scan_points, "#8c564b",
                         "last " + n + " scans")}) {
     if (points->empty()) continue;
     for (const auto& q : *points) {

@@ -103,10 +103,12 @@ TEST_F(LinesCliTest, IntelPrefixScanMatchingOnAndOff) {
   EXPECT_DOUBLE_EQ(JsonNumber(json, "ate_odometry_m"), odometry);  // seed 1
 }
 
-// The whole intel log (906 scans, about 7 s), seed 1: with loop closures and
+// The whole intel log (906 scans, about 8 s), seed 1: with loop closures and
 // DCS on the lines (the real-log defaults) the trajectory is within the
-// issue's 0.3 m of the corrected poses (measured 0.076 m); without loop
-// closures it is not (measured 2.19 m).
+// issue's 0.3 m of the corrected poses (measured 0.067 m). Without loop
+// closures it is further off (measured 0.115 m; 2.19 m before the corridor
+// matches, whose smaller drift lets the line features close the loops: 78
+// features instead of 139).
 TEST_F(LinesCliTest, IntelWithLoopClosuresMeetsTheAteTarget) {
   const std::string log = std::string(SPLAM_SHARED_DATASETS_DIR) +
                           "/radish_corrected_logs/intel-corrected.log.gz";
@@ -126,7 +128,7 @@ TEST_F(LinesCliTest, IntelWithLoopClosuresMeetsTheAteTarget) {
   ASSERT_EQ(r.exit_code, 0) << r.output;
   json = Slurp(dir_ / "off" / "summary.json");
   EXPECT_EQ(json.find("loop_closures"), std::string::npos) << json;
-  EXPECT_GT(JsonNumber(json, "ate_m"), 3.0 * with_loops) << json;
+  EXPECT_GT(JsonNumber(json, "ate_m"), 1.3 * with_loops) << json;
 }
 
 // Skips with a message when the shared dataset `relative` is absent.
@@ -154,6 +156,8 @@ TEST_F(LinesCliTest, DukeLoopMeetsItsStartWithoutAFalseClosure) {
   ASSERT_EQ(r.exit_code, 0) << r.output;
   const std::string on = Slurp(dir_ / "on" / "summary.json");
   EXPECT_EQ(JsonNumber(on, "loop_closures"), 0) << on;
+  EXPECT_GT(JsonNumber(on, "wide_loop_searches"), 0) << on;  // 6, measured
+  // Measured 81 corridor matches and 1 disagreement of 250 pairs.
   EXPECT_GT(JsonNumber(on, "scan_match_fused_corridor"), 50) << on;
   EXPECT_LT(JsonNumber(on, "scan_match_disagrees_with_odometry"), 10) << on;
   EXPECT_LT(JsonNumber(on, "cloud_cells"),
@@ -170,8 +174,10 @@ TEST_F(LinesCliTest, DukeLoopMeetsItsStartWithoutAFalseClosure) {
   EXPECT_LT(JsonNumber(on, "cloud_cells"),
             0.95 * JsonNumber(rigid, "cloud_cells"))
       << on << rigid;
-  EXPECT_NE(Slurp(dir_ / "on" / "map.svg").find("all scans (at the estimate)"),
-            std::string::npos);
+  const std::string svg = Slurp(dir_ / "on" / "map.svg");
+  EXPECT_NE(svg.find("all scans (at the estimate)"), std::string::npos);
+  EXPECT_NE(svg.find("first 20 scans"), std::string::npos);
+  EXPECT_NE(svg.find("last 20 scans"), std::string::npos);
 }
 
 // Mines exp1 (raw wheel ticks, 205 scans, under 1 s): with the reader's

@@ -7,6 +7,7 @@
 #include <cmath>
 #include <functional>
 #include <limits>
+#include <sstream>
 #include <string>
 #include <utility>
 #include <vector>
@@ -304,7 +305,8 @@ TEST(ScanMatcherTest, CorridorSlidesWhenAllowed) {
   const Eigen::Vector3d guess = truth + Eigen::Vector3d(0.1, -0.04, 0.0175);
   ScanMatcherOptions o;
   o.degenerate_slide_sigma_m = 1.0;
-  int matched = 0;
+  ScanMatcherOptions o2 = o;
+  o2.degenerate_slide_sigma_m = 2.0;
   for (int trial = 0; trial < 20; ++trial) {
     const LaserScan a = SimulateScan(w, T_w_a, laser, &g, nullptr);
     const LaserScan b = SimulateScan(w, T_w_b, laser, &g, nullptr);
@@ -313,12 +315,20 @@ TEST(ScanMatcherTest, CorridorSlidesWhenAllowed) {
     ASSERT_TRUE(m.ok()) << ToString(m.outcome) << " eigenvalue "
                         << m.min_normalized_eigenvalue;
     ASSERT_TRUE(m.slid);
-    ++matched;
     // The weak direction is the corridor's axis.
     EXPECT_GT(std::abs(m.slide_direction.x()), 0.999) << m.slide_direction;
     const Eigen::Vector2d u = m.slide_direction;
-    EXPECT_NEAR(u.dot(m.T_a_b.head<2>()), u.dot(guess.head<2>()), 1e-9);
-    EXPECT_GE(u.dot(m.covariance.topLeftCorner<2, 2>() * u), 1.0);
+    // Back at the guess along the corridor (to 1 mm: the weak direction
+    // also holds a trace of heading, and the guess is 1 deg off ICP's).
+    EXPECT_NEAR(u.dot(m.T_a_b.head<2>()), u.dot(guess.head<2>()), 1e-3);
+    // The slide adds exactly sigma^2 along the corridor: 4 - 1 between
+    // sigma 2 and sigma 1 on the same scans.
+    ScanMatchResult m2;
+    ASSERT_TRUE(MatchScans(a, b, guess, o2, &m2).ok());
+    ASSERT_TRUE(m2.slid);
+    EXPECT_NEAR(u.dot(m2.covariance.topLeftCorner<2, 2>() * u) -
+                    u.dot(m.covariance.topLeftCorner<2, 2>() * u),
+                3.0, 1e-9);
     // Across and in heading: the truth within 4 sigma of the covariance.
     const Eigen::Vector2d n(-u.y(), u.x());
     const Eigen::Vector3d e = Error(m.T_a_b, truth);
@@ -332,7 +342,8 @@ TEST(ScanMatcherTest, CorridorSlidesWhenAllowed) {
     EXPECT_LT(std::abs(n.dot(e.head<2>())), 0.01) << "trial " << trial;
     EXPECT_LT(std::abs(e(2)), 0.003) << "trial " << trial;
     // Fused with an odometry of 5 cm sigma, the result keeps the odometry
-    // along the corridor (to 1 % of the slide's weight) and the match across.
+    // along the corridor (the match was put back to it there) and takes the
+    // match across.
     RelativePoseWithCovariance odo, out;
     odo.T_a_b = guess;
     odo.covariance =
@@ -343,7 +354,6 @@ TEST(ScanMatcherTest, CorridorSlidesWhenAllowed) {
     EXPECT_NEAR(out.T_a_b(0), guess(0), 0.01);
     EXPECT_LT(std::abs(Error(out.T_a_b, truth)(1)), 0.01);
   }
-  EXPECT_EQ(matched, 20);
   // Where the geometry is not degenerate nothing slides.
   const World w2 = Parse(
       "bounds -100 -5 100 5\nstart 0 0 0\nwall -100 -1 100 -1\n"
@@ -356,6 +366,25 @@ TEST(ScanMatcherTest, CorridorSlidesWhenAllowed) {
   EXPECT_TRUE(m2.ok());
   EXPECT_FALSE(m2.slid);
   EXPECT_LT(Error(m2.T_a_b, truth).head<2>().norm(), 0.02);
+  // A round room seen from its centre is degenerate in heading, not along a
+  // corridor: it never slides.
+  std::ostringstream round;
+  round << "bounds -5 -5 5 5\nstart 0 0 0\n";
+  for (int i = 0; i < 72; ++i) {
+    const double a0 = i * kPi / 36, a1 = (i + 1) * kPi / 36;
+    round << "wall " << 3 * std::cos(a0) << " " << 3 * std::sin(a0) << " "
+          << 3 * std::cos(a1) << " " << 3 * std::sin(a1) << "\n";
+  }
+  const World w3 = Parse(round.str());
+  ScanMatchResult m3;
+  ASSERT_TRUE(MatchScans(SimulateScan(w3, T_w_a, laser, &g, nullptr),
+                         SimulateScan(w3, Eigen::Vector3d(0, 0, 0.02), laser,
+                                      &g, nullptr),
+                         Eigen::Vector3d(0, 0, 0.03), o, &m3)
+                  .ok());
+  EXPECT_EQ(m3.outcome, ScanMatchOutcome::kDegenerate)
+      << ToString(m3.outcome) << " eigenvalue " << m3.min_normalized_eigenvalue;
+  EXPECT_FALSE(m3.slid);
   // A slide sigma must be finite and >= 0.
   ScanMatcherOptions bad = o;
   bad.degenerate_slide_sigma_m = -1.0;

@@ -47,7 +47,7 @@ TEST(LineMapSvgTest, DrawsEveryLayerAsWellFormedSvg) {
   EXPECT_NE(with_ends.find("first 20 scans"), std::string::npos);
   EXPECT_NE(with_ends.find("last 20 scans"), std::string::npos);
   EXPECT_EQ(testing_util::CountOf(with_ends, "#ff7f0e"), 3u + 1u);
-  EXPECT_EQ(testing_util::CountOf(with_ends, "#9467bd"), 2u + 1u);
+  EXPECT_EQ(testing_util::CountOf(with_ends, "#8c564b"), 2u + 1u);
 }
 
 TEST(LineMapSvgTest, WriteReportsTheBadPath) {
