@@ -12,6 +12,7 @@
 
 #include "datasets/internal/text_parser.h"
 #include "factors/angle.h"
+#include "factors/se2.h"
 
 namespace splam {
 namespace {
@@ -278,8 +279,14 @@ Status ParseDukeLog(const std::string& text, const std::string& path,
   for (size_t k = out.records.size(); k-- > 1;) {
     const Eigen::Vector3d& before = out.records[k - 1].odometry;
     Eigen::Vector3d& at = out.records[k].odometry;
-    Eigen::Vector3d v = at + kDukeScanLag * (before - at);
+    Eigen::Vector3d v = (1.0 - kDukeScanLag) * at + kDukeScanLag * before;
     v(2) = WrapAngle(at(2) + kDukeScanLag * WrapAngle(before(2) - at(2)));
+    if (!v.allFinite()) {
+      return Status::Error(
+          Where(path, out.records[k].source_line - 1) +
+          ": Odometry out of range: the scan's pose, interpolated from this "
+          "and the previous Odometry line, is not finite");
+    }
     at = v;
   }
   *log = std::move(out);
@@ -296,6 +303,9 @@ Status ParseMinesLog(const std::string& text, const std::string& path,
   out.format = "mines";
   constexpr int kBeams = 682, kFirstRange = 24, kSkip = 70;
   constexpr double kWheelRadius = 0.077, kHalfAxle = 0.165;
+  // The URG-04LX turns once per line (10 Hz) in 1024 steps; the kept beams
+  // kSkip .. kBeams - kSkip - 1 take 541 of them.
+  constexpr double kSweepSpan = (kBeams - 2.0 * kSkip - 1.0) / 1024.0;
   Eigen::Vector3d pose = Eigen::Vector3d::Zero();
   // The scan of line k goes with the mean of the ticks of lines k - 1 and
   // k - 2 (lines 0 and 1: line 0's), see the header.
@@ -377,6 +387,26 @@ Status ParseMinesLog(const std::string& text, const std::string& path,
   if (reader.read_error()) return Status::Error(path + ": read error");
   if (out.records.empty()) {
     return Status::Error(AtEnd(path, reader) + ": no scan lines");
+  }
+  // De-skew (header): beam i of a kept sweep was taken (i / (n - 1) - 1/2)
+  // of kSweepSpan lines from the scan's own time; the robot's motion over
+  // that time is that fraction of the motion from the previous line.
+  for (size_t k = out.records.size(); k-- > 1;) {
+    LaserScan& scan = out.records[k].scan;
+    const Eigen::Vector3d motion =
+        Between<double>(out.records[k - 1].odometry, out.records[k].odometry);
+    const Eigen::Vector3d& T_rs = scan.T_robot_sensor;
+    const int n = scan.size();
+    for (int i = 0; i < n; ++i) {
+      if (!scan.IsReturn(i)) continue;
+      const double f = kSweepSpan * (static_cast<double>(i) / (n - 1) - 0.5);
+      // The sensor at the beam's time, in the sensor frame at the scan's.
+      const Eigen::Vector3d T_beam = Between<double>(
+          T_rs, Compose<double>(Eigen::Vector3d(f * motion), T_rs));
+      const Eigen::Vector2d q = TransformPoint<double>(T_beam, scan.Point(i));
+      scan.ranges_m[i] = q.norm();
+      scan.bearings_rad[i] = std::atan2(q.y(), q.x());
+    }
   }
   *log = std::move(out);
   return Status::Ok();

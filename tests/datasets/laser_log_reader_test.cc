@@ -171,6 +171,26 @@ TEST(LaserLogReaderTest, ReadsMinesWheelTicks) {
   EXPECT_EQ(scan.T_robot_sensor, Eigen::Vector3d(0.145, 0, 0));
   EXPECT_TRUE(scan.IsReturn(0));   // 1500 mm
   EXPECT_FALSE(scan.IsReturn(1));  // 0 = no return
+  // De-skew: the sweep turns with the robot. Between records 0 and 1 nothing
+  // moved, so beam 0 is where it was read. Between records 4 and 5 the robot
+  // turned dtheta: the first kept beam was read 541/1024/2 of a line before
+  // the scan's time, the last as long after, so in the scan's frame their
+  // bearings move by -/+ that fraction of dtheta (the 6 mm the laser moves
+  // shifts them by under 2.5 mrad more).
+  const double nominal0 = (-120.0 + 70 * 240.0 / 681.0) * kPi / 180;
+  EXPECT_NEAR(log.records[1].scan.bearings_rad[0], nominal0, 1e-12);
+  EXPECT_NEAR(log.records[1].scan.ranges_m[0], 1.5, 1e-12);
+  const double dtheta = 0.077 * (50 * kPi / 2000) / 0.165;
+  const double half_span = 0.5 * 541.0 / 1024.0;
+  const LaserScan& turned = log.records[5].scan;
+  EXPECT_NEAR(turned.bearings_rad[0] - nominal0, -half_span * dtheta, 2.5e-3);
+  const int last = turned.size() - 2;  // an even raw beam: a return
+  ASSERT_TRUE(turned.IsReturn(last));
+  EXPECT_NEAR(turned.bearings_rad[last] -
+                  (-120.0 + (70 + last) * 240.0 / 681.0) * kPi / 180,
+              half_span * dtheta * (last / 540.0 - 0.5) / 0.5, 2.5e-3);
+  EXPECT_NEAR(turned.ranges_m[0], 1.5, 0.01);
+  EXPECT_FALSE(turned.IsReturn(1));  // no-returns stay
   Status s = ReadMinesLog(TempFile("short.dat", "1 2 3 4\n"), &log);
   ASSERT_FALSE(s.ok());
   EXPECT_NE(s.message().find("short.dat:1: expected 706 or 707 fields"),
