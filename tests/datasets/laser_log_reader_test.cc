@@ -124,6 +124,16 @@ TEST(LaserLogReaderTest, ReadsDukeAndReportsErrors) {
   EXPECT_NEAR(log.records[2].odometry(1), 2.0, 1e-12);
   EXPECT_NEAR(log.records[2].odometry(2), 0.3 + (-3.0 - 0.3 + 2 * kPi) / 3,
               1e-12);
+  // Huge but finite odometry interpolates to a finite pose (a convex
+  // combination, not at + lag * (before - at), which overflows here).
+  ASSERT_TRUE(ReadDukeLog(TempFile("big.log",
+                                   "Odometry 1e308 0 0\nLaser 2 1 1\n"
+                                   "Odometry -1e308 0 0\nLaser 2 1 1\n"),
+                          &log)
+                  .ok());
+  ASSERT_EQ(log.records.size(), 2u);
+  EXPECT_TRUE(log.records[1].odometry.allFinite());
+  EXPECT_NEAR(log.records[1].odometry(0) / 1e308, -1.0 / 3.0, 1e-12);
   Status s = ReadDukeLog(TempFile("h.log", "Laser 2 1 1\n"), &log);
   ASSERT_FALSE(s.ok());
   EXPECT_NE(
