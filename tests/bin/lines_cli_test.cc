@@ -184,10 +184,10 @@ TEST_F(LinesCliTest, DukeLoopMeetsItsStartWithoutAFalseClosure) {
 // 1.5-line lag of the scans behind the ticks, scan matches and odometry
 // agree (measured: 20 of 184 matches disagreed; 99 of 204 with the ticks of
 // the scan's own line), and the turn terms of the odometry noise sharpen
-// the map: measured 7027 cells and 17 disagreements, against 7489 and 41
-// with --odometry_noise_turn_fraction 0 (heading) and 7066 and 20 with
-// --odometry_noise_turn_m_per_rad 0 (x and y; without it more matches of
-// the turns are dropped).
+// the map: measured 6798 cells and 14 disagreements (with the reader's
+// de-skew), against 7336 and 37 with --odometry_noise_turn_fraction 0
+// (heading) and 6915 and 15 with --odometry_noise_turn_m_per_rad 0 (x and
+// y; without it more matches of the turns are dropped).
 TEST_F(LinesCliTest, MinesScanMatchesAgreeWithTheOdometry) {
   SPLAM_SHARED_LOG_OR_SKIP(log, "breezyslam_mines/exp1.dat");
   const std::string common = "lines --input " + log + " --out ";

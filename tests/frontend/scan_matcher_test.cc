@@ -253,11 +253,16 @@ TEST(ScanMatcherTest, MatchThatDisagreesWithOdometryIsNotUsed) {
   EXPECT_NEAR(out.T_a_b(0), 0.205, 1e-12);
 }
 
+// Two parallel 200 m walls 2 m apart: nothing constrains motion along x.
+// With `cross_wall`, a wall across them 4 m ahead constrains it.
+World Corridor(bool cross_wall) {
+  return Parse(std::string("bounds -100 -5 100 5\nstart 0 0 0\n") +
+               "wall -100 -1 100 -1\nwall -100 1 100 1\n" +
+               (cross_wall ? "wall 4 -1 4 1\n" : ""));
+}
+
 TEST(ScanMatcherTest, CorridorIsDegenerate) {
-  // Two parallel 200 m walls 2 m apart: nothing constrains motion along x.
-  const World w = Parse(
-      "bounds -100 -5 100 5\nstart 0 0 0\nwall -100 -1 100 -1\n"
-      "wall -100 1 100 1\n");
+  const World w = Corridor(false);
   const LaserOptions laser;
   internal::Rng rng(9, 5);
   auto g = [&rng]() { return rng.Gaussian(); };
@@ -273,9 +278,7 @@ TEST(ScanMatcherTest, CorridorIsDegenerate) {
   EXPECT_EQ(m.outcome, ScanMatchOutcome::kDegenerate)
       << ToString(m.outcome) << " eigenvalue " << m.min_normalized_eigenvalue;
   // The same with a cross wall 4 m ahead is well constrained.
-  const World w2 = Parse(
-      "bounds -100 -5 100 5\nstart 0 0 0\nwall -100 -1 100 -1\n"
-      "wall -100 1 100 1\nwall 4 -1 4 1\n");
+  const World w2 = Corridor(true);
   const LaserScan a2 = SimulateScan(w2, T_w_a, laser, &g, nullptr);
   const LaserScan b2 = SimulateScan(w2, T_w_b, laser, &g, nullptr);
   ASSERT_TRUE(
@@ -293,9 +296,7 @@ TEST(ScanMatcherTest, CorridorSlidesWhenAllowed) {
   // The corridor of CorridorIsDegenerate, with degenerate_slide_sigma_m: the
   // match is kept across the corridor and in heading, its translation along
   // the corridor is the guess's, and its covariance there is the slide's.
-  const World w = Parse(
-      "bounds -100 -5 100 5\nstart 0 0 0\nwall -100 -1 100 -1\n"
-      "wall -100 1 100 1\n");
+  const World w = Corridor(false);
   const LaserOptions laser;
   internal::Rng rng(9, 5);
   auto g = [&rng]() { return rng.Gaussian(); };
@@ -355,9 +356,7 @@ TEST(ScanMatcherTest, CorridorSlidesWhenAllowed) {
     EXPECT_LT(std::abs(Error(out.T_a_b, truth)(1)), 0.01);
   }
   // Where the geometry is not degenerate nothing slides.
-  const World w2 = Parse(
-      "bounds -100 -5 100 5\nstart 0 0 0\nwall -100 -1 100 -1\n"
-      "wall -100 1 100 1\nwall 4 -1 4 1\n");
+  const World w2 = Corridor(true);
   ScanMatchResult m2;
   ASSERT_TRUE(MatchScans(SimulateScan(w2, T_w_a, laser, &g, nullptr),
                          SimulateScan(w2, T_w_b, laser, &g, nullptr), guess, o,
