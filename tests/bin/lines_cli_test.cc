@@ -68,7 +68,7 @@ TEST_F(LinesCliTest, OfficeTwentySeedsSmootherAndEkfConsistent) {
 
 // The first 150 scans of intel (0.8 s): with scan matching, most pairs are
 // fused and the fused odometry alone is closer to the corrected poses than
-// the noisy odometry (measured 1.26 m against 1.53 m); with it off no pair
+// the noisy odometry (measured 1.18 m against 1.53 m); with it off no pair
 // is matched, and the noisy odometry (same seed) is the same. It was 0.99 m
 // before corridor matches: per pair their heading is better than the
 // odometry's (RMS 0.55 against 1.02 deg over the 18 of this prefix), but
