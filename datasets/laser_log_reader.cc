@@ -304,7 +304,7 @@ Status ParseMinesLog(const std::string& text, const std::string& path,
   constexpr int kBeams = 682, kFirstRange = 24, kSkip = 70;
   constexpr double kWheelRadius = 0.077, kHalfAxle = 0.165;
   // The URG-04LX turns once per line (10 Hz) in 1024 steps; the kept beams
-  // kSkip .. kBeams - kSkip - 1 take 541 of them.
+  // kSkip .. kBeams - kSkip - 1 (542 beams) are 541 of them apart.
   constexpr double kSweepSpan = (kBeams - 2.0 * kSkip - 1.0) / 1024.0;
   Eigen::Vector3d pose = Eigen::Vector3d::Zero();
   // The scan of line k goes with the mean of the ticks of lines k - 1 and

@@ -48,14 +48,15 @@
 //           fractional lags is at 1.5. At the end of a turn the ticks stop
 //           turning at line 588 while the scans turn -8.5, -10.5, -3 deg more.
 //           De-skew: the URG-04LX sweeps once per line (10 Hz) in beam order,
-//           so the 541 kept beams span 541/1024 of a line; beam i is moved
-//           from the sensor pose at its own time, (i / 540 - 1/2) of that
-//           span from the scan's, into the scan's sensor frame, with that
-//           fraction of the odometry's motion from the previous record
+//           so the 542 kept beams, 541 steps apart, span 541/1024 of a line;
+//           beam i is moved from the sensor pose at its own time,
+//           (i / 541 - 1/2) of that span from the scan's, into the scan's
+//           sensor frame, with that fraction of the odometry's motion from
+//           the previous record
 //           (ranges and bearings change; no-returns stay). Evidence (exp1,
 //           `splam lines`, 2026-12-22): scan matches disagreeing with the
-//           odometry 17 of 188 without, 14 with, 30 sweeping the other way;
-//           5 cm cells hit 7027, 6815 and 7620.
+//           odometry 17 of 188 without, 14 of 189 with, 23 of 187 sweeping
+//           the other way; 5 cm cells hit 7062, 6798 and 7429.
 // gzip: the .gz files are decompressed by running `gzip -dc` (popen): zlib is
 // not a dependency of the Debian stack splam builds on, and every Debian
 // system has gzip. A missing gzip or a corrupt file is a clear error.

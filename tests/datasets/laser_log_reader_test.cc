@@ -198,7 +198,7 @@ TEST(LaserLogReaderTest, ReadsMinesWheelTicks) {
   ASSERT_TRUE(turned.IsReturn(last));
   EXPECT_NEAR(turned.bearings_rad[last] -
                   (-120.0 + (70 + last) * 240.0 / 681.0) * kPi / 180,
-              half_span * dtheta * (last / 540.0 - 0.5) / 0.5, 2.5e-3);
+              half_span * dtheta * (last / 541.0 - 0.5) / 0.5, 2.5e-3);
   EXPECT_NEAR(turned.ranges_m[0], 1.5, 0.01);
   EXPECT_FALSE(turned.IsReturn(1));  // no-returns stay
   Status s = ReadMinesLog(TempFile("short.dat", "1 2 3 4\n"), &log);
