@@ -6,10 +6,12 @@
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <cstdlib>
 #include <filesystem>
 #include <iostream>
 #include <limits>
 #include <map>
+#include <optional>
 #include <set>
 #include <string>
 #include <unordered_set>
@@ -25,6 +27,7 @@
 #include "factors/motion_model.h"
 #include "factors/se2.h"
 #include "frontend/loop_closure.h"
+#include "frontend/odometry_calibration.h"
 #include "frontend/scan_matcher.h"
 #include "solvers/ekf.h"
 #include "solvers/line_slam.h"
@@ -56,6 +59,11 @@ DEFINE_double(odometry_noise_turn_m_per_rad, -1,
               "lines, real logs: x and y noise sigma [m] per radian turned, "
               "in quadrature (-1: 0 for CARMEN logs, 0.05 for the raw wheel "
               "odometry of Duke and Mines: wheels scrub in turns)");
+DEFINE_string(odometry_turn_gain, "",
+              "lines, real logs: auto|G: multiply the odometry's turns by G, "
+              "or by the gain scan matching measures as it goes "
+              "(frontend/odometry_calibration.h; default: auto for the raw "
+              "wheel odometry of Duke and Mines, 1 for CARMEN logs)");
 DEFINE_double(
     min_scan_distance, 0.2,
     "lines, real logs: use a scan only after this much travel [m] ...");
@@ -381,6 +389,9 @@ struct ScanMatching {
       seconds += std::chrono::duration<double>(
                      std::chrono::steady_clock::now() - start)
                      .count();
+      last_fused_turn_ = source == OdometrySource::kFused
+                             ? std::optional<double>(match.T_a_b(2))
+                             : std::nullopt;
       if (source == OdometrySource::kFused) ++fused;
       if (source == OdometrySource::kFused && match.slid) ++slid;
       if (source == OdometrySource::kMatchDisagrees) ++disagrees;
@@ -391,6 +402,9 @@ struct ScanMatching {
     path.push_back(pose_.head<2>());
     return Status::Ok();
   }
+
+  /// The turn of the last call's match if it was fused with the odometry.
+  std::optional<double> last_fused_turn() const { return last_fused_turn_; }
 
   void Report(JsonObject* json) const {
     json->Set("scan_matching", on ? "on" : "off");
@@ -411,6 +425,7 @@ struct ScanMatching {
 
  private:
   Eigen::Vector3d pose_;
+  std::optional<double> last_fused_turn_;
 };
 
 struct SimResult {
@@ -776,6 +791,37 @@ int RunLog(const std::string& out_dir) {
   std::vector<Eigen::Vector3d> odometry_poses{T0};
   Eigen::Vector3d dead_reckoning = T0;
   ScanMatching matching(true, T0);
+  // The odometry's turn gain (frontend/odometry_calibration.h): fixed, or
+  // measured first over the whole log, by matching every scan pair from the
+  // raw odometry; the matches the fusion gate keeps are the ones that count.
+  // (Validated in LinesCommand; auto without scan matching is 1.)
+  const bool turn_gain_auto =
+      !has_reference && matching.on &&
+      (FLAGS_odometry_turn_gain.empty() || FLAGS_odometry_turn_gain == "auto");
+  double turn_gain =
+      FLAGS_odometry_turn_gain.empty() || FLAGS_odometry_turn_gain == "auto"
+          ? 1.0
+          : std::stod(FLAGS_odometry_turn_gain);
+  TurnGainEstimator turn_gain_estimator;
+  if (turn_gain_auto) {
+    ScanMatching probe(true, T0);
+    for (size_t k = 1; k < used.size(); ++k) {
+      RelativePoseWithCovariance odo, unused;
+      odo.T_a_b = Between<double>(used[k - 1]->odometry, used[k]->odometry);
+      odo.covariance = covariance_of(odo.T_a_b);
+      s = probe.Factor(clamp_scan(used[k - 1]->scan), clamp_scan(used[k]->scan),
+                       odo, &unused);
+      if (s.ok() && probe.last_fused_turn()) {
+        s = turn_gain_estimator.Add(odo.T_a_b(2), *probe.last_fused_turn());
+      }
+      if (!s.ok()) {
+        return Fail(log.source + ":" + std::to_string(used[k]->source_line) +
+                        ": odometry turn gain: " + s.message(),
+                    1);
+      }
+    }
+    turn_gain = turn_gain_estimator.gain();
+  }
   LaserScan previous_scan = clamp_scan(used[0]->scan);
   // Loop closures (frontend/loop_closure.h) need every scan and the current
   // estimate of every pose.
@@ -794,6 +840,7 @@ int RunLog(const std::string& out_dir) {
     const Eigen::Vector3d& b =
         has_reference ? used[k]->reference : used[k]->odometry;
     Eigen::Vector3d delta = Between<double>(a, b);
+    if (!has_reference) delta(2) = WrapAngle(turn_gain * delta(2));
     const Eigen::Matrix3d cov = covariance_of(delta);
     if (has_reference) {
       // Seeded noise, exactly the covariance the smoother is told.
@@ -874,6 +921,13 @@ int RunLog(const std::string& out_dir) {
   json.Set("tentative_deleted", slam.stats().tentative_deleted);
   json.Set("ambiguous_lines", slam.stats().ambiguous);
   matching.Report(&json);
+  if (!has_reference) {
+    json.Set("odometry_turn_gain", turn_gain);
+    json.Set("odometry_turn_gain_mode", turn_gain_auto ? "auto" : "fixed");
+    if (turn_gain_auto) {
+      json.Set("odometry_turn_gain_pairs", turn_gain_estimator.pairs_used());
+    }
+  }
   json.Set("loop_closure", loops_on ? "on" : "off");
   if (loops_on) {
     json.Set("loop_closures", loop_stats.accepted);
@@ -977,6 +1031,18 @@ int LinesCommand(int argc, char** argv) {
         "--scan_match_slide_sigma must be -1 (default) or a finite "
         "sigma >= 0 [m]",
         2);
+  }
+  if (!FLAGS_odometry_turn_gain.empty() && FLAGS_odometry_turn_gain != "auto") {
+    char* end = nullptr;
+    const double g = std::strtod(FLAGS_odometry_turn_gain.c_str(), &end);
+    if (end == FLAGS_odometry_turn_gain.c_str() || *end != '\0' ||
+        !(g >= 0.5 && g <= 2.0)) {
+      return Fail(
+          "--odometry_turn_gain must be auto or a number in [0.5, 2], "
+          "got \"" +
+              FLAGS_odometry_turn_gain + "\"",
+          2);
+    }
   }
   if (!FLAGS_loop_closure.empty() && FLAGS_loop_closure != "on" &&
       FLAGS_loop_closure != "off") {

@@ -163,6 +163,8 @@ TEST_F(LinesCliTest, DukeLoopMeetsItsStartWithoutAFalseClosure) {
   EXPECT_LT(JsonNumber(on, "cloud_cells"),
             0.55 * JsonNumber(on, "cloud_cells_odometry"))
       << on;
+  // Duke's odometry turns right: the measured gain is 0.988.
+  EXPECT_NEAR(JsonNumber(on, "odometry_turn_gain"), 1.0, 0.03) << on;
   // DCS rejects few of the lines it keeps (1 of 24, measured).
   EXPECT_LE(JsonNumber(on, "lines_rejected"), 0.2 * JsonNumber(on, "lines"))
       << on;
@@ -214,6 +216,28 @@ TEST_F(LinesCliTest, MinesScanMatchesAgreeWithTheOdometry) {
   EXPECT_LT(JsonNumber(on, "cloud_cells"),
             JsonNumber(on, "cloud_cells_odometry"))
       << on;
+  // The odometry turns too little: scan matching measures a gain of 1.074
+  // (exp2: 1.076), and with it both the odometry's own map and the estimate
+  // are sharper than with the nominal gain (measured 7452 against 8422
+  // odometry cells, 6603 against 6798 estimate cells).
+  EXPECT_NE(on.find("\"odometry_turn_gain_mode\": \"auto\""), std::string::npos)
+      << on;
+  EXPECT_GT(JsonNumber(on, "odometry_turn_gain"), 1.04) << on;
+  EXPECT_LT(JsonNumber(on, "odometry_turn_gain"), 1.11) << on;
+  EXPECT_GT(JsonNumber(on, "odometry_turn_gain_pairs"), 50) << on;
+  r = RunSplam(common + (dir_ / "nominal").string() +
+               " --odometry_turn_gain 1");
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  const std::string nominal = Slurp(dir_ / "nominal" / "summary.json");
+  EXPECT_NE(nominal.find("\"odometry_turn_gain_mode\": \"fixed\""),
+            std::string::npos)
+      << nominal;
+  EXPECT_EQ(JsonNumber(nominal, "odometry_turn_gain"), 1.0) << nominal;
+  EXPECT_LT(JsonNumber(on, "cloud_cells_odometry"),
+            0.95 * JsonNumber(nominal, "cloud_cells_odometry"))
+      << on << nominal;
+  EXPECT_LT(JsonNumber(on, "cloud_cells"), JsonNumber(nominal, "cloud_cells"))
+      << on << nominal;
 }
 
 TEST_F(LinesCliTest, BadFlagsAreClearErrors) {
@@ -238,6 +262,12 @@ TEST_F(LinesCliTest, BadFlagsAreClearErrors) {
                dir_.string());
   EXPECT_EQ(r.exit_code, 2);
   EXPECT_NE(r.output.find("--wide_loop_search must be on or off"),
+            std::string::npos)
+      << r.output;
+  r = RunSplam("lines --world office --odometry_turn_gain 3 --out " +
+               dir_.string());
+  EXPECT_EQ(r.exit_code, 2);
+  EXPECT_NE(r.output.find("--odometry_turn_gain must be auto or a number"),
             std::string::npos)
       << r.output;
   r = RunSplam("lines --world office --loop_submap_half_window -3 --out " +

@@ -13,3 +13,5 @@ splam_add_test(loop_closure_test SOURCES loop_closure_test.cc
                LIBS splam::frontend splam::datasets)
 splam_add_test(correlative_matcher_test SOURCES correlative_matcher_test.cc
                LIBS splam::frontend splam::datasets)
+splam_add_test(odometry_calibration_test SOURCES odometry_calibration_test.cc
+               LIBS splam::frontend)
