@@ -60,10 +60,11 @@ DEFINE_double(odometry_noise_turn_m_per_rad, -1,
               "in quadrature (-1: 0 for CARMEN logs, 0.05 for the raw wheel "
               "odometry of Duke and Mines: wheels scrub in turns)");
 DEFINE_string(odometry_turn_gain, "",
-              "lines, real logs: auto|G: multiply the odometry's turns by G, "
-              "or by the gain scan matching measures as it goes "
-              "(frontend/odometry_calibration.h; default: auto for the raw "
-              "wheel odometry of Duke and Mines, 1 for CARMEN logs)");
+              "lines, raw wheel odometry (Duke, Mines): auto|G: multiply the "
+              "odometry's turns by G, or by the gain that scan matching "
+              "measures over the whole log before the run "
+              "(frontend/odometry_calibration.h; default auto; CARMEN logs "
+              "take only 1: their odometry is simulated)");
 DEFINE_double(
     min_scan_distance, 0.2,
     "lines, real logs: use a scan only after this much travel [m] ...");
@@ -142,6 +143,7 @@ usage:
               [--wide_loop_search on|off]
               [--odometry_noise_turn_fraction -1]
               [--odometry_noise_turn_m_per_rad -1] [--losses landmark=dcs:4]
+              [--odometry_turn_gain auto|G]
 
 Simulation: the robot drives the world's waypoint route (unicycle, dt 0.055 s,
 control noise sigma_v 0.05 m/s, sigma_omega 2 deg/s), scanning every 50 steps
@@ -160,7 +162,11 @@ ATE is against the corrected poses), Duke DP-SLAM loop5.log and Mines
 ParisTech exp1/exp2.dat (raw wheel odometry, modelled with the same noise
 model plus --odometry_noise_turn_fraction 0.1 of the turn on the heading and
 --odometry_noise_turn_m_per_rad 0.05 m per radian of turn on x and y, in
-quadrature: wheels slip and scrub in turns; no reference trajectory).
+quadrature: wheels slip and scrub in turns; no reference trajectory). Their
+turns are multiplied by --odometry_turn_gain: by default the gain scan
+matching measures before the run (every pair matched from the raw odometry,
+least squares through the origin over the fused turns of 3 deg or more;
+Mines' ticks turn about 7 % too little).
 
 Scan matching (--scan_matching, default on for real logs, off for worlds):
 consecutive used scans are matched by point-to-line ICP from the odometry
@@ -205,7 +211,10 @@ writes:
                     anees_low, anees_high, nees_inside_fraction; on real
                     logs cloud_cells (5 cm cells hit by the returns at the
                     estimate: the fewer, the sharper the map) and
-                    cloud_cells_odometry (the same at dead reckoning)
+                    cloud_cells_odometry (the same at dead reckoning, with
+                    the turn gain on raw odometry), odometry_turn_gain,
+                    odometry_turn_gain_mode, odometry_turn_gain_pairs and
+                    odometry_turn_gain_seconds (raw odometry)
 )";
 
 int Fail(const std::string& message, int code) {
@@ -794,16 +803,31 @@ int RunLog(const std::string& out_dir) {
   // The odometry's turn gain (frontend/odometry_calibration.h): fixed, or
   // measured first over the whole log, by matching every scan pair from the
   // raw odometry; the matches the fusion gate keeps are the ones that count.
-  // (Validated in LinesCommand; auto without scan matching is 1.)
+  // The gate is centred on the raw odometry, and the reader's de-skew
+  // (datasets/laser_log_reader.h) used the raw turns too: both are off by
+  // the gain's few percent of a turn, which is small next to what they
+  // tolerate. (The flag is validated in LinesCommand; auto without scan
+  // matching is 1.)
+  const bool turn_gain_requested_auto =
+      FLAGS_odometry_turn_gain.empty() || FLAGS_odometry_turn_gain == "auto";
+  if (has_reference && !turn_gain_requested_auto &&
+      std::strtod(FLAGS_odometry_turn_gain.c_str(), nullptr) != 1.0) {
+    return Fail(log.source +
+                    ": --odometry_turn_gain applies to raw wheel odometry "
+                    "(Duke, Mines); this log's odometry is simulated from "
+                    "its corrected poses",
+                2);
+  }
   const bool turn_gain_auto =
-      !has_reference && matching.on &&
-      (FLAGS_odometry_turn_gain.empty() || FLAGS_odometry_turn_gain == "auto");
+      !has_reference && matching.on && turn_gain_requested_auto;
   double turn_gain =
-      FLAGS_odometry_turn_gain.empty() || FLAGS_odometry_turn_gain == "auto"
+      turn_gain_requested_auto
           ? 1.0
-          : std::stod(FLAGS_odometry_turn_gain);
+          : std::strtod(FLAGS_odometry_turn_gain.c_str(), nullptr);
   TurnGainEstimator turn_gain_estimator;
+  double turn_gain_seconds = 0;
   if (turn_gain_auto) {
+    const auto probe_start = std::chrono::steady_clock::now();
     ScanMatching probe(true, T0);
     for (size_t k = 1; k < used.size(); ++k) {
       RelativePoseWithCovariance odo, unused;
@@ -821,6 +845,9 @@ int RunLog(const std::string& out_dir) {
       }
     }
     turn_gain = turn_gain_estimator.gain();
+    turn_gain_seconds = std::chrono::duration<double>(
+                            std::chrono::steady_clock::now() - probe_start)
+                            .count();
   }
   LaserScan previous_scan = clamp_scan(used[0]->scan);
   // Loop closures (frontend/loop_closure.h) need every scan and the current
@@ -923,9 +950,13 @@ int RunLog(const std::string& out_dir) {
   matching.Report(&json);
   if (!has_reference) {
     json.Set("odometry_turn_gain", turn_gain);
-    json.Set("odometry_turn_gain_mode", turn_gain_auto ? "auto" : "fixed");
+    json.Set("odometry_turn_gain_mode", turn_gain_auto ? "auto"
+                                        : turn_gain_requested_auto
+                                            ? "auto (scan matching off: 1)"
+                                            : "fixed");
     if (turn_gain_auto) {
       json.Set("odometry_turn_gain_pairs", turn_gain_estimator.pairs_used());
+      json.Set("odometry_turn_gain_seconds", turn_gain_seconds);
     }
   }
   json.Set("loop_closure", loops_on ? "on" : "off");

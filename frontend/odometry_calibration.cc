@@ -39,7 +39,8 @@ Status TurnGainEstimator::Add(double odometry_turn_rad,
                          std::to_string(matched_turn_rad) + ")");
   }
   const double o = WrapAngle(odometry_turn_rad);
-  const double m = WrapAngle(matched_turn_rad);
+  // The matched turn on the odometry's side of +-pi.
+  const double m = o + WrapAngle(matched_turn_rad - o);
   if (std::abs(o) < options_.min_turn_rad) {
     ++skipped_;
     return Status::Ok();

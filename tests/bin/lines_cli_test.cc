@@ -93,6 +93,12 @@ TEST_F(LinesCliTest, IntelPrefixScanMatchingOnAndOff) {
   const double odometry = JsonNumber(json, "ate_odometry_m");
   EXPECT_LT(matched, 0.9 * odometry) << json;
   EXPECT_TRUE(std::isfinite(JsonNumber(json, "ate_m"))) << json;
+  // Simulated odometry has no turn gain to measure; none may be given.
+  EXPECT_EQ(json.find("odometry_turn_gain"), std::string::npos) << json;
+  r = RunSplam(common + (dir_ / "gain").string() + " --odometry_turn_gain 1.1");
+  EXPECT_EQ(r.exit_code, 2) << r.output;
+  EXPECT_NE(r.output.find("applies to raw wheel odometry"), std::string::npos)
+      << r.output;
 
   r = RunSplam(common + (dir_ / "off").string() + " --scan_matching off");
   ASSERT_EQ(r.exit_code, 0) << r.output;
@@ -142,9 +148,10 @@ TEST_F(LinesCliTest, IntelWithLoopClosuresMeetsTheAteTarget) {
 
 // Duke loop5 (raw odometry, 251 scans, under 1 s; no reference trajectory).
 // With the reader's laser offset and scan lag and the corridor matches, the
-// loop's end meets its start without any loop closure: measured 5538 cells
+// loop's end meets its start without any loop closure: measured 5537 cells
 // of 5 cm hit by the returns at the estimate, 6220 without the corridor
-// matches (--scan_match_slide_sigma 0), 11259 at dead reckoning. The end
+// matches (--scan_match_slide_sigma 0; before the turn gain), 11073 at dead
+// reckoning (11259 before the turn gain). The end
 // stops 5 m short of the start, in a corridor whose doors repeat: the wide
 // search's best match there, 6 m along it, is a look-alike (the pipeline
 // before the reader's fixes accepted it and the map got less sharp), so no
@@ -163,7 +170,10 @@ TEST_F(LinesCliTest, DukeLoopMeetsItsStartWithoutAFalseClosure) {
   EXPECT_LT(JsonNumber(on, "cloud_cells"),
             0.55 * JsonNumber(on, "cloud_cells_odometry"))
       << on;
-  // Duke's odometry turns right: the measured gain is 0.988.
+  // Duke's odometry turns correctly: the measured gain is 0.988 (45 turns).
+  EXPECT_NE(on.find("\"odometry_turn_gain_mode\": \"auto\""), std::string::npos)
+      << on;
+  EXPECT_GT(JsonNumber(on, "odometry_turn_gain_pairs"), 30) << on;
   EXPECT_NEAR(JsonNumber(on, "odometry_turn_gain"), 1.0, 0.03) << on;
   // DCS rejects few of the lines it keeps (1 of 24, measured).
   EXPECT_LE(JsonNumber(on, "lines_rejected"), 0.2 * JsonNumber(on, "lines"))
@@ -186,10 +196,11 @@ TEST_F(LinesCliTest, DukeLoopMeetsItsStartWithoutAFalseClosure) {
 // 1.5-line lag of the scans behind the ticks, scan matches and odometry
 // agree (measured: 20 of 184 matches disagreed; 99 of 204 with the ticks of
 // the scan's own line), and the turn terms of the odometry noise sharpen
-// the map: measured 6798 cells and 14 disagreements (with the reader's
-// de-skew), against 7336 and 37 with --odometry_noise_turn_fraction 0
-// (heading) and 6915 and 15 with --odometry_noise_turn_m_per_rad 0 (x and
-// y; without it more matches of the turns are dropped).
+// the map: measured 6603 cells and 14 disagreements (with the reader's
+// de-skew and the turn gain), against 6950 and 31 with
+// --odometry_noise_turn_fraction 0 (heading) and 6691 and 15 with
+// --odometry_noise_turn_m_per_rad 0 (x and y; without it more matches of the
+// turns are dropped).
 TEST_F(LinesCliTest, MinesScanMatchesAgreeWithTheOdometry) {
   SPLAM_SHARED_LOG_OR_SKIP(log, "breezyslam_mines/exp1.dat");
   const std::string common = "lines --input " + log + " --out ";

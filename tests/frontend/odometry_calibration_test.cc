@@ -27,15 +27,17 @@ std::vector<double> OdometryTurns(Rng* rng, int n) {
 }
 
 // 500 seeded logs of 80 pairs, true gain 1.08, matched turns with 0.3 deg of
-// noise: the estimates' mean is the prior-shrunk gain and their spread the
-// least-squares sigma, sigma_m sqrt(sum o^2) / (w0 + sum o^2), within 15 %.
+// noise: the estimates' mean is the prior-shrunk gain (within 3 standard
+// errors) and their spread the least-squares sigma,
+// sigma_m sqrt(sum o^2) / (w0 + sum o^2), within 10 % (the sample spread of
+// 500 draws has a relative sigma of 1 / sqrt(2 x 500) = 3.2 %).
 TEST(TurnGainEstimatorTest, RecoversAKnownGainWithItsPredictedSpread) {
   const double g = 1.08, sigma_m = 0.3 * kDeg;
   const TurnGainOptions options;
   const double w0 =
       options.prior_pairs * options.prior_turn_rad * options.prior_turn_rad;
   Rng rng(11, 3);
-  double sum_error = 0, sum_error2 = 0, sum_sigma2 = 0, sum_shrink = 0;
+  double sum_error = 0, sum_error2 = 0, sum_sigma2 = 0, sum_gain = 0;
   const int trials = 500;
   for (int t = 0; t < trials; ++t) {
     TurnGainEstimator estimator;
@@ -55,15 +57,36 @@ TEST(TurnGainEstimatorTest, RecoversAKnownGainWithItsPredictedSpread) {
     sum_error += estimator.gain() - expected;
     sum_error2 += std::pow(estimator.gain() - expected, 2);
     sum_sigma2 += sigma * sigma;
-    sum_shrink += g - expected;
+    sum_gain += estimator.gain();
   }
   const double rms_sigma = std::sqrt(sum_sigma2 / trials);
   EXPECT_LT(std::abs(sum_error / trials), 3 * rms_sigma / std::sqrt(trials));
   const double spread = std::sqrt(sum_error2 / trials);
-  EXPECT_NEAR(spread / rms_sigma, 1.0, 0.15);
+  EXPECT_NEAR(spread / rms_sigma, 1.0, 0.10);
   // The prior costs little of a gain 8 % off with this much turning.
-  EXPECT_LT(sum_shrink / trials, 0.01);
-  EXPECT_GT(sum_shrink / trials, 0.0);
+  EXPECT_NEAR(sum_gain / trials, g, 0.01);
+}
+
+// One pair, exactly the formula of the header.
+TEST(TurnGainEstimatorTest, OnePairIsThePriorWeightedRatio) {
+  TurnGainEstimator estimator;
+  ASSERT_TRUE(estimator.Add(10 * kDeg, 11 * kDeg).ok());
+  const TurnGainOptions options;
+  const double w0 =
+      options.prior_pairs * options.prior_turn_rad * options.prior_turn_rad;
+  const double o = 10 * kDeg, m = 11 * kDeg;
+  EXPECT_NEAR(estimator.gain(), (w0 + o * m) / (w0 + o * o), 1e-12);
+}
+
+// A turn near pi whose match wraps to the other side counts as the turn it
+// is, not as one the other way.
+TEST(TurnGainEstimatorTest, AMatchAcrossPiIsTheSameTurn) {
+  TurnGainEstimator wrapped, plain;
+  const double o = 175 * kDeg, m = 1.05 * o;  // 183.75 deg
+  ASSERT_TRUE(wrapped.Add(o, m - 2 * kPi).ok());
+  ASSERT_TRUE(plain.Add(o, m).ok());
+  EXPECT_NEAR(wrapped.gain(), plain.gain(), 1e-12);
+  EXPECT_GT(wrapped.gain(), 1.0);
 }
 
 TEST(TurnGainEstimatorTest, StraightPairsSayNothingAndTheGainStaysOne) {
