@@ -21,6 +21,7 @@
 #include "datasets/internal/rng.h"
 #include "datasets/laser_log_reader.h"
 #include "datasets/laser_simulator.h"
+#include "datasets/tum_writer.h"
 #include "datasets/world.h"
 #include "factors/chi_square.h"
 #include "factors/line_factor.h"
@@ -201,6 +202,9 @@ writes:
                     on real logs every scan's returns at the estimate (grey),
                     those of the first and last 20 scans in colour
   DIR/world.svg     (simulation) the world, its route and the start pose
+  DIR/trajectory.tum (real logs) the estimated pose of every used scan at its
+                    log time (Duke: its record index; TUM: t x y z qx qy qz
+                    qw)
   DIR/summary.json  scans, lines, poses, seconds, final_cost, ate_m (RMS
                     position error after a rigid 2D alignment) and, in
                     simulation, line_error_alpha_rad, line_error_d_m (RMS over
@@ -1008,6 +1012,19 @@ int RunLog(const std::string& out_dir) {
                     : "");
   p.subtitle = sub;
   s = WriteLineMapSvg(out_dir + "/map.svg", p);
+  if (!s.ok()) return Fail(s.message(), 1);
+  // The estimate: the pose of every used scan at its log time (Duke's log
+  // has none: there, its record's index in the log).
+  Estimate trajectory;
+  std::map<PoseId, double> times;
+  const bool timed = log.format != "duke";
+  for (size_t k = 0; k < final_poses.size(); ++k) {
+    trajectory.poses[static_cast<PoseId>(k)] = final_poses[k];
+    times[static_cast<PoseId>(k)] =
+        timed ? used[k]->time_s
+              : static_cast<double>(used[k] - log.records.data());
+  }
+  s = WriteTum(out_dir + "/trajectory.tum", trajectory, &times);
   if (!s.ok()) return Fail(s.message(), 1);
   s = json.Write(out_dir + "/summary.json");
   if (!s.ok()) return Fail(s.message(), 1);

@@ -6,6 +6,7 @@
 
 #include <cmath>
 #include <filesystem>
+#include <sstream>
 #include <string>
 
 #include "cli_test_util.h"
@@ -236,6 +237,19 @@ TEST_F(LinesCliTest, MinesScanMatchesAgreeWithTheOdometry) {
   EXPECT_GT(JsonNumber(on, "odometry_turn_gain"), 1.04) << on;
   EXPECT_LT(JsonNumber(on, "odometry_turn_gain"), 1.11) << on;
   EXPECT_GT(JsonNumber(on, "odometry_turn_gain_pairs"), 50) << on;
+  // The estimate: one TUM row per used scan, at increasing log times.
+  std::istringstream tum(Slurp(dir_ / "on" / "trajectory.tum"));
+  std::string row;
+  int rows = 0;
+  double last_time = -1;
+  while (std::getline(tum, row)) {
+    if (row.empty() || row[0] == '#') continue;
+    const double time = std::stod(row);
+    EXPECT_GT(time, last_time) << row;
+    last_time = time;
+    ++rows;
+  }
+  EXPECT_EQ(rows, JsonNumber(on, "scans")) << on;
   r = RunSplam(common + (dir_ / "nominal").string() +
                " --odometry_turn_gain 1");
   ASSERT_EQ(r.exit_code, 0) << r.output;
