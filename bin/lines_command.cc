@@ -109,6 +109,10 @@ DEFINE_int32(loop_submap_half_window, 5,
              "lines, real logs: match a loop candidate j (ICP stage) against "
              "the returns of scans j - h .. j + h at their estimates (0: scan "
              "j alone)");
+DEFINE_int32(scan_match_submap, -1,
+             "lines, real logs: match each scan against the returns of the "
+             "previous n used scans at their current estimates, not the "
+             "previous scan alone (-1: 10; 0 or 1: the previous scan)");
 DEFINE_string(loop_closure, "",
               "lines: on|off: match each scan against earlier scans near its "
               "estimate and add accepted matches as loop-closure factors "
@@ -144,7 +148,7 @@ usage:
               [--wide_loop_search on|off]
               [--odometry_noise_turn_fraction -1]
               [--odometry_noise_turn_m_per_rad -1] [--losses landmark=dcs:4]
-              [--odometry_turn_gain auto|G]
+              [--odometry_turn_gain auto|G] [--scan_match_submap -1]
 
 Simulation: the robot drives the world's waypoint route (unicycle, dt 0.055 s,
 control noise sigma_v 0.05 m/s, sigma_omega 2 deg/s), scanning every 50 steps
@@ -171,7 +175,9 @@ Mines' ticks turn about 7 % too little).
 
 Scan matching (--scan_matching, default on for real logs, off for worlds):
 consecutive used scans are matched by point-to-line ICP from the odometry
-(frontend/scan_matcher.h); a match is fused with the odometry (information
+(frontend/scan_matcher.h), on real logs each scan against the returns of the
+previous --scan_match_submap scans (default 10) at their estimates; a match is
+fused with the odometry (information
 weighted) and the result is the odometry factor. In a corridor (one
 direction degenerate) the match is kept across the corridor and in heading,
 with --scan_match_slide_sigma (default 1 m on real logs) more sigma along it,
@@ -863,6 +869,8 @@ int RunLog(const std::string& out_dir) {
   loop_options.wide_search = FLAGS_wide_loop_search == "on";
   loop_options.submap_half_window = FLAGS_loop_submap_half_window;
   LoopClosureStats loop_stats;
+  const int submap =
+      FLAGS_scan_match_submap >= 0 ? FLAGS_scan_match_submap : 10;
   std::vector<LaserScan> kept_scans{previous_scan};
   std::vector<Eigen::Vector3d> estimates{T0};
   for (size_t k = 1; k < used.size(); ++k) {
@@ -887,7 +895,23 @@ int RunLog(const std::string& out_dir) {
     odometry_poses.push_back(dead_reckoning);
     LaserScan scan = clamp_scan(used[k]->scan);
     RelativePoseWithCovariance factor;
-    s = matching.Factor(previous_scan, scan, odo, &factor);
+    // The reference of the match: the previous scan, or a local map of the
+    // previous `submap` scans at their current estimates (MakeSubmapScan, in
+    // the previous scan's frame). A cluttered room leaves one scan few
+    // usable points (Mines: 52-55 % of the beams without a return); several
+    // views of it give ICP more structure to hold on to.
+    LaserScan local_map;
+    const LaserScan* reference = &previous_scan;
+    if (matching.on && submap > 1 && k >= 2) {
+      const int last = static_cast<int>(k) - 1;
+      const int first = std::max(0, last - submap + 1);
+      for (int i = first; i <= last; ++i) {
+        estimates[i] = slam.smoother().Pose(static_cast<PoseId>(i));
+      }
+      s = MakeSubmapScan(kept_scans, estimates, last, first, last, &local_map);
+      reference = &local_map;
+    }
+    if (s.ok()) s = matching.Factor(*reference, scan, odo, &factor);
     if (s.ok()) {
       s = slam.AddScan(factor.T_a_b, RelativePoseFactorInformation(factor),
                        scan);
@@ -952,6 +976,7 @@ int RunLog(const std::string& out_dir) {
   json.Set("tentative_deleted", slam.stats().tentative_deleted);
   json.Set("ambiguous_lines", slam.stats().ambiguous);
   matching.Report(&json);
+  if (matching.on) json.Set("scan_match_submap", submap);
   if (!has_reference) {
     json.Set("odometry_turn_gain", turn_gain);
     json.Set("odometry_turn_gain_mode", turn_gain_auto ? "auto"
@@ -1091,6 +1116,12 @@ int LinesCommand(int argc, char** argv) {
               FLAGS_odometry_turn_gain + "\"",
           2);
     }
+  }
+  if (FLAGS_scan_match_submap < -1 || FLAGS_scan_match_submap > 100) {
+    return Fail(
+        "--scan_match_submap must be -1 (default) or in [0, 100], got " +
+            std::to_string(FLAGS_scan_match_submap),
+        2);
   }
   if (!FLAGS_loop_closure.empty() && FLAGS_loop_closure != "on" &&
       FLAGS_loop_closure != "off") {

@@ -149,10 +149,9 @@ TEST_F(LinesCliTest, IntelWithLoopClosuresMeetsTheAteTarget) {
 
 // Duke loop5 (raw odometry, 251 scans, under 1 s; no reference trajectory).
 // With the reader's laser offset and scan lag and the corridor matches, the
-// loop's end meets its start without any loop closure: measured 5537 cells
-// of 5 cm hit by the returns at the estimate, 6220 without the corridor
-// matches (--scan_match_slide_sigma 0; before the turn gain), 11073 at dead
-// reckoning (11259 before the turn gain). The end
+// loop's end meets its start without any loop closure: measured 5262 cells
+// of 5 cm hit by the returns at the estimate, 5982 without the corridor
+// matches (--scan_match_slide_sigma 0), 11073 at dead reckoning. The end
 // stops 5 m short of the start, in a corridor whose doors repeat: the wide
 // search's best match there, 6 m along it, is a look-alike (the pipeline
 // before the reader's fixes accepted it and the map got less sharp), so no
@@ -187,6 +186,16 @@ TEST_F(LinesCliTest, DukeLoopMeetsItsStartWithoutAFalseClosure) {
   EXPECT_LT(JsonNumber(on, "cloud_cells"),
             0.95 * JsonNumber(rigid, "cloud_cells"))
       << on << rigid;
+  // Matching each scan against the previous 10 (the default) sharpens the
+  // map over the previous scan alone: measured 5262 against 5537 cells.
+  r = RunSplam(common + (dir_ / "pairs").string() + " --scan_match_submap 0");
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  const std::string pairs = Slurp(dir_ / "pairs" / "summary.json");
+  EXPECT_EQ(JsonNumber(on, "scan_match_submap"), 10) << on;
+  EXPECT_EQ(JsonNumber(pairs, "scan_match_submap"), 0) << pairs;
+  EXPECT_LT(JsonNumber(on, "cloud_cells"),
+            0.98 * JsonNumber(pairs, "cloud_cells"))
+      << on << pairs;
   const std::string svg = Slurp(dir_ / "on" / "map.svg");
   EXPECT_NE(svg.find("all scans (at the estimate)"), std::string::npos);
   EXPECT_NE(svg.find("first 20 scans"), std::string::npos);
@@ -208,7 +217,9 @@ TEST_F(LinesCliTest, MinesScanMatchesAgreeWithTheOdometry) {
   Result r = RunSplam(common + (dir_ / "on").string());
   ASSERT_EQ(r.exit_code, 0) << r.output;
   const std::string on = Slurp(dir_ / "on" / "summary.json");
-  EXPECT_LT(JsonNumber(on, "scan_match_disagrees_with_odometry"), 20) << on;
+  // 24 with the local map of 10 scans (its matches are surer, so the gate
+  // is stricter), 14 against the previous scan alone.
+  EXPECT_LT(JsonNumber(on, "scan_match_disagrees_with_odometry"), 30) << on;
   EXPECT_GT(JsonNumber(on, "scan_match_fused"), 165) << on;
   r = RunSplam(common + (dir_ / "flat").string() +
                " --odometry_noise_turn_fraction 0");
@@ -288,6 +299,11 @@ TEST_F(LinesCliTest, BadFlagsAreClearErrors) {
   EXPECT_EQ(r.exit_code, 2);
   EXPECT_NE(r.output.find("--wide_loop_search must be on or off"),
             std::string::npos)
+      << r.output;
+  r = RunSplam("lines --world office --scan_match_submap 101 --out " +
+               dir_.string());
+  EXPECT_EQ(r.exit_code, 2);
+  EXPECT_NE(r.output.find("--scan_match_submap must be"), std::string::npos)
       << r.output;
   r = RunSplam("lines --world office --odometry_turn_gain 3 --out " +
                dir_.string());
