@@ -33,6 +33,7 @@ struct Smoother::Variable {
   int order = -1;             ///< index in pose_order_ (poses only).
   bool composed = false;      ///< warm-started by composition (poses only).
   bool marginalised = false;  ///< removed; `value` is the estimate at removal.
+  int64_t merged_into = -1;   ///< MergeLandmark: the landmark it became.
   std::vector<int> factors;   ///< indices into factors_ (live factors only).
   std::vector<LandmarkId> observed;  ///< filled at marginalisation (history).
   /// Scratch for MarginalCovariance: the first column of this variable in
@@ -294,6 +295,11 @@ Status Smoother::AddLandmark(LandmarkId id, LandmarkKind kind,
   if (old != nullptr && !old->marginalised) {
     return Status::Error("duplicate " + IdText("landmark", id));
   }
+  if (old != nullptr && old->merged_into >= 0) {
+    return Status::Error(IdText("landmark", id) + " was merged into " +
+                         IdText("landmark", old->merged_into) +
+                         "; it cannot come back");
+  }
   if (old != nullptr && old->type != type) {
     return Status::Error(IdText("landmark", id) +
                          " was marginalised as another kind of landmark; it "
@@ -333,6 +339,11 @@ Status Smoother::AddFactor(std::unique_ptr<ceres::CostFunction> cost,
                            FactorFamily family, int dim,
                            const Eigen::Vector3d& measurement, bool robust) {
   for (const Variable* v : variables) {
+    if (v->merged_into >= 0) {
+      return Status::Error(IdText("landmark", v->id) + " was merged into " +
+                           IdText("landmark", v->merged_into) +
+                           ": new factors cannot reach it");
+    }
     if (v->marginalised) {
       const bool pose = v->type == Variable::Type::kPose;
       return Status::Error(IdText(pose ? "pose" : "landmark", v->id) +
@@ -1480,6 +1491,7 @@ Eigen::Vector3d Smoother::Pose(PoseId id) const {
 Eigen::Vector2d Smoother::Landmark(LandmarkId id) const {
   const Variable* v = FindLandmark(id);
   CHECK(v != nullptr) << "unknown landmark id " << id;
+  while (v->merged_into >= 0) v = FindLandmark(v->merged_into);
   return Eigen::Vector2d(v->value[0], v->value[1]);
 }
 
@@ -2010,7 +2022,78 @@ bool Smoother::IsMarginalised(PoseId id) const {
 
 bool Smoother::IsLandmarkMarginalised(LandmarkId id) const {
   const Variable* v = FindLandmark(id);
-  return v != nullptr && v->marginalised;
+  return v != nullptr && v->marginalised && v->merged_into < 0;
+}
+
+LandmarkId Smoother::MergedInto(LandmarkId id) const {
+  const Variable* v = FindLandmark(id);
+  return v == nullptr ? -1 : v->merged_into;
+}
+
+Status Smoother::MergeLandmark(LandmarkId from, LandmarkId into,
+                               const Eigen::Vector2d* into_start) {
+  Variable* vf = FindLandmark(from);
+  Variable* vi = FindLandmark(into);
+  const std::string what = "MergeLandmark(" + std::to_string(from) + " -> " +
+                           std::to_string(into) + "): ";
+  if (vf == nullptr || vi == nullptr) {
+    return Status::Error(what + "unknown " +
+                         IdText("landmark", vf == nullptr ? from : into));
+  }
+  if (from == into) return Status::Error(what + "a landmark into itself");
+  for (const Variable* v : {vf, vi}) {
+    if (v->merged_into >= 0 || v->marginalised) {
+      return Status::Error(what + IdText("landmark", v->id) + " was " +
+                           (v->merged_into >= 0 ? "merged" : "marginalised"));
+    }
+    if (!v->initialised) {
+      return Status::Error(what + IdText("landmark", v->id) +
+                           " is not initialised yet (call Update first)");
+    }
+  }
+  if (vf->type != vi->type) {
+    return Status::Error(what + "the landmarks are of different kinds");
+  }
+  if (first_new_factor_ != factors_.size()) {
+    return Status::Error(what +
+                         "factors added since the last Update() or Solve()");
+  }
+  for (int fi : vf->factors) {
+    if (factors_[fi]->marginal_prior) {
+      return Status::Error(what + IdText("landmark", from) +
+                           " is in a marginalisation prior");
+    }
+  }
+  if (into_start != nullptr && !into_start->allFinite()) {
+    return Status::Error(what + "the start value is not finite");
+  }
+  if (into_start != nullptr) {
+    vi->value[0] = (*into_start)(0);
+    vi->value[1] = (*into_start)(1);
+  }
+  // Each factor of `from` leaves the problem and comes back, the same cost
+  // and loss, on `into`: appended, so the next Update() sees it as new.
+  const std::vector<int> moved = vf->factors;
+  for (int fi : moved) {
+    std::unique_ptr<Factor> f = std::move(factors_[fi]);
+    problem_->RemoveResidualBlock(f->block);
+    ++num_removed_factors_;
+    for (Variable*& v : f->variables) {
+      auto& list = v->factors;
+      list.erase(std::remove(list.begin(), list.end(), fi), list.end());
+      if (v == vf) v = vi;
+    }
+    std::vector<double*> blocks;
+    for (Variable* v : f->variables) blocks.push_back(v->value);
+    f->block = problem_->AddResidualBlock(f->cost.get(), f->loss.get(), blocks);
+    const int index = static_cast<int>(factors_.size());
+    for (Variable* v : f->variables) v->factors.push_back(index);
+    factors_.push_back(std::move(f));
+  }
+  problem_->RemoveParameterBlock(vf->value);
+  vf->marginalised = true;  // out of the problem, as a removed landmark
+  vf->merged_into = into;
+  return Status::Ok();
 }
 
 std::vector<LandmarkId> Smoother::ActiveLandmarks(LandmarkKind kind) const {

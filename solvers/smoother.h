@@ -302,6 +302,24 @@ class Smoother {
   bool IsMarginalised(PoseId id) const;
   /// True for a landmark removed by Marginalize (and not added again since).
   bool IsLandmarkMarginalised(LandmarkId id) const;
+
+  /// Merges landmark `from` into `into`, two estimates of one landmark (a
+  /// line mapped twice): every factor of `from` is moved to `into`, exactly
+  /// as if its observations had been associated with `into` in the first
+  /// place, and `from` leaves the problem. `into_start` (optional) is the
+  /// new starting value of `into` (e.g. the two estimates fused), so that a
+  /// robust loss does not reject the moved observations at the first solve.
+  /// Call after Update()/Solve(); the next Update() solves with the moved
+  /// factors. Afterwards Landmark(from) reads as Landmark(into), from is
+  /// neither active nor marginalised, and new factors cannot reach it.
+  /// Errors (nothing changes): unknown, equal or already merged or
+  /// marginalised ids, different kinds, an uninitialised landmark, a
+  /// marginalisation prior on `from`, factors not yet in the solve, a
+  /// non-finite start.
+  Status MergeLandmark(LandmarkId from, LandmarkId into,
+                       const Eigen::Vector2d* into_start = nullptr);
+  /// The landmark `id` was merged into (-1: not merged).
+  LandmarkId MergedInto(LandmarkId id) const;
   /// Landmarks of `kind` in the problem (added, initialised, not
   /// marginalised), in increasing id order: the candidates of an association.
   std::vector<LandmarkId> ActiveLandmarks(LandmarkKind kind) const;

@@ -7,6 +7,7 @@
 #include <map>
 #include <random>
 
+#include "factors/line_factor.h"
 #include "factors/se2.h"
 #include "solvers/graph_runner.h"
 #include "tests/solvers/simulated_graph.h"
@@ -250,6 +251,121 @@ TEST(SmootherTest, BadInputIsAnErrorAndLeavesTheEstimate) {
   EXPECT_EQ(s.num_factors(), 1);
   s.Update();
   EXPECT_TRUE(s.Pose(1).isApprox(before, 1e-12));
+}
+
+// A wall mapped twice (landmarks 10 and 11), then merged: the result is the
+// optimum of the problem where every observation went to landmark 10, for both
+// incremental solvers. Bad merges are errors that change nothing.
+TEST(SmootherTest, MergedLandmarkEqualsTheRightAssociation) {
+  const Eigen::Vector2d wall(0.3, 2.0);  // world (alpha, d)
+  const std::vector<Eigen::Vector3d> truth = {
+      {0, 0, 0}, {1, 0.1, 0.1}, {2, 0.1, 0.2}, {3, -0.1, 0.1}};
+  const Eigen::Vector3d noise(0.02, -0.01, 0.01);
+  for (const char* solver : {"builtin", "ceres"}) {
+    SCOPED_TRACE(solver);
+    SmootherOptions o;
+    ASSERT_TRUE(ParseIncrementalSolver(solver, &o).ok());
+    // Observations with a small bias per pose, so the optimum is not truth.
+    auto build = [&](Smoother* s, bool duplicate) {
+      for (size_t k = 0; k < truth.size(); ++k) {
+        ASSERT_TRUE(
+            s->AddPose(k, truth[k] + (k > 0 ? noise : Eigen::Vector3d::Zero()))
+                .ok());
+        if (k > 0) {
+          Eigen::Vector3d odo = Between<double>(truth[k - 1], truth[k]);
+          odo(0) += 0.01 * k;
+          ASSERT_TRUE(s->AddRelativePose(k - 1, k, odo,
+                                         Eigen::Matrix3d::Identity() * 400)
+                          .ok());
+        }
+      }
+      ASSERT_TRUE(s->AddLandmark(10, LandmarkKind::kLine).ok());
+      if (duplicate) {
+        ASSERT_TRUE(s->AddLandmark(11, LandmarkKind::kLine).ok());
+      }
+      for (size_t k = 0; k < truth.size(); ++k) {
+        Eigen::Vector2d z = ObserveLine<double>(truth[k], wall);
+        z += Eigen::Vector2d(0.003 * (k % 2 ? 1 : -1), 0.01 * (k % 3) - 0.01);
+        const LandmarkId id = duplicate && k >= 2 ? 11 : 10;
+        ASSERT_TRUE(
+            s->AddLineObservation(k, id, z, Eigen::Matrix2d::Identity() * 1e4)
+                .ok());
+      }
+      s->Update();
+    };
+    Smoother right(o), merged(o);
+    build(&right, false);
+    build(&merged, true);
+    right.Solve();
+    EXPECT_EQ(merged.ActiveLandmarks(LandmarkKind::kLine).size(), 2u);
+
+    // Errors first: nothing changes.
+    const Eigen::Vector3d before = merged.Pose(3);
+    EXPECT_FALSE(merged.MergeLandmark(11, 11).ok());
+    EXPECT_FALSE(merged.MergeLandmark(11, 99).ok());
+    const Eigen::Vector2d bad(NAN, 0);
+    EXPECT_FALSE(merged.MergeLandmark(11, 10, &bad).ok());
+    ASSERT_TRUE(merged.AddLandmark(12, LandmarkKind::kPoint).ok());
+    Status st = merged.MergeLandmark(11, 12);
+    EXPECT_FALSE(st.ok());
+    EXPECT_NE(st.message().find("not initialised"), std::string::npos)
+        << st.message();
+    ASSERT_TRUE(merged
+                    .AddPointObservation(3, 12, Eigen::Vector2d(1, 1),
+                                         Eigen::Matrix2d::Identity())
+                    .ok());
+    st = merged.MergeLandmark(11, 10);
+    EXPECT_FALSE(st.ok());
+    EXPECT_NE(st.message().find("since the last Update"), std::string::npos)
+        << st.message();
+    merged.Update();
+    st = merged.MergeLandmark(11, 12);
+    EXPECT_FALSE(st.ok());
+    EXPECT_NE(st.message().find("different kinds"), std::string::npos)
+        << st.message();
+    EXPECT_EQ(merged.num_factors(), 3 + 4 + 1);
+    EXPECT_TRUE(merged.Pose(3).isApprox(before, 1e-9));
+    // The point landmark is not part of the comparison: give `right` one too.
+    ASSERT_TRUE(right.AddLandmark(12, LandmarkKind::kPoint).ok());
+    ASSERT_TRUE(right
+                    .AddPointObservation(3, 12, Eigen::Vector2d(1, 1),
+                                         Eigen::Matrix2d::Identity())
+                    .ok());
+    right.Solve();
+
+    ASSERT_TRUE(merged.MergeLandmark(11, 10).ok());
+    EXPECT_EQ(merged.MergedInto(11), 10);
+    EXPECT_EQ(merged.MergedInto(10), -1);
+    EXPECT_FALSE(merged.IsLandmarkMarginalised(11));
+    EXPECT_EQ(merged.ActiveLandmarks(LandmarkKind::kLine),
+              std::vector<LandmarkId>{10});
+    EXPECT_EQ(merged.num_factors(), 3 + 4 + 1);
+    merged.Update();
+    merged.Solve();
+    EXPECT_NEAR(merged.Cost(), right.Cost(), 1e-9 * (1 + right.Cost()));
+    for (size_t k = 0; k < truth.size(); ++k) {
+      EXPECT_TRUE(merged.Pose(k).isApprox(right.Pose(k), 1e-6))
+          << k << ": " << merged.Pose(k).transpose() << " vs "
+          << right.Pose(k).transpose();
+    }
+    EXPECT_TRUE(merged.Landmark(10).isApprox(right.Landmark(10), 1e-6));
+    EXPECT_TRUE(merged.Landmark(11).isApprox(merged.Landmark(10), 0.0));
+    Eigen::MatrixXd a, b;
+    ASSERT_TRUE(merged.MarginalCovariance({3}, {10}, &a).ok());
+    ASSERT_TRUE(right.MarginalCovariance({3}, {10}, &b).ok());
+    EXPECT_TRUE(a.isApprox(b, 1e-5)) << a << "\n" << b;
+    // The merged landmark takes no new factors, and cannot come back.
+    EXPECT_FALSE(merged
+                     .AddLineObservation(3, 11, Eigen::Vector2d(0.1, 1),
+                                         Eigen::Matrix2d::Identity())
+                     .ok());
+    st = merged.AddLandmark(11, LandmarkKind::kLine);
+    EXPECT_FALSE(st.ok());
+    EXPECT_NE(st.message().find("merged into"), std::string::npos)
+        << st.message();
+    EXPECT_FALSE(merged.MergeLandmark(11, 10).ok());
+    EXPECT_FALSE(merged.MarginalCovariance({}, {11}, &a).ok());
+  }
 }
 
 TEST(SmootherTest, OdometryOnlyStepIsComposedExactly) {
