@@ -209,8 +209,9 @@ writes:
                     those of the first and last 20 scans in colour
   DIR/world.svg     (simulation) the world, its route and the start pose
   DIR/trajectory.tum (real logs) the estimated pose of every used scan at its
-                    log time (Duke: its record index; TUM: t x y z qx qy qz
-                    qw)
+                    log time (its record index where the log's times do not
+                    increase, e.g. Duke's, which has none; TUM: t x y z qx
+                    qy qz qw)
   DIR/summary.json  scans, lines, poses, seconds, final_cost, ate_m (RMS
                     position error after a rigid 2D alignment) and, in
                     simulation, line_error_alpha_rad, line_error_d_m (RMS over
@@ -813,9 +814,11 @@ int RunLog(const std::string& out_dir) {
   // The odometry's turn gain (frontend/odometry_calibration.h): fixed, or
   // measured first over the whole log, by matching every scan pair from the
   // raw odometry; the matches the fusion gate keeps are the ones that count.
-  // The gate is centred on the raw odometry, and the reader's de-skew
-  // (datasets/laser_log_reader.h) used the raw turns too: both are off by
-  // the gain's few percent of a turn, which is small next to what they
+  // It is measured on consecutive scan pairs whatever --scan_match_submap
+  // says: a property of the odometry, and there are no estimates yet to make
+  // local maps from. The gate is centred on the raw odometry, and the reader's
+  // de-skew (datasets/laser_log_reader.h) used the raw turns too: both are off
+  // by the gain's few percent of a turn, which is small next to what they
   // tolerate. (The flag is validated in LinesCommand; auto without scan
   // matching is 1.)
   const bool turn_gain_requested_auto =
@@ -1038,11 +1041,14 @@ int RunLog(const std::string& out_dir) {
   p.subtitle = sub;
   s = WriteLineMapSvg(out_dir + "/map.svg", p);
   if (!s.ok()) return Fail(s.message(), 1);
-  // The estimate: the pose of every used scan at its log time (Duke's log
-  // has none: there, its record's index in the log).
+  // The estimate: the pose of every used scan at its log time, or, where the
+  // log has no times that increase (Duke's has none), its record's index.
   Estimate trajectory;
   std::map<PoseId, double> times;
-  const bool timed = log.format != "duke";
+  bool timed = log.format != "duke";
+  for (size_t k = 1; timed && k < used.size(); ++k) {
+    timed = used[k]->time_s > used[k - 1]->time_s;
+  }
   for (size_t k = 0; k < final_poses.size(); ++k) {
     trajectory.poses[static_cast<PoseId>(k)] = final_poses[k];
     times[static_cast<PoseId>(k)] =

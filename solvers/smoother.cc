@@ -1523,6 +1523,12 @@ Status Smoother::MarginalCovariance(const std::vector<PoseId>& poses,
       return Status::Error("MarginalCovariance: unknown " +
                            IdText("landmark", id));
     }
+    if (v->merged_into >= 0) {
+      return Status::Error("MarginalCovariance: " + IdText("landmark", id) +
+                           " was merged into " +
+                           IdText("landmark", MergedInto(id)) +
+                           " (ask for that one)");
+    }
     if (v->marginalised) {
       return Status::Error("MarginalCovariance: " + IdText("landmark", id) +
                            " was marginalised");
@@ -2027,7 +2033,9 @@ bool Smoother::IsLandmarkMarginalised(LandmarkId id) const {
 
 LandmarkId Smoother::MergedInto(LandmarkId id) const {
   const Variable* v = FindLandmark(id);
-  return v == nullptr ? -1 : v->merged_into;
+  if (v == nullptr || v->merged_into < 0) return -1;
+  while (v->merged_into >= 0) v = FindLandmark(v->merged_into);
+  return v->id;
 }
 
 Status Smoother::MergeLandmark(LandmarkId from, LandmarkId into,
@@ -2068,7 +2076,8 @@ Status Smoother::MergeLandmark(LandmarkId from, LandmarkId into,
     return Status::Error(what + "the start value is not finite");
   }
   if (into_start != nullptr) {
-    vi->value[0] = (*into_start)(0);
+    const bool line = vi->type == Variable::Type::kLine;
+    vi->value[0] = line ? WrapAngle((*into_start)(0)) : (*into_start)(0);
     vi->value[1] = (*into_start)(1);
   }
   // Each factor of `from` leaves the problem and comes back, the same cost

@@ -300,7 +300,8 @@ class Smoother {
       const std::vector<PoseId>& poses,
       LandmarkMarginalization landmarks = LandmarkMarginalization::kKeep);
   bool IsMarginalised(PoseId id) const;
-  /// True for a landmark removed by Marginalize (and not added again since).
+  /// True for a landmark removed by Marginalize (and not added again since);
+  /// false for a merged one (MergedInto).
   bool IsLandmarkMarginalised(LandmarkId id) const;
 
   /// Merges landmark `from` into `into`, two estimates of one landmark (a
@@ -311,14 +312,17 @@ class Smoother {
   /// robust loss does not reject the moved observations at the first solve.
   /// Call after Update()/Solve(); the next Update() solves with the moved
   /// factors. Afterwards Landmark(from) reads as Landmark(into), from is
-  /// neither active nor marginalised, and new factors cannot reach it.
+  /// neither active nor marginalised, new factors cannot reach it and
+  /// MarginalCovariance refuses it (ask for the survivor). A pose
+  /// marginalised earlier keeps `from` in its History.
   /// Errors (nothing changes): unknown, equal or already merged or
   /// marginalised ids, different kinds, an uninitialised landmark, a
   /// marginalisation prior on `from`, factors not yet in the solve, a
   /// non-finite start.
   Status MergeLandmark(LandmarkId from, LandmarkId into,
                        const Eigen::Vector2d* into_start = nullptr);
-  /// The landmark `id` was merged into (-1: not merged).
+  /// The landmark `id` was finally merged into, following merges of the
+  /// survivor too (-1: not merged).
   LandmarkId MergedInto(LandmarkId id) const;
   /// Landmarks of `kind` in the problem (added, initialised, not
   /// marginalised), in increasing id order: the candidates of an association.

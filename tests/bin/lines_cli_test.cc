@@ -8,6 +8,7 @@
 #include <filesystem>
 #include <sstream>
 #include <string>
+#include <vector>
 
 #include "cli_test_util.h"
 
@@ -18,6 +19,17 @@ using cli_test::JsonNumber;
 using cli_test::Result;
 using cli_test::Slurp;
 const auto RunSplam = cli_test::Run;
+
+// The timestamps of a TUM trajectory file's rows.
+std::vector<double> TumTimes(const std::filesystem::path& path) {
+  std::istringstream tum(cli_test::Slurp(path));
+  std::vector<double> times;
+  std::string row;
+  while (std::getline(tum, row)) {
+    if (!row.empty() && row[0] != '#') times.push_back(std::stod(row));
+  }
+  return times;
+}
 
 class LinesCliTest : public cli_test::ScratchDirTest {};
 
@@ -196,6 +208,16 @@ TEST_F(LinesCliTest, DukeLoopMeetsItsStartWithoutAFalseClosure) {
   EXPECT_LT(JsonNumber(on, "cloud_cells"),
             0.98 * JsonNumber(pairs, "cloud_cells"))
       << on << pairs;
+  // Duke's log has no times: trajectory.tum counts records, increasing, one
+  // row per used scan.
+  const std::vector<double> indices = TumTimes(dir_ / "on" / "trajectory.tum");
+  EXPECT_EQ(indices.size(), JsonNumber(on, "scans")) << on;
+  for (size_t k = 0; k < indices.size(); ++k) {
+    EXPECT_EQ(indices[k], std::floor(indices[k])) << k;
+    if (k > 0) {
+      EXPECT_GT(indices[k], indices[k - 1]) << k;
+    }
+  }
   const std::string svg = Slurp(dir_ / "on" / "map.svg");
   EXPECT_NE(svg.find("all scans (at the estimate)"), std::string::npos);
   EXPECT_NE(svg.find("first 20 scans"), std::string::npos);
@@ -249,18 +271,11 @@ TEST_F(LinesCliTest, MinesScanMatchesAgreeWithTheOdometry) {
   EXPECT_LT(JsonNumber(on, "odometry_turn_gain"), 1.11) << on;
   EXPECT_GT(JsonNumber(on, "odometry_turn_gain_pairs"), 50) << on;
   // The estimate: one TUM row per used scan, at increasing log times.
-  std::istringstream tum(Slurp(dir_ / "on" / "trajectory.tum"));
-  std::string row;
-  int rows = 0;
-  double last_time = -1;
-  while (std::getline(tum, row)) {
-    if (row.empty() || row[0] == '#') continue;
-    const double time = std::stod(row);
-    EXPECT_GT(time, last_time) << row;
-    last_time = time;
-    ++rows;
+  const std::vector<double> times = TumTimes(dir_ / "on" / "trajectory.tum");
+  EXPECT_EQ(times.size(), JsonNumber(on, "scans")) << on;
+  for (size_t k = 1; k < times.size(); ++k) {
+    EXPECT_GT(times[k], times[k - 1]) << k;
   }
-  EXPECT_EQ(rows, JsonNumber(on, "scans")) << on;
   r = RunSplam(common + (dir_ / "nominal").string() +
                " --odometry_turn_gain 1");
   ASSERT_EQ(r.exit_code, 0) << r.output;

@@ -340,7 +340,17 @@ TEST(SmootherTest, MergedLandmarkEqualsTheRightAssociation) {
     EXPECT_EQ(merged.ActiveLandmarks(LandmarkKind::kLine),
               std::vector<LandmarkId>{10});
     EXPECT_EQ(merged.num_factors(), 3 + 4 + 1);
-    merged.Update();
+    // The incremental step alone reaches the right association's optimum
+    // (4 poses: within one window), then a full solve changes nothing.
+    const UpdateSummary u = merged.Update();
+    EXPECT_NE(u.kind, UpdateSummary::Kind::kNothing);
+    EXPECT_NE(u.kind, UpdateSummary::Kind::kComposed);
+    for (size_t k = 0; k < truth.size(); ++k) {
+      EXPECT_TRUE(merged.Pose(k).isApprox(right.Pose(k), 1e-5))
+          << "after Update, pose " << k << ": " << merged.Pose(k).transpose()
+          << " vs " << right.Pose(k).transpose();
+    }
+    EXPECT_TRUE(merged.Landmark(10).isApprox(right.Landmark(10), 1e-5));
     merged.Solve();
     EXPECT_NEAR(merged.Cost(), right.Cost(), 1e-9 * (1 + right.Cost()));
     for (size_t k = 0; k < truth.size(); ++k) {
@@ -364,7 +374,10 @@ TEST(SmootherTest, MergedLandmarkEqualsTheRightAssociation) {
     EXPECT_NE(st.message().find("merged into"), std::string::npos)
         << st.message();
     EXPECT_FALSE(merged.MergeLandmark(11, 10).ok());
-    EXPECT_FALSE(merged.MarginalCovariance({}, {11}, &a).ok());
+    st = merged.MarginalCovariance({}, {11}, &a);
+    EXPECT_FALSE(st.ok());
+    EXPECT_NE(st.message().find("merged into landmark 10"), std::string::npos)
+        << st.message();
   }
 }
 
