@@ -362,13 +362,17 @@ Status Smoother::AddFactor(std::unique_ptr<ceres::CostFunction> cost,
     f->loss_spec = options_.losses[static_cast<int>(family)];
     f->loss = MakeLoss(f->loss_spec);
   }
+  Register(std::move(f));
+  return Status::Ok();
+}
+
+void Smoother::Register(std::unique_ptr<Factor> f) {
   std::vector<double*> blocks;
   for (Variable* v : f->variables) blocks.push_back(v->value);
   f->block = problem_->AddResidualBlock(f->cost.get(), f->loss.get(), blocks);
   const int index = static_cast<int>(factors_.size());
   for (Variable* v : f->variables) v->factors.push_back(index);
   factors_.push_back(std::move(f));
-  return Status::Ok();
 }
 
 Status Smoother::AddRelativePose(PoseId a, PoseId b,
@@ -2092,12 +2096,7 @@ Status Smoother::MergeLandmark(LandmarkId from, LandmarkId into,
       list.erase(std::remove(list.begin(), list.end(), fi), list.end());
       if (v == vf) v = vi;
     }
-    std::vector<double*> blocks;
-    for (Variable* v : f->variables) blocks.push_back(v->value);
-    f->block = problem_->AddResidualBlock(f->cost.get(), f->loss.get(), blocks);
-    const int index = static_cast<int>(factors_.size());
-    for (Variable* v : f->variables) v->factors.push_back(index);
-    factors_.push_back(std::move(f));
+    Register(std::move(f));
   }
   problem_->RemoveParameterBlock(vf->value);
   vf->marginalised = true;  // out of the problem, as a removed landmark

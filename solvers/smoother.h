@@ -395,6 +395,9 @@ class Smoother {
                    std::vector<Variable*> variables, EdgeKind kind,
                    FactorFamily family, int dim,
                    const Eigen::Vector3d& measurement, bool robust = true);
+  /// Adds f's residual block to the problem and f to factors_ and to its
+  /// variables' factor lists.
+  void Register(std::unique_ptr<Factor> f);
   void InitialiseLandmarks();
   void FixGaugeIfNeeded();
   bool TryCompose();
