@@ -117,6 +117,9 @@ DEFINE_string(loop_closure, "",
               "lines: on|off: match each scan against earlier scans near its "
               "estimate and add accepted matches as loop-closure factors "
               "(default: as --scan_matching)");
+DEFINE_double(loop_max_correction, 1.0,
+              "lines: drop a loop match that moved more than this from its "
+              "guess [m]: it slid along a corridor (inf: no bound)");
 DEFINE_double(loop_radius, 3.0,
               "lines: loop-closure search radius around the estimate [m]");
 DEFINE_string(wide_loop_search, "on",
@@ -143,7 +146,8 @@ usage:
   splam lines --input LOG --out DIR [--format auto|carmen|duke|mines]
               [--odometry_noise_fraction 0.05] [--odometry_noise_deg_per_m 2]
               [--scan_matching on|off] [--loop_closure on|off]
-              [--loop_radius 3] [--loop_submap_half_window 5]
+              [--loop_radius 3] [--loop_max_correction 1]
+              [--loop_submap_half_window 5]
               [--scan_match_slide_sigma -1]
               [--wide_loop_search on|off]
               [--odometry_noise_turn_fraction -1]
@@ -189,9 +193,10 @@ Loop closures (--loop_closure, default as --scan_matching): each scan is also
 matched against up to 6 earlier scans (at least 50 scans back) within
 --loop_radius of its estimate and 0.8 rad of its heading, from 5 headings
 5 deg apart; the best match is kept if it holds >= 60 % of the points with an
-RMS residual <= 2 cm, and becomes a relative-pose factor
-(frontend/loop_closure.h; counts in summary.json, loop_*; a corridor is
-never a loop match). On real logs the
+RMS residual <= 2 cm and moved at most --loop_max_correction (1 m) from its
+guess (one that moved further slid along a corridor), and becomes a
+relative-pose factor (frontend/loop_closure.h; counts in summary.json,
+loop_*; a corridor is never a loop match). On real logs the
 earlier scan j is matched together with its neighbours j - h .. j + h
 (--loop_submap_half_window h, default 5; 0: scan j alone). After 20 m without
 a closure, --wide_loop_search (default on) also searches the nearest earlier
@@ -869,6 +874,7 @@ int RunLog(const std::string& out_dir) {
       FLAGS_loop_closure.empty() ? matching.on : FLAGS_loop_closure == "on";
   LoopClosureOptions loop_options;
   loop_options.search_radius_m = FLAGS_loop_radius;
+  loop_options.max_correction_m = FLAGS_loop_max_correction;
   loop_options.wide_search = FLAGS_wide_loop_search == "on";
   loop_options.submap_half_window = FLAGS_loop_submap_half_window;
   LoopClosureStats loop_stats;
@@ -996,6 +1002,7 @@ int RunLog(const std::string& out_dir) {
     json.Set("loop_closures", loop_stats.accepted);
     json.Set("loop_candidates_matched", loop_stats.candidates);
     json.Set("loop_matches_failed", loop_stats.match_failed);
+    json.Set("loop_matches_too_far", loop_stats.too_far);
     json.Set("loop_matches_rejected", loop_stats.rejected);
     json.Set("loop_submap_half_window", loop_options.submap_half_window);
     json.Set("wide_loop_search", loop_options.wide_search ? "on" : "off");
@@ -1139,8 +1146,11 @@ int LinesCommand(int argc, char** argv) {
   {
     LoopClosureOptions lc;
     lc.search_radius_m = FLAGS_loop_radius;
+    lc.max_correction_m = FLAGS_loop_max_correction;
     std::string error;
-    if (!lc.IsValid(&error)) return Fail("--loop_radius: " + error, 2);
+    if (!lc.IsValid(&error)) {
+      return Fail("--loop_radius / --loop_max_correction: " + error, 2);
+    }
     SmootherOptions probe;
     if (!FLAGS_losses.empty()) {
       Status ls = ParseFamilyLosses(FLAGS_losses, &probe);

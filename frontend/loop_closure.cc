@@ -38,6 +38,10 @@ bool LoopClosureOptions::IsValid(std::string* error) const {
     *error = "loop closure: max RMS residual must be finite and > 0";
     return false;
   }
+  if (!(max_correction_m > 0.0)) {  // +inf allowed: no bound
+    *error = "loop closure: max correction must be > 0";
+    return false;
+  }
   if (heading_offsets < 0 || heading_offsets > 20 ||
       !(heading_offset_step_rad >= 0.0) ||
       !std::isfinite(heading_offset_step_rad)) {
@@ -308,19 +312,26 @@ Status FindLoopClosures(const std::vector<LaserScan>& scans,
     if (!rs.ok()) return rs;
     ScanMatchResult best;
     bool any = false;
+    bool slid = false;
     for (int o = -options.heading_offsets; o <= options.heading_offsets; ++o) {
       Eigen::Vector3d g = guess;
       g(2) = WrapAngle(g(2) + o * options.heading_offset_step_rad);
       ScanMatchResult m;
       Status s = MatchScans(*reference, scans[k], g, matcher, &m);
       if (!s.ok()) return MatchError(j, k, s);
-      if (m.ok() && (!any || m.inlier_fraction > best.inlier_fraction)) {
+      if (!m.ok()) continue;
+      if ((m.T_a_b.head<2>() - guess.head<2>()).norm() >
+          options.max_correction_m) {
+        slid = true;
+        continue;
+      }
+      if (!any || m.inlier_fraction > best.inlier_fraction) {
         best = m;
         any = true;
       }
     }
     if (!any) {
-      ++st->match_failed;
+      ++(slid ? st->too_far : st->match_failed);
       continue;
     }
     if (Accept(best, j, k, options, closures, st)) ++accepted;

@@ -11,7 +11,9 @@
 // give, Between(x_j, x_k), turned by 0, +-1, ..., +-heading_offsets times
 // heading_offset_step_rad: a drifted heading is what puts a revisit outside
 // ICP's basin, while the position error is what the 0.5 m correspondence
-// gate already tolerates. The match with the highest inlier fraction wins.
+// gate already tolerates. Matches that end more than max_correction_m from
+// their guess slid (a corridor) and are dropped; of the others, the match
+// with the highest inlier fraction wins.
 // It is accepted only with an inlier fraction >= min_inlier_fraction and an
 // RMS residual <= max_rms_residual_m. A false loop in a repetitive building
 // matches fewer points, or matches them worse, than a true one: on intel,
@@ -82,6 +84,13 @@ struct LoopClosureOptions {
   double max_rms_residual_m = 0.02;
   int heading_offsets = 2;
   double heading_offset_step_rad = 5.0 * kPi / 180.0;
+  /// ICP stage: a match whose position moved more than this from its guess
+  /// is not a closure. ICP converges from within its correspondence gate
+  /// (0.5 m); one that travelled metres slid along a corridor to a
+  /// look-alike place. On freiburg-079 (seed 12) one match slid 2.2 m from
+  /// a guess that was right to 0.1 m and moved 700 poses by 1.5 m; the true
+  /// closures of intel, freiburg-079 and Mines moved at most 0.64 m.
+  double max_correction_m = 1.0;
   bool wide_search = false;
   double wide_drift_fraction = 0.15;
   double wide_max_radius_m = 6.0;
@@ -128,6 +137,8 @@ struct LoopClosureStats {
   int candidates = 0;    ///< candidates matched.
   int match_failed = 0;  ///< no guess gave a kMatched outcome.
   int rejected = 0;      ///< matched, but below the inlier / RMS bounds.
+  /// matched only beyond max_correction_m from the guess (ICP stage).
+  int too_far = 0;
   int accepted = 0;
   int wide_candidates = 0;   ///< correlative searches run.
   int wide_ambiguous = 0;    ///< below wide_min_score or too ambiguous.

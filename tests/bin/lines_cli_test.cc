@@ -159,6 +159,32 @@ TEST_F(LinesCliTest, IntelWithLoopClosuresMeetsTheAteTarget) {
                  << "skipping";                                              \
   }
 
+// freiburg-079, seed 12, the first 1000 scans (about 11 s): scan 960's loop
+// match against scan 827 slid 2.2 m along a corridor from a guess that was
+// right to 0.1 m, and that closure moved 700 poses by 1.5 m (ATE 0.64 m,
+// measured; 0.67 m over the whole log). With the default
+// --loop_max_correction 1 the match is dropped as too far and the trajectory
+// is within the 0.3 m (measured 0.079 m; 0.072 m over the whole log).
+TEST_F(LinesCliTest, FreiburgLoopMatchThatSlidAlongACorridorIsDropped) {
+  SPLAM_SHARED_LOG_OR_SKIP(
+      log, "radish_corrected_logs/freiburg-079-corrected.log.gz");
+  const std::string common =
+      "lines --input " + log + " --seed 12 --max_scans 1000 --out ";
+  Result r = RunSplam(common + (dir_ / "bounded").string());
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  std::string json = Slurp(dir_ / "bounded" / "summary.json");
+  EXPECT_GE(JsonNumber(json, "loop_matches_too_far"), 1) << json;
+  const double bounded = JsonNumber(json, "ate_m");
+  EXPECT_LT(bounded, 0.3) << json;
+  r = RunSplam(common + (dir_ / "unbounded").string() +
+               " --loop_max_correction inf");
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  json = Slurp(dir_ / "unbounded" / "summary.json");
+  EXPECT_EQ(JsonNumber(json, "loop_matches_too_far"), 0) << json;
+  EXPECT_GT(JsonNumber(json, "ate_m"), 0.3) << json;
+  EXPECT_GT(JsonNumber(json, "ate_m"), 3.0 * bounded) << json;
+}
+
 // Duke loop5 (raw odometry, 251 scans, under 1 s; no reference trajectory).
 // With the reader's laser offset and scan lag and the corridor matches, the
 // loop's end meets its start without any loop closure: measured 5262 cells
@@ -308,6 +334,11 @@ TEST_F(LinesCliTest, BadFlagsAreClearErrors) {
   EXPECT_EQ(r.exit_code, 2);
   EXPECT_NE(r.output.find("search radius must be finite and > 0"),
             std::string::npos)
+      << r.output;
+  r = RunSplam("lines --world office --loop_max_correction 0 --out " +
+               dir_.string());
+  EXPECT_EQ(r.exit_code, 2);
+  EXPECT_NE(r.output.find("max correction must be > 0"), std::string::npos)
       << r.output;
   r = RunSplam("lines --world office --wide_loop_search maybe --out " +
                dir_.string());

@@ -58,6 +58,47 @@ TEST_F(LoopClosureTest, FindsADriftedRevisitWithinThreeSigma) {
   EXPECT_GE(inside, found - 1);
 }
 
+// The drifted revisit of the test above needs its 0.25 m of drift corrected:
+// within max_correction_m it is a closure, beyond it the match counts as
+// too far (a slide) and nothing is returned.
+TEST_F(LoopClosureTest, AMatchThatMovedBeyondTheMaxCorrectionIsDropped) {
+  int checked = 0;
+  for (size_t i = 3; i < route_.size() && checked < 3; i += 7) {
+    const Eigen::Vector3d a = route_[i];
+    if ((a.head<2>() - route_[route_.size() / 2].head<2>()).norm() < 6.0) {
+      continue;
+    }
+    const Eigen::Vector3d revisit =
+        Compose<double>(a, Eigen::Vector3d(0.3, 0.0, 4.0 * kPi / 180.0));
+    const Eigen::Vector3d drifted = revisit + Eigen::Vector3d(0.15, -0.2, 0.0);
+    const History h = Make(a, revisit, drifted, 60);
+    LoopClosureOptions options;
+    std::vector<LoopClosure> closures;
+    LoopClosureStats stats;
+    ASSERT_TRUE(FindLoopClosures(h.scans, h.poses, 60, ScanMatcherOptions(),
+                                 options, &closures, &stats)
+                    .ok());
+    if (closures.empty()) continue;  // a corridor view: degenerate
+    ++checked;
+    const double moved = (closures[0].T_from_to.T_a_b.head<2>() -
+                          Between<double>(h.poses[0], h.poses[60]).head<2>())
+                             .norm();
+    EXPECT_GT(moved, 0.2) << "the match corrected the drift";
+    EXPECT_EQ(stats.too_far, 0);
+    options.max_correction_m = 0.5 * moved;
+    closures.clear();
+    stats = LoopClosureStats();
+    ASSERT_TRUE(FindLoopClosures(h.scans, h.poses, 60, ScanMatcherOptions(),
+                                 options, &closures, &stats)
+                    .ok());
+    EXPECT_TRUE(closures.empty()) << a.transpose();
+    EXPECT_EQ(stats.too_far, 1);
+    EXPECT_EQ(stats.accepted, 0);
+    EXPECT_EQ(stats.match_failed, 0);
+  }
+  EXPECT_EQ(checked, 3);
+}
+
 TEST_F(LoopClosureTest, GapRadiusAndHeadingDecideTheCandidates) {
   const Eigen::Vector3d a = route_[3];
   std::vector<LoopClosure> closures;
@@ -82,7 +123,7 @@ TEST_F(LoopClosureTest, GapRadiusAndHeadingDecideTheCandidates) {
 }
 
 // A scan of another place put (by a wrong estimate) where scan 0 was: the
-// match fails or is rejected, and nothing is returned.
+// match fails, is rejected or slid too far, and nothing is returned.
 TEST_F(LoopClosureTest, ADifferentPlaceIsNotALoop) {
   const Eigen::Vector3d a = route_[3];
   int other_places = 0;
@@ -102,7 +143,7 @@ TEST_F(LoopClosureTest, ADifferentPlaceIsNotALoop) {
     EXPECT_EQ(stats.candidates, 1);
     EXPECT_TRUE(closures.empty()) << "scan of " << c.transpose()
                                   << " accepted as a loop to " << a.transpose();
-    EXPECT_EQ(stats.match_failed + stats.rejected, 1);
+    EXPECT_EQ(stats.match_failed + stats.rejected + stats.too_far, 1);
   }
   EXPECT_GE(other_places, 5);
 }
@@ -326,6 +367,14 @@ TEST_F(LoopClosureTest, BadInputIsAnError) {
   bad = LoopClosureOptions();
   bad.min_inlier_fraction = 1.5;
   EXPECT_FALSE(bad.IsValid(&error));
+  bad = LoopClosureOptions();
+  bad.max_correction_m = 0.0;
+  EXPECT_FALSE(bad.IsValid(&error));
+  EXPECT_NE(error.find("max correction"), std::string::npos) << error;
+  bad.max_correction_m = std::numeric_limits<double>::quiet_NaN();
+  EXPECT_FALSE(bad.IsValid(&error));
+  bad.max_correction_m = std::numeric_limits<double>::infinity();
+  EXPECT_TRUE(bad.IsValid(&error)) << "inf: no bound";
   bad = LoopClosureOptions();
   bad.heading_offsets = -1;
   EXPECT_FALSE(bad.IsValid(&error));
