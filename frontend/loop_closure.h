@@ -134,7 +134,10 @@ struct LoopClosure {
 
 struct LoopClosureStats {
   int calls = 0;
-  int candidates = 0;    ///< candidates matched.
+  /// ICP-stage candidates matched; each ends in exactly one of match_failed,
+  /// too_far, rejected or accepted. The wide search adds to match_failed,
+  /// rejected and accepted too, but counts its own runs in wide_candidates.
+  int candidates = 0;
   int match_failed = 0;  ///< no guess gave a kMatched outcome.
   int rejected = 0;      ///< matched, but below the inlier / RMS bounds.
   /// matched only beyond max_correction_m from the guess (ICP stage).

@@ -58,9 +58,10 @@ TEST_F(LoopClosureTest, FindsADriftedRevisitWithinThreeSigma) {
   EXPECT_GE(inside, found - 1);
 }
 
-// The drifted revisit of the test above needs its 0.25 m of drift corrected:
-// within max_correction_m it is a closure, beyond it the match counts as
-// too far (a slide) and nothing is returned.
+// The revisit of the test above with its 0.25 m of position drift but no
+// heading drift (the test above already finds it from the turned guesses
+// under the default bound): within max_correction_m it is a closure, beyond
+// it the match counts as too far (a slide) and nothing is returned.
 TEST_F(LoopClosureTest, AMatchThatMovedBeyondTheMaxCorrectionIsDropped) {
   int checked = 0;
   for (size_t i = 3; i < route_.size() && checked < 3; i += 7) {
