@@ -75,6 +75,14 @@ DEFINE_int32(max_scans, 0,
              "lines, real logs: stop after this many scans (0: all)");
 DEFINE_double(min_line_length, -1,
               "lines: minimum line length [m] (-1: 0.5 sim, 1.0 real)");
+DEFINE_double(wall_sigma, -1,
+              "lines: a wall's perpendicular deviation from a straight line "
+              "at each segment end [m], added to the line covariance "
+              "(-1: 0 sim, 0.02 real)");
+DEFINE_double(segment_max_offset, 0.15,
+              "lines: the final segment map keeps an observed segment only "
+              "where both end points lie within this distance [m] of its "
+              "feature's final line (inf: keep all)");
 DEFINE_double(gate_probability, -1,
               "lines: chi-square gate probability (-1: 0.9999 sim, 0.99 real)");
 DEFINE_double(
@@ -153,6 +161,7 @@ usage:
               [--odometry_noise_turn_fraction -1]
               [--odometry_noise_turn_m_per_rad -1] [--losses landmark=dcs:4]
               [--odometry_turn_gain auto|G] [--scan_match_submap -1]
+              [--wall_sigma -1] [--segment_max_offset 0.15]
 
 Simulation: the robot drives the world's waypoint route (unicycle, dt 0.055 s,
 control noise sigma_v 0.05 m/s, sigma_omega 2 deg/s), scanning every 50 steps
@@ -175,7 +184,10 @@ quadrature: wheels slip and scrub in turns; no reference trajectory). Their
 turns are multiplied by --odometry_turn_gain: by default the gain scan
 matching measures before the run (every pair matched from the raw odometry,
 least squares through the origin over the fused turns of 3 deg or more;
-Mines' ticks turn about 7 % too little).
+Mines' ticks turn about 7 % too little). A real log's line covariance adds
+1 deg and 5 cm in quadrature and a wall's deviation from a straight line,
+--wall_sigma 0.02 m at each segment end (frontend/line_extraction.h,
+WallDeviationCovariance).
 
 Scan matching (--scan_matching, default on for real logs, off for worlds):
 consecutive used scans are matched by point-to-line ICP from the odometry
@@ -218,7 +230,15 @@ writes:
                     increase, e.g. Duke's, which has none; TUM: t x y z qx
                     qy qz qw)
   DIR/summary.json  scans, lines, poses, seconds, final_cost, ate_m (RMS
-                    position error after a rigid 2D alignment) and, in
+                    position error after a rigid 2D alignment),
+                    segment_crossings (pairs of mapped segments of different
+                    features that cross 0.1 m or more inside both: a wall
+                    mapped twice at an angle; the final map keeps a
+                    segment only within --segment_max_offset of its line,
+                    segments_dropped counts the others), line_chi2_median and
+                    line_chi2_p90 (the line observations' squared whitened
+                    residuals at the estimate; chi2(2): 1.39 and 4.61),
+                    wall_sigma_m and, in
                     simulation, line_error_alpha_rad, line_error_d_m (RMS over
                     the mapped lines against the true walls), anees
                     (newest-pose NEES averaged over scans and runs), and
@@ -271,6 +291,25 @@ std::set<int64_t> RejectedFeatures(const LineSlam& slam) {
     if (ws.first < 0.5 * ws.second) rejected.insert(id);
   }
   return rejected;
+}
+
+// The median and 90th percentile (nearest rank) of the line observations'
+// squared whitened residuals at the estimate, before the robust loss: with a
+// calibrated line covariance about chi2(2)'s 1.39 and 4.61, a little less
+// because the estimate was fitted to them.
+void SetLineChi2(const LineSlam& slam, JsonObject* json) {
+  std::vector<double> chi2;
+  for (const FactorWeight& w : slam.smoother().LandmarkWeights()) {
+    chi2.push_back(w.chi2);
+  }
+  if (chi2.empty()) return;
+  std::sort(chi2.begin(), chi2.end());
+  const auto rank = [&](double q) {
+    const size_t i = static_cast<size_t>(std::ceil(q * chi2.size()));
+    return chi2[std::min(chi2.size(), std::max<size_t>(i, 1)) - 1];
+  };
+  json->Set("line_chi2_median", rank(0.5));
+  json->Set("line_chi2_p90", rank(0.9));
 }
 
 LineMapPicture MapPicture(const LineSlam& slam, const std::string& title) {
@@ -355,6 +394,8 @@ LineSlamOptions BaseOptions(bool real) {
     o.extra_sigma_alpha_rad = FLAGS_line_sigma_alpha_deg * kPi / 180;
   }
   if (FLAGS_line_sigma_d >= 0) o.extra_sigma_d_m = FLAGS_line_sigma_d;
+  o.wall_sigma_m = FLAGS_wall_sigma >= 0 ? FLAGS_wall_sigma : (real ? 0.02 : 0);
+  o.final_segment_max_offset_m = FLAGS_segment_max_offset;
   if (FLAGS_confirm_scans > 0) o.confirm_scans = FLAGS_confirm_scans;
   if (FLAGS_segment_gate >= 0) o.segment_gate_m = FLAGS_segment_gate;
   const std::string losses =
@@ -468,7 +509,8 @@ Status RunWorld(const World& world, uint32_t seed, int steps, bool known,
   Status s = SimulateLaserWorld(world, sim_options, seed, &sim);
   if (!s.ok()) return s;
   const auto start = std::chrono::steady_clock::now();
-  LineSlam slam(BaseOptions(false));
+  const LineSlamOptions slam_options = BaseOptions(false);
+  LineSlam slam(slam_options);
   LineSlam::Labeler labels = [&](int k, const LineObservation& l) -> int64_t {
     std::map<int, int> count;
     int total = 0;
@@ -503,7 +545,6 @@ Status RunWorld(const World& world, uint32_t seed, int steps, bool known,
   EkfOptions ekf_options;
   ekf_options.known_association = known;
   Ekf ekf(ekf_options);
-  const LineSlamOptions slam_options = BaseOptions(false);
   double ekf_seconds = 0;
   int ekf_new_features = 0;
   auto ekf_update = [&](int k) -> Status {
@@ -511,6 +552,7 @@ Status RunWorld(const World& world, uint32_t seed, int steps, bool known,
     std::vector<LineObservation> lines;
     Status es = ExtractLines(sim.scans[k], slam_options.extraction, &lines);
     if (!es.ok()) return es;
+    AddWallModelError(slam_options, &lines);  // as LineSlam's
     std::vector<EkfObservation> obs;
     for (const LineObservation& l : lines) {
       const int64_t label = labels(k, l);
@@ -601,6 +643,10 @@ Status RunWorld(const World& world, uint32_t seed, int steps, bool known,
   j.Set("association", known ? "known" : "nn");
   j.Set("scans", slam.num_scans());
   j.Set("lines", static_cast<int64_t>(slam.features().size()));
+  j.Set("wall_sigma_m", slam_options.wall_sigma_m);
+  j.Set("segment_crossings", CountCrossings(slam.segments()));
+  j.Set("segments_dropped", slam.segments_dropped());
+  SetLineChi2(slam, &j);
   j.Set("poses", slam.smoother().num_poses());
   j.Set("seconds", seconds);
   j.Set("final_cost", final_solve.final_cost);
@@ -803,7 +849,8 @@ int RunLog(const std::string& out_dir) {
         .toDenseMatrix();
   };
   const auto start = std::chrono::steady_clock::now();
-  LineSlam slam(BaseOptions(true));
+  const LineSlamOptions slam_options = BaseOptions(true);
+  LineSlam slam(slam_options);
   auto clamp_scan = [](LaserScan scan) {
     scan.max_range_m = std::min(scan.max_range_m, FLAGS_max_range);
     return scan;
@@ -963,6 +1010,10 @@ int RunLog(const std::string& out_dir) {
   json.Set("scans", slam.num_scans());
   json.Set("scans_in_log", static_cast<int64_t>(log.records.size()));
   json.Set("lines", static_cast<int64_t>(slam.features().size()));
+  json.Set("wall_sigma_m", slam_options.wall_sigma_m);
+  json.Set("segment_crossings", CountCrossings(slam.segments()));
+  json.Set("segments_dropped", slam.segments_dropped());
+  SetLineChi2(slam, &json);
   json.Set("lines_rejected",
            static_cast<int64_t>(RejectedFeatures(slam).size()));
   json.Set("poses", slam.smoother().num_poses());
@@ -1003,6 +1054,8 @@ int RunLog(const std::string& out_dir) {
     json.Set("loop_candidates_matched", loop_stats.candidates);
     json.Set("loop_matches_failed", loop_stats.match_failed);
     json.Set("loop_matches_too_far", loop_stats.too_far);
+    json.Set("loop_max_correction_m",
+             loop_options.max_correction_m);  // inf: null
     json.Set("loop_matches_rejected", loop_stats.rejected);
     json.Set("loop_submap_half_window", loop_options.submap_half_window);
     json.Set("wide_loop_search", loop_options.wide_search ? "on" : "off");
@@ -1145,17 +1198,31 @@ int LinesCommand(int argc, char** argv) {
   }
   {
     LoopClosureOptions lc;
-    lc.search_radius_m = FLAGS_loop_radius;
-    lc.max_correction_m = FLAGS_loop_max_correction;
     std::string error;
+    lc.search_radius_m = FLAGS_loop_radius;
+    if (!lc.IsValid(&error)) return Fail("--loop_radius: " + error, 2);
+    lc.max_correction_m = FLAGS_loop_max_correction;
     if (!lc.IsValid(&error)) {
-      return Fail("--loop_radius / --loop_max_correction: " + error, 2);
+      return Fail("--loop_max_correction (inf: no bound): " + error, 2);
     }
     SmootherOptions probe;
     if (!FLAGS_losses.empty()) {
       Status ls = ParseFamilyLosses(FLAGS_losses, &probe);
       if (!ls.ok()) return Fail("--losses: " + ls.message(), 2);
     }
+  }
+  if (!(FLAGS_segment_max_offset > 0)) {
+    return Fail("--segment_max_offset must be > 0 [m] (inf: keep all), got " +
+                    std::to_string(FLAGS_segment_max_offset),
+                2);
+  }
+  if (!(FLAGS_wall_sigma == -1 ||
+        (std::isfinite(FLAGS_wall_sigma) && FLAGS_wall_sigma >= 0))) {
+    return Fail(
+        "--wall_sigma must be -1 (the default) or a finite value >= 0 "
+        "[m], got " +
+            std::to_string(FLAGS_wall_sigma),
+        2);
   }
   if (FLAGS_runs < 1 || FLAGS_steps < 50)
     return Fail("--runs >= 1 and --steps >= 50", 2);

@@ -262,6 +262,19 @@ bool FitCached(const ScanCache& cache, int first, int last,
 
 }  // namespace
 
+Eigen::Matrix2d WallDeviationCovariance(const Eigen::Vector2d& line,
+                                        const Eigen::Vector2d& endpoint_a,
+                                        const Eigen::Vector2d& endpoint_b,
+                                        double sigma_wall_m) {
+  const Eigen::Vector2d direction(-std::sin(line(0)), std::cos(line(0)));
+  const double ta = direction.dot(endpoint_a), tb = direction.dot(endpoint_b);
+  double length = tb - ta;
+  if (std::abs(length) < 1e-3) length = length < 0 ? -1e-3 : 1e-3;
+  Eigen::Matrix2d j;
+  j << 1.0 / length, -1.0 / length, tb / length, -ta / length;
+  return sigma_wall_m * sigma_wall_m * j * j.transpose();
+}
+
 LineObservation SensorToRobot(const LineObservation& in_sensor,
                               const Eigen::Vector3d& T_robot_sensor) {
   LineObservation out = in_sensor;

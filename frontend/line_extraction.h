@@ -94,6 +94,22 @@ bool FitLine(const LaserScan& scan, int first, int last,
 Status ExtractLines(const LaserScan& scan, const LineExtractionOptions& options,
                     std::vector<LineObservation>* lines);
 
+/// Covariance of (alpha, d) from the deviation of a real wall from its line:
+/// the wall is modelled as offset from the fitted line, perpendicularly, by
+/// independent N(0, sigma_wall_m^2) at the segment's two end points a and b
+/// (any frame, the line's). With t_a, t_b the end points' coordinates along
+/// the line's direction (-sin alpha, cos alpha) and L = t_b - t_a, the line
+/// through the offset end points moves by J (e_a, e_b) with
+///   J = [1/L, -1/L; t_b/L, -t_a/L],
+/// so Var alpha = 2 s^2 / L^2, Var d = s^2 (t_a^2 + t_b^2) / L^2 and
+/// Cov = s^2 (t_a + t_b) / L^2: a short segment far along its line has a
+/// large, correlated d error, which a diagonal floor does not describe.
+/// |L| is floored at 1 mm (a degenerate segment).
+Eigen::Matrix2d WallDeviationCovariance(const Eigen::Vector2d& line,
+                                        const Eigen::Vector2d& endpoint_a,
+                                        const Eigen::Vector2d& endpoint_b,
+                                        double sigma_wall_m);
+
 /// Moves a sensor-frame observation into the robot frame (line, covariance
 /// through the Jacobian of LineToWorld, end points).
 LineObservation SensorToRobot(const LineObservation& in_sensor,

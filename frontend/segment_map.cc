@@ -102,4 +102,38 @@ double SegmentMap::Length(int64_t id) const {
   return sum;
 }
 
+int CountCrossings(const SegmentMap& map, double margin_m) {
+  struct Item {
+    int64_t id;
+    Segment2 s;
+  };
+  std::vector<Item> all;
+  for (const auto& [id, segs] : map.features()) {
+    for (const Segment2& s : segs) all.push_back({id, s});
+  }
+  auto cross = [](const Eigen::Vector2d& u, const Eigen::Vector2d& v) {
+    return u(0) * v(1) - u(1) * v(0);
+  };
+  int crossings = 0;
+  for (size_t i = 0; i < all.size(); ++i) {
+    const Eigen::Vector2d p = all[i].s.a, r = all[i].s.b - all[i].s.a;
+    const double lr = r.norm();
+    for (size_t j = i + 1; j < all.size(); ++j) {
+      if (all[j].id == all[i].id) continue;
+      const Eigen::Vector2d q = all[j].s.a, v = all[j].s.b - all[j].s.a;
+      const double lv = v.norm();
+      const double denom = cross(r, v);
+      // Parallel (or a degenerate segment): no single crossing point.
+      if (std::abs(denom) <= 1e-12 * lr * lv || lr <= 0 || lv <= 0) continue;
+      const double t = cross(q - p, v) / denom;  // along r, in [0, 1]
+      const double u = cross(q - p, r) / denom;  // along v
+      if (t * lr >= margin_m && (1 - t) * lr >= margin_m &&
+          u * lv >= margin_m && (1 - u) * lv >= margin_m) {
+        ++crossings;
+      }
+    }
+  }
+  return crossings;
+}
+
 }  // namespace splam

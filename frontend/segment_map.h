@@ -62,4 +62,11 @@ class SegmentMap {
   std::map<int64_t, std::vector<Segment2>> features_;  // mirror for readers
 };
 
+/// Pairs of segments of different features that cross: their interiors
+/// intersect at a point at least margin_m from all four end points (where
+/// two walls meet, one segment overshooting the other's end is not a
+/// crossing). Two features of one wall mapped a few degrees apart cross; a
+/// consistent map of a building has none. O(segments^2).
+int CountCrossings(const SegmentMap& map, double margin_m = 0.1);
+
 }  // namespace splam

@@ -6,9 +6,9 @@
 #include <limits>
 #include <sstream>
 
-#include "frontend/data_association.h"
 #include "factors/line_factor.h"
 #include "factors/se2.h"
+#include "frontend/data_association.h"
 
 namespace splam {
 namespace {
@@ -92,6 +92,11 @@ bool LineSlamOptions::IsValid(std::string* error) const {
                tentative_sigma_alpha_rad >= 0 && Finite(tentative_sigma_d_m) &&
                tentative_sigma_d_m >= 0)) {
     os << "extra and tentative sigmas must be >= 0";
+  } else if (!(final_segment_max_offset_m > 0)) {  // +inf: keep every piece
+    os << "final_segment_max_offset_m must be > 0, got "
+       << final_segment_max_offset_m;
+  } else if (!(Finite(wall_sigma_m) && wall_sigma_m >= 0)) {
+    os << "wall_sigma_m must be finite and >= 0, got " << wall_sigma_m;
   } else if (!(Finite(segment_merge_gap_m) && segment_merge_gap_m >= 0 &&
                Finite(segment_gate_m) && segment_gate_m >= 0)) {
     os << "segment_merge_gap_m and segment_gate_m must be >= 0";
@@ -152,6 +157,7 @@ void LineSlam::AddSegment(PoseId pose, LandmarkId id,
   segments_.Add(id, smoother_->Landmark(id),
                 TransformPoint<double>(T, obs.endpoint_a),
                 TransformPoint<double>(T, obs.endpoint_b));
+  observed_segments_.push_back({pose, id, obs.endpoint_a, obs.endpoint_b});
 }
 
 Status LineSlam::AddObservation(PoseId pose, LandmarkId id,
@@ -214,6 +220,22 @@ LandmarkId LineSlam::MatchingFeature(const Tentative& t) const {
   return best;
 }
 
+void AddWallModelError(const LineSlamOptions& options,
+                       std::vector<LineObservation>* lines) {
+  const Eigen::Matrix2d extra =
+      Eigen::Vector2d(
+          options.extra_sigma_alpha_rad * options.extra_sigma_alpha_rad,
+          options.extra_sigma_d_m * options.extra_sigma_d_m)
+          .asDiagonal();
+  for (LineObservation& l : *lines) {
+    l.covariance += extra;
+    if (options.wall_sigma_m > 0) {
+      l.covariance += WallDeviationCovariance(
+          l.line, l.endpoint_a, l.endpoint_b, options.wall_sigma_m);
+    }
+  }
+}
+
 void LineSlam::ReprojectAll() {
   for (LandmarkId id : features_)
     segments_.Reproject(id, smoother_->Landmark(id));
@@ -226,12 +248,7 @@ Status LineSlam::ProcessScan(PoseId pose, const LaserScan& scan,
   Status s = ExtractLines(scan, options_.extraction, &lines);
   if (!s.ok())
     return Status::Error("scan " + std::to_string(k) + ": " + s.message());
-  const Eigen::Matrix2d extra =
-      Eigen::Vector2d(
-          options_.extra_sigma_alpha_rad * options_.extra_sigma_alpha_rad,
-          options_.extra_sigma_d_m * options_.extra_sigma_d_m)
-          .asDiagonal();
-  for (LineObservation& l : lines) l.covariance += extra;
+  AddWallModelError(options_, &lines);
   stats_.lines_extracted += static_cast<int>(lines.size());
   last_lines_ = lines;
   std::vector<int64_t> label(lines.size(), -1);
@@ -409,8 +426,7 @@ Status LineSlam::ProcessScan(PoseId pose, const LaserScan& scan,
   T = smoother_->Pose(pose);
   if (!known) {
     std::vector<char> touched(tentatives_.size(), 0);
-    const double same_line_gate =
-        LineGate(options_.gate_probability);
+    const double same_line_gate = LineGate(options_.gate_probability);
     for (size_t i = 0; i < lines.size(); ++i) {
       if (chosen[i] != -1) continue;
       // Two unmapped pieces of one line in this scan (a wall broken by a
@@ -511,7 +527,27 @@ Status LineSlam::ProcessScan(PoseId pose, const LaserScan& scan,
 
 SolveSummary LineSlam::Finish() {
   SolveSummary summary = smoother_->Solve();
-  ReprojectAll();
+  SegmentMap rebuilt(options_.segment_merge_gap_m);
+  segments_dropped_ = 0;
+  for (const ObservedSegment& o : observed_segments_) {
+    if (!smoother_->HasPose(o.pose) || !smoother_->HasLandmark(o.id)) {
+      ++segments_dropped_;
+      continue;
+    }
+    const Eigen::Vector3d T = smoother_->Pose(o.pose);
+    const Eigen::Vector2d line = smoother_->Landmark(o.id);
+    const Eigen::Vector2d a = TransformPoint<double>(T, o.a);
+    const Eigen::Vector2d b = TransformPoint<double>(T, o.b);
+    if ((ProjectOntoLine(a, line) - a).norm() >
+            options_.final_segment_max_offset_m ||
+        (ProjectOntoLine(b, line) - b).norm() >
+            options_.final_segment_max_offset_m) {
+      ++segments_dropped_;
+      continue;
+    }
+    rebuilt.Add(o.id, line, a, b);
+  }
+  segments_ = std::move(rebuilt);
   return summary;
 }
 

@@ -29,6 +29,8 @@
 //      (gate and extent, from its newest observation) joins that feature;
 //   5. Update() (incremental), then the segment map Omega is re-projected
 //      onto the new line estimates (eq. 5.4) and the scan's segments added.
+// Finish() solves in full and re-derives Omega from every observed segment
+// at the final estimate (final_segment_max_offset_m).
 // With `known` labels (simulation) step 3-4 are replaced by the labels.
 #pragma once
 
@@ -61,6 +63,12 @@ struct LineSlamOptions {
   /// real walls; 0 in simulation, where eq. 5.18 is exact).
   double extra_sigma_alpha_rad = 0.0;
   double extra_sigma_d_m = 0.0;
+  /// Also added to every extracted line covariance: a real wall deviates
+  /// from a straight line by about this much [m] perpendicularly, modelled as
+  /// independent offsets at the two segment ends (WallDeviationCovariance,
+  /// frontend/line_extraction.h). 0 in simulation, where the walls are
+  /// straight.
+  double wall_sigma_m = 0.0;
   /// Tentative matching uses Sigma_new + Sigma_first + this (drift between
   /// the scans of a tentative feature).
   double tentative_sigma_alpha_rad = 0.03;
@@ -70,9 +78,22 @@ struct LineSlamOptions {
   /// pose estimate) within this distance plus 3 position sigmas of the
   /// feature's mapped segments, measured along the line.
   double segment_gate_m = 1.0;
+  /// Finish() re-derives the segment map from every observed segment at the
+  /// final poses and lines (eq. 5.3 with the smoothed estimate), keeping a
+  /// segment only where both its end points lie within this distance [m] of
+  /// the feature's final line: a piece of a curved wall, or one placed by a
+  /// pose that a later loop closure moved, no longer stretches the feature
+  /// across a corridor. Infinity keeps every piece (the incremental map's
+  /// extents, re-derived at the final poses).
+  double final_segment_max_offset_m = 0.15;
 
   bool IsValid(std::string* error) const;
 };
+
+/// Adds the options' model error of real walls (extra_sigma_*, wall_sigma_m)
+/// to each extracted line's covariance, as LineSlam does before association.
+void AddWallModelError(const LineSlamOptions& options,
+                       std::vector<LineObservation>* lines);
 
 struct LineSlamStats {
   int scans = 0;
@@ -103,8 +124,11 @@ class LineSlam {
                  const Eigen::Matrix3d& odometry_information,
                  const LaserScan& scan, const Labeler* labels = nullptr,
                  bool known_association = false);
-  /// Full solve and final segment re-projection.
+  /// Full solve, then the segment map is re-derived at the final estimate
+  /// (final_segment_max_offset_m); segments_dropped() counts the pieces left
+  /// out.
   SolveSummary Finish();
+  int segments_dropped() const { return segments_dropped_; }
 
   const Smoother& smoother() const { return *smoother_; }
   Smoother& smoother() { return *smoother_; }
@@ -126,6 +150,12 @@ class LineSlam {
     LineObservation obs;
     int64_t label;
   };
+  /// An observed segment of a feature: its end points in pose `pose`'s frame.
+  struct ObservedSegment {
+    PoseId pose;
+    LandmarkId id;
+    Eigen::Vector2d a, b;
+  };
   struct Tentative {
     Eigen::Vector2d line_w;
     Eigen::Matrix2d first_covariance;
@@ -145,6 +175,8 @@ class LineSlam {
   LineSlamOptions options_;
   std::unique_ptr<Smoother> smoother_;
   SegmentMap segments_;
+  std::vector<ObservedSegment> observed_segments_;
+  int segments_dropped_ = 0;
   LineSlamStats stats_;
   std::vector<LandmarkId> features_;
   std::map<LandmarkId, std::map<int64_t, int>> votes_;

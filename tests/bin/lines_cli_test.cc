@@ -44,12 +44,19 @@ TEST_F(LinesCliTest, OfficeWorldWritesEveryOutput) {
     EXPECT_TRUE(std::filesystem::exists(dir_ / f)) << f;
   }
   const std::string json = Slurp(dir_ / "summary.json");
-  for (const char* key : {"scans", "lines", "poses", "seconds", "final_cost",
-                          "ate_m", "line_error_alpha_rad", "line_error_d_m",
-                          "anees", "anees_low", "anees_high"}) {
+  for (const char* key :
+       {"scans", "lines", "poses", "seconds", "final_cost", "ate_m",
+        "line_error_alpha_rad", "line_error_d_m", "anees", "anees_low",
+        "anees_high", "segment_crossings", "segments_dropped",
+        "line_chi2_median", "line_chi2_p90", "wall_sigma_m"}) {
     EXPECT_TRUE(std::isfinite(JsonNumber(json, key))) << key << " " << json;
   }
   EXPECT_EQ(JsonNumber(json, "scans"), 61);  // 3000 steps, a scan every 50
+  // Straight simulated walls: no wall model, and a map without crossings
+  // whose pieces all lie on their lines (measured: 0 dropped).
+  EXPECT_EQ(JsonNumber(json, "wall_sigma_m"), 0.0);
+  EXPECT_EQ(JsonNumber(json, "segment_crossings"), 0) << json;
+  EXPECT_LE(JsonNumber(json, "segments_dropped"), 2) << json;
   EXPECT_GE(JsonNumber(json, "lines"), 8);
   EXPECT_LT(JsonNumber(json, "ate_m"), 0.02);
   EXPECT_LT(JsonNumber(json, "line_error_alpha_rad"), 0.02);
@@ -168,18 +175,25 @@ TEST_F(LinesCliTest, IntelWithLoopClosuresMeetsTheAteTarget) {
 TEST_F(LinesCliTest, FreiburgLoopMatchThatSlidAlongACorridorIsDropped) {
   SPLAM_SHARED_LOG_OR_SKIP(
       log, "radish_corrected_logs/freiburg-079-corrected.log.gz");
-  const std::string common =
-      "lines --input " + log + " --seed 12 --max_scans 1000 --out ";
+  // At --wall_sigma 0, where it was found: with the wall model (the
+  // default since) the same prefix no longer makes that match (measured
+  // 0.081 m without the bound).
+  const std::string common = "lines --input " + log +
+                             " --seed 12 --max_scans 1000 --wall_sigma 0 "
+                             "--out ";
   Result r = RunSplam(common + (dir_ / "bounded").string());
   ASSERT_EQ(r.exit_code, 0) << r.output;
   std::string json = Slurp(dir_ / "bounded" / "summary.json");
   EXPECT_GE(JsonNumber(json, "loop_matches_too_far"), 1) << json;
+  EXPECT_EQ(JsonNumber(json, "loop_max_correction_m"), 1.0) << json;
   const double bounded = JsonNumber(json, "ate_m");
   EXPECT_LT(bounded, 0.3) << json;
   r = RunSplam(common + (dir_ / "unbounded").string() +
                " --loop_max_correction inf");
   ASSERT_EQ(r.exit_code, 0) << r.output;
   json = Slurp(dir_ / "unbounded" / "summary.json");
+  EXPECT_NE(json.find("\"loop_max_correction_m\": null"), std::string::npos)
+      << "no bound is written as null: " << json;
   EXPECT_EQ(JsonNumber(json, "loop_matches_too_far"), 0) << json;
   EXPECT_GT(JsonNumber(json, "ate_m"), 0.3) << json;
   EXPECT_GT(JsonNumber(json, "ate_m"), 3.0 * bounded) << json;
@@ -258,7 +272,10 @@ TEST_F(LinesCliTest, DukeLoopMeetsItsStartWithoutAFalseClosure) {
 // de-skew and the turn gain), against 6950 and 31 with
 // --odometry_noise_turn_fraction 0 (heading) and 6691 and 15 with
 // --odometry_noise_turn_m_per_rad 0 (x and y; without it more matches of the
-// turns are dropped).
+// turns are dropped). With the local map of the scan matches and the wall
+// model (2026-12-23): 6638 and 23, against 6744 and 40 (heading) and 6633
+// and 29 (x and y: the cells no longer tell the two apart, the
+// disagreements still do).
 TEST_F(LinesCliTest, MinesScanMatchesAgreeWithTheOdometry) {
   SPLAM_SHARED_LOG_OR_SKIP(log, "breezyslam_mines/exp1.dat");
   const std::string common = "lines --input " + log + " --out ";
@@ -279,8 +296,6 @@ TEST_F(LinesCliTest, MinesScanMatchesAgreeWithTheOdometry) {
                " --odometry_noise_turn_m_per_rad 0");
   ASSERT_EQ(r.exit_code, 0) << r.output;
   const std::string no_scrub = Slurp(dir_ / "no_scrub" / "summary.json");
-  EXPECT_LT(JsonNumber(on, "cloud_cells"), JsonNumber(no_scrub, "cloud_cells"))
-      << on << no_scrub;
   EXPECT_LT(JsonNumber(on, "scan_match_disagrees_with_odometry"),
             JsonNumber(no_scrub, "scan_match_disagrees_with_odometry"))
       << on << no_scrub;
@@ -290,7 +305,8 @@ TEST_F(LinesCliTest, MinesScanMatchesAgreeWithTheOdometry) {
   // The odometry turns too little: scan matching measures a gain of 1.074
   // (exp2: 1.076), and with it both the odometry's own map and the estimate
   // are sharper than with the nominal gain (measured 7452 against 8422
-  // odometry cells, 6603 against 6798 estimate cells).
+  // odometry cells, 6603 against 6798 estimate cells; 6638 against 6756
+  // with the wall model).
   EXPECT_NE(on.find("\"odometry_turn_gain_mode\": \"auto\""), std::string::npos)
       << on;
   EXPECT_GT(JsonNumber(on, "odometry_turn_gain"), 1.04) << on;
@@ -317,6 +333,31 @@ TEST_F(LinesCliTest, MinesScanMatchesAgreeWithTheOdometry) {
       << on << nominal;
 }
 
+// Mines exp1's lower-left wall (a cluttered room, URG-04LX): with the range
+// noise alone the wall was mapped as a fan of features a few degrees apart
+// (3 crossings, the line observations' chi2 at the estimate 2.1 / 26.7 at
+// the median / 90th percentile against chi2(2)'s 1.39 / 4.61, measured).
+// The wall model (--wall_sigma 0.02, the default on real logs) calibrates
+// them (1.15 / 5.3) and leaves one crossing.
+TEST_F(LinesCliTest, MinesWallModelCalibratesTheLinesAndUnfansTheWall) {
+  SPLAM_SHARED_LOG_OR_SKIP(log, "breezyslam_mines/exp1.dat");
+  const std::string common = "lines --input " + log + " --out ";
+  Result r = RunSplam(common + (dir_ / "on").string());
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  const std::string on = Slurp(dir_ / "on" / "summary.json");
+  r = RunSplam(common + (dir_ / "off").string() + " --wall_sigma 0");
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  const std::string off = Slurp(dir_ / "off" / "summary.json");
+  EXPECT_EQ(JsonNumber(on, "wall_sigma_m"), 0.02) << on;
+  EXPECT_EQ(JsonNumber(off, "wall_sigma_m"), 0.0) << off;
+  EXPECT_LE(JsonNumber(on, "segment_crossings"), 1) << on;
+  EXPECT_GE(JsonNumber(off, "segment_crossings"), 3) << off;
+  EXPECT_LT(JsonNumber(on, "line_chi2_p90"), 10.0) << on;
+  EXPECT_GT(JsonNumber(off, "line_chi2_p90"), 15.0) << off;
+  EXPECT_GT(JsonNumber(on, "line_chi2_median"), 0.5) << on;
+  EXPECT_LT(JsonNumber(on, "line_chi2_median"), 2.0) << on;
+}
+
 TEST_F(LinesCliTest, BadFlagsAreClearErrors) {
   Result r = RunSplam("lines --world office --scan_matching maybe --out " +
                       dir_.string());
@@ -335,11 +376,32 @@ TEST_F(LinesCliTest, BadFlagsAreClearErrors) {
   EXPECT_NE(r.output.find("search radius must be finite and > 0"),
             std::string::npos)
       << r.output;
-  r = RunSplam("lines --world office --loop_max_correction 0 --out " +
-               dir_.string());
-  EXPECT_EQ(r.exit_code, 2);
-  EXPECT_NE(r.output.find("max correction must be > 0"), std::string::npos)
-      << r.output;
+  for (const char* bad : {"0", "-1", "nan"}) {
+    r = RunSplam(std::string("lines --world office --segment_max_offset ") +
+                 bad + " --out " + dir_.string());
+    EXPECT_EQ(r.exit_code, 2) << bad;
+    EXPECT_NE(r.output.find("--segment_max_offset must be > 0"),
+              std::string::npos)
+        << r.output;
+  }
+  for (const char* bad : {"-0.5", "nan", "inf"}) {
+    r = RunSplam(std::string("lines --world office --wall_sigma ") + bad +
+                 " --out " + dir_.string());
+    EXPECT_EQ(r.exit_code, 2) << bad;
+    EXPECT_NE(r.output.find("--wall_sigma must be -1 (the default) or a finite "
+                            "value >= 0"),
+              std::string::npos)
+        << r.output;
+  }
+  for (const char* bad : {"0", "-1", "nan"}) {
+    r = RunSplam(std::string("lines --world office --loop_max_correction ") +
+                 bad + " --out " + dir_.string());
+    EXPECT_EQ(r.exit_code, 2) << bad;
+    EXPECT_NE(r.output.find("--loop_max_correction (inf: no bound): loop "
+                            "closure: max correction must be > 0"),
+              std::string::npos)
+        << r.output;
+  }
   r = RunSplam("lines --world office --wide_loop_search maybe --out " +
                dir_.string());
   EXPECT_EQ(r.exit_code, 2);

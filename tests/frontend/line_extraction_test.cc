@@ -300,5 +300,67 @@ TEST(LineExtractionTest, FuzzFoundScansGiveWellFormedLines) {
   EXPECT_EQ(scans, 3);
 }
 
+// The line through two points (alpha, d with d >= 0, alpha in (-pi, pi]).
+Eigen::Vector2d LineThrough(const Eigen::Vector2d& p,
+                            const Eigen::Vector2d& q) {
+  const Eigen::Vector2d u = (q - p).normalized();
+  Eigen::Vector2d n(-u(1), u(0));
+  if (n.dot(p) < 0) n = -n;
+  return Eigen::Vector2d(std::atan2(n(1), n(0)), n.dot(p));
+}
+
+// WallDeviationCovariance is s^2 J J^T with J the Jacobian of the line
+// through the two end points, each offset along the line's normal: checked
+// against central differences of the exact two-point line, for segments on
+// both sides of the foot point, either end-point order, short and long.
+TEST(WallDeviationCovarianceTest, MatchesTheNumericJacobianOfTheEndPointLine) {
+  internal::Rng rng(11, 3);
+  auto g = [&rng]() { return rng.Gaussian(); };
+  const double s = 0.02, h = 1e-6;
+  for (int trial = 0; trial < 200; ++trial) {
+    const double alpha = WrapAngle(3.0 * g());
+    const double d = 0.2 + std::abs(3.0 * g());
+    const Eigen::Vector2d n(std::cos(alpha), std::sin(alpha));
+    const Eigen::Vector2d u(-n(1), n(0));
+    const double ta = 4.0 * g();
+    const double tb = ta + (trial % 2 ? 1.0 : -1.0) * (0.3 + std::abs(3 * g()));
+    const Eigen::Vector2d a = d * n + ta * u, b = d * n + tb * u;
+    const Eigen::Vector2d line(alpha, d);
+    Eigen::Matrix2d j;
+    for (int e = 0; e < 2; ++e) {
+      const Eigen::Vector2d da =
+          e == 0 ? Eigen::Vector2d(h * n) : Eigen::Vector2d::Zero();
+      const Eigen::Vector2d db =
+          e == 1 ? Eigen::Vector2d(h * n) : Eigen::Vector2d::Zero();
+      const Eigen::Vector2d plus = LineThrough(a + da, b + db);
+      const Eigen::Vector2d minus = LineThrough(a - da, b - db);
+      j(0, e) = WrapAngle(plus(0) - minus(0)) / (2 * h);
+      j(1, e) = (plus(1) - minus(1)) / (2 * h);
+    }
+    const Eigen::Matrix2d expected = s * s * j * j.transpose();
+    const Eigen::Matrix2d got = WallDeviationCovariance(line, a, b, s);
+    EXPECT_LT((got - expected).norm(), 1e-6 * expected.norm() + 1e-12)
+        << "trial " << trial << "\n"
+        << got << "\nvs\n"
+        << expected;
+    EXPECT_LT((got - WallDeviationCovariance(line, b, a, s)).norm(), 1e-15);
+    const double length = std::abs(tb - ta);
+    EXPECT_NEAR(got(0, 0), 2 * s * s / (length * length), 1e-12);
+    EXPECT_NEAR(got(1, 1), s * s * (ta * ta + tb * tb) / (length * length),
+                1e-12 * (1 + got(1, 1)));
+    EXPECT_GT(got.determinant(), 0) << "two independent offsets: full rank";
+  }
+  EXPECT_EQ(
+      WallDeviationCovariance(Eigen::Vector2d(0.3, 2.0), Eigen::Vector2d(1, 0),
+                              Eigen::Vector2d(0, 1), 0.0),
+      Eigen::Matrix2d::Zero());
+  // A zero-length segment is floored at 1 mm, not divided by zero.
+  const Eigen::Matrix2d degenerate =
+      WallDeviationCovariance(Eigen::Vector2d(0.0, 2.0), Eigen::Vector2d(2, 1),
+                              Eigen::Vector2d(2, 1), 0.02);
+  EXPECT_TRUE(degenerate.allFinite());
+  EXPECT_NEAR(degenerate(0, 0), 2 * 0.02 * 0.02 / 1e-6, 1e-9);
+}
+
 }  // namespace
 }  // namespace splam

@@ -68,5 +68,36 @@ TEST(SegmentMapTest, ReprojectMovesEndPointsOntoTheNewLine) {
   EXPECT_EQ(map.num_segments(), 0);
 }
 
+// The line (alpha, d >= 0) through p with direction angle phi.
+Eigen::Vector2d LineAt(const Eigen::Vector2d& p, double phi) {
+  Eigen::Vector2d n(-std::sin(phi), std::cos(phi));
+  if (n.dot(p) < 0) n = -n;
+  return Eigen::Vector2d(std::atan2(n(1), n(0)), n.dot(p));
+}
+
+// Two features of one wall a few degrees apart cross; a corner where one
+// wall overshoots the other by a few cm, a parallel wall and a crossing
+// within the margin of an end point do not count.
+TEST(SegmentMapTest, CountCrossingsCountsOnlyInteriorCrossings) {
+  SegmentMap map(0.05);
+  map.Add(1, LineAt({0, 1}, 0), {0, 1}, {4, 1});  // y = 1, x in [0, 4]
+  EXPECT_EQ(CountCrossings(map), 0);
+  map.Add(3, LineAt({4, 0}, M_PI / 2), {4, 0}, {4, 1.05});  // corner
+  map.Add(4, LineAt({0, 1.2}, 0), {0, 1.2}, {4, 1.2});      // parallel
+  EXPECT_EQ(CountCrossings(map), 0);
+  const double phi = 3.0 * M_PI / 180.0;
+  const Eigen::Vector2d dir(std::cos(phi), std::sin(phi)), at(2, 1);
+  map.Add(2, LineAt(at, phi), at - 1.5 * dir, at + 1.5 * dir);
+  EXPECT_EQ(CountCrossings(map), 1) << "3 deg apart across y = 1";
+  // A crossing 0.05 m inside an end point of feature 1 is within the margin.
+  map.Add(5, LineAt({3.95, 1}, 1.2),
+          Eigen::Vector2d(3.95, 1) -
+              0.5 * Eigen::Vector2d(std::cos(1.2), std::sin(1.2)),
+          Eigen::Vector2d(3.95, 1) +
+              0.5 * Eigen::Vector2d(std::cos(1.2), std::sin(1.2)));
+  EXPECT_EQ(CountCrossings(map, 0.1), 1);
+  EXPECT_EQ(CountCrossings(map, 0.01), 2);
+}
+
 }  // namespace
 }  // namespace splam

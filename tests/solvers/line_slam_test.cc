@@ -4,6 +4,7 @@
 
 #include <Eigen/Dense>
 #include <cmath>
+#include <limits>
 #include <map>
 
 #include "datasets/laser_simulator.h"
@@ -219,6 +220,75 @@ TEST(LineSlamTest, KnownAssociationAndErrors) {
                    .ok());
   EXPECT_FALSE(
       bad.Start(Eigen::Vector3d::Zero(), sim.run.scans[0]).ok());  // twice
+}
+
+// The wall model adds the same covariance to every extracted line as
+// AddWallModelError, and bad sigmas are refused by name.
+TEST(LineSlamTest, WallModelErrorIsAddedAndBadSigmasAreRefused) {
+  LineSlamOptions o;
+  o.extra_sigma_alpha_rad = 0.01;
+  o.extra_sigma_d_m = 0.05;
+  o.wall_sigma_m = 0.02;
+  std::string error;
+  EXPECT_TRUE(o.IsValid(&error)) << error;
+  LineObservation l;
+  l.line = Eigen::Vector2d(0.5, 2.0);
+  const Eigen::Vector2d n(std::cos(0.5), std::sin(0.5)), u(-n(1), n(0));
+  l.endpoint_a = 2.0 * n + 1.0 * u;
+  l.endpoint_b = 2.0 * n + 3.5 * u;
+  l.covariance = Eigen::Vector2d(1e-6, 4e-6).asDiagonal();
+  std::vector<LineObservation> lines = {l};
+  AddWallModelError(o, &lines);
+  const Eigen::Matrix2d expected =
+      l.covariance + Eigen::Vector2d(1e-4, 25e-4).asDiagonal().toDenseMatrix() +
+      WallDeviationCovariance(l.line, l.endpoint_a, l.endpoint_b, 0.02);
+  EXPECT_LT((lines[0].covariance - expected).norm(), 1e-15);
+  const Sim sim = Simulate("office", 1, 60);
+  for (double bad : {-0.01, static_cast<double>(NAN),
+                     std::numeric_limits<double>::infinity()}) {
+    o.wall_sigma_m = bad;
+    EXPECT_FALSE(o.IsValid(&error)) << bad;
+    EXPECT_NE(error.find("wall_sigma_m"), std::string::npos) << error;
+    LineSlam slam(o);
+    EXPECT_FALSE(slam.Start(Eigen::Vector3d::Zero(), sim.run.scans[0]).ok());
+  }
+}
+
+// Finish() re-derives the segment map from every observed segment at the
+// final estimate. In the office the poses are right to a few cm, so at the
+// default 0.15 m almost every piece is kept; infinity keeps all of them, and
+// a bound below the range noise drops every piece (their end points are
+// never exactly on the line), leaving an empty map but the same features.
+TEST(LineSlamTest, FinishRederivesTheSegmentMapAtTheFinalEstimate) {
+  const Sim sim = Simulate("office", 3, 1500);
+  LineSlamOptions o;
+  LineSlam kept(o);
+  RunSlam(sim, &kept, true);
+  o.final_segment_max_offset_m = std::numeric_limits<double>::infinity();
+  LineSlam all(o);
+  RunSlam(sim, &all, true);
+  o.final_segment_max_offset_m = 1e-9;
+  LineSlam none(o);
+  RunSlam(sim, &none, true);
+  EXPECT_EQ(all.segments_dropped(), 0);
+  ASSERT_GT(none.segments_dropped(), 0);
+  EXPECT_EQ(none.segments().num_segments(), 0);
+  EXPECT_EQ(none.features(), all.features());
+  EXPECT_LE(kept.segments_dropped(), none.segments_dropped() / 50)
+      << "office poses are right to cm";
+  double kept_length = 0, all_length = 0;
+  for (LandmarkId id : all.features()) {
+    kept_length += kept.segments().Length(id);
+    all_length += all.segments().Length(id);
+  }
+  EXPECT_GT(kept_length, 0.95 * all_length);
+  EXPECT_LE(kept_length, all_length + 1e-9);
+  for (double bad : {0.0, -1.0, static_cast<double>(NAN)}) {
+    o.final_segment_max_offset_m = bad;
+    std::string error;
+    EXPECT_FALSE(o.IsValid(&error)) << bad;
+    EXPECT_NE(error.find("final_segment_max_offset_m"), std::string::npos);
+  }
 }
 
 }  // namespace
