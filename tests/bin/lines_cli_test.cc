@@ -227,7 +227,8 @@ TEST_F(LinesCliTest, DukeLoopMeetsItsStartWithoutAFalseClosure) {
       << on;
   EXPECT_GT(JsonNumber(on, "odometry_turn_gain_pairs"), 30) << on;
   EXPECT_NEAR(JsonNumber(on, "odometry_turn_gain"), 1.0, 0.03) << on;
-  // DCS rejects few of the lines it keeps (1 of 24, measured).
+  // DCS rejects few of the lines it keeps (1 of 24, measured; 0 of 23 with
+  // the wall model).
   EXPECT_LE(JsonNumber(on, "lines_rejected"), 0.2 * JsonNumber(on, "lines"))
       << on;
   r = RunSplam(common + (dir_ / "rigid").string() +
