@@ -187,7 +187,8 @@ least squares through the origin over the fused turns of 3 deg or more;
 Mines' ticks turn about 7 % too little). A real log's line covariance adds
 1 deg and 5 cm in quadrature and a wall's deviation from a straight line,
 --wall_sigma 0.02 m at each segment end (frontend/line_extraction.h,
-WallDeviationCovariance).
+WallDeviationCovariance). In simulation the EKF beside the smoother gets the
+same line covariances, --line_sigma_* and --wall_sigma included.
 
 Scan matching (--scan_matching, default on for real logs, off for worlds):
 consecutive used scans are matched by point-to-line ICP from the odometry
@@ -237,7 +238,10 @@ writes:
                     segment only within --segment_max_offset of its line,
                     segments_dropped counts the others), line_chi2_median and
                     line_chi2_p90 (the line observations' squared whitened
-                    residuals at the estimate; chi2(2): 1.39 and 4.61),
+                    residuals at the estimate; chi2(2): 1.39 and 4.61; absent
+                    without observations), on real logs
+                    loop_max_correction_m (null: no bound) and the loop_*
+                    counts,
                     wall_sigma_m and, in
                     simulation, line_error_alpha_rad, line_error_d_m (RMS over
                     the mapped lines against the true walls), anees

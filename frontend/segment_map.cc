@@ -114,6 +114,7 @@ int CountCrossings(const SegmentMap& map, double margin_m) {
   auto cross = [](const Eigen::Vector2d& u, const Eigen::Vector2d& v) {
     return u(0) * v(1) - u(1) * v(0);
   };
+  margin_m = std::max(margin_m, 0.0);
   int crossings = 0;
   for (size_t i = 0; i < all.size(); ++i) {
     const Eigen::Vector2d p = all[i].s.a, r = all[i].s.b - all[i].s.a;

@@ -66,7 +66,10 @@ class SegmentMap {
 /// intersect at a point at least margin_m from all four end points (where
 /// two walls meet, one segment overshooting the other's end is not a
 /// crossing). Two features of one wall mapped a few degrees apart cross; a
-/// consistent map of a building has none. O(segments^2).
+/// consistent map of a building has none. Only one way: two parallel or
+/// collinear features of one wall (an exact duplicate) never cross, so a
+/// map without crossings can still have duplicates. margin_m < 0 counts as
+/// 0. O(segments^2).
 int CountCrossings(const SegmentMap& map, double margin_m = 0.1);
 
 }  // namespace splam

@@ -131,6 +131,7 @@ Status LineSlam::AddScan(const Eigen::Vector3d& T_prev_this,
                          const LaserScan& scan, const Labeler* labels,
                          bool known_association) {
   if (last_pose_ < 0) return Status::Error("LineSlam::AddScan before Start");
+  if (finished_) return Status::Error("LineSlam::AddScan after Finish");
   if (known_association && labels == nullptr) {
     return Status::Error("LineSlam: known association needs labels");
   }
@@ -527,9 +528,11 @@ Status LineSlam::ProcessScan(PoseId pose, const LaserScan& scan,
 
 SolveSummary LineSlam::Finish() {
   SolveSummary summary = smoother_->Solve();
+  finished_ = true;
   SegmentMap rebuilt(options_.segment_merge_gap_m);
   segments_dropped_ = 0;
   for (const ObservedSegment& o : observed_segments_) {
+    // Defensive: LineSlam neither removes poses nor merges features.
     if (!smoother_->HasPose(o.pose) || !smoother_->HasLandmark(o.id)) {
       ++segments_dropped_;
       continue;

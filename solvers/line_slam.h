@@ -83,8 +83,9 @@ struct LineSlamOptions {
   /// segment only where both its end points lie within this distance [m] of
   /// the feature's final line: a piece of a curved wall, or one placed by a
   /// pose that a later loop closure moved, no longer stretches the feature
-  /// across a corridor. Infinity keeps every piece (the incremental map's
-  /// extents, re-derived at the final poses).
+  /// across a corridor. Infinity keeps every piece, placed at the final
+  /// poses. A feature whose pieces are all dropped stays a feature (counted
+  /// in features()) but has no segment.
   double final_segment_max_offset_m = 0.15;
 
   bool IsValid(std::string* error) const;
@@ -126,7 +127,8 @@ class LineSlam {
                  bool known_association = false);
   /// Full solve, then the segment map is re-derived at the final estimate
   /// (final_segment_max_offset_m); segments_dropped() counts the pieces left
-  /// out.
+  /// out. Terminal: AddScan after Finish is an error (the re-derived map is
+  /// not the one association gates against).
   SolveSummary Finish();
   int segments_dropped() const { return segments_dropped_; }
 
@@ -177,6 +179,7 @@ class LineSlam {
   SegmentMap segments_;
   std::vector<ObservedSegment> observed_segments_;
   int segments_dropped_ = 0;
+  bool finished_ = false;
   LineSlamStats stats_;
   std::vector<LandmarkId> features_;
   std::map<LandmarkId, std::map<int64_t, int>> votes_;

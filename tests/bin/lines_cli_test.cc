@@ -351,8 +351,10 @@ TEST_F(LinesCliTest, MinesWallModelCalibratesTheLinesAndUnfansTheWall) {
   const std::string off = Slurp(dir_ / "off" / "summary.json");
   EXPECT_EQ(JsonNumber(on, "wall_sigma_m"), 0.02) << on;
   EXPECT_EQ(JsonNumber(off, "wall_sigma_m"), 0.0) << off;
+  // Measured 1 and 3: the bound on the model's side is exact on purpose (a
+  // second crossing is the fan coming back), the other side has a margin.
   EXPECT_LE(JsonNumber(on, "segment_crossings"), 1) << on;
-  EXPECT_GE(JsonNumber(off, "segment_crossings"), 3) << off;
+  EXPECT_GE(JsonNumber(off, "segment_crossings"), 2) << off;
   EXPECT_LT(JsonNumber(on, "line_chi2_p90"), 10.0) << on;
   EXPECT_GT(JsonNumber(off, "line_chi2_p90"), 15.0) << off;
   EXPECT_GT(JsonNumber(on, "line_chi2_median"), 0.5) << on;

@@ -283,6 +283,30 @@ TEST(LineSlamTest, FinishRederivesTheSegmentMapAtTheFinalEstimate) {
   }
   EXPECT_GT(kept_length, 0.95 * all_length);
   EXPECT_LE(kept_length, all_length + 1e-9);
+  // Nearest-neighbour association (tentative features' buffered segments,
+  // lines that joined a feature at confirmation): the same bounds against
+  // its own run with every piece kept. Measured: 0 dropped with known
+  // association and with NN, 129 of 129 at 1e-9 m.
+  LineSlam nn((LineSlamOptions()));
+  RunSlam(sim, &nn, false);
+  LineSlamOptions keep_all;
+  keep_all.final_segment_max_offset_m = std::numeric_limits<double>::infinity();
+  LineSlam nn_all(keep_all);
+  RunSlam(sim, &nn_all, false);
+  ASSERT_EQ(nn.features(), nn_all.features());
+  double nn_length = 0, nn_all_length = 0;
+  for (LandmarkId id : nn.features()) {
+    nn_length += nn.segments().Length(id);
+    nn_all_length += nn_all.segments().Length(id);
+  }
+  EXPECT_GT(nn_all_length, 0);
+  EXPECT_EQ(nn_all.segments_dropped(), 0);
+  EXPECT_LE(nn.segments_dropped(), none.segments_dropped() / 50);
+  EXPECT_GT(nn_length, 0.95 * nn_all_length);
+  // Finish is terminal.
+  EXPECT_FALSE(nn.AddScan(sim.run.odometry[0].T_a_b,
+                          Eigen::Matrix3d::Identity(), sim.run.scans[1])
+                   .ok());
   for (double bad : {0.0, -1.0, static_cast<double>(NAN)}) {
     o.final_segment_max_offset_m = bad;
     std::string error;
