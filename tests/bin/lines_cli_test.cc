@@ -6,6 +6,7 @@
 
 #include <cmath>
 #include <filesystem>
+#include <initializer_list>
 #include <sstream>
 #include <string>
 #include <vector>
@@ -202,7 +203,8 @@ TEST_F(LinesCliTest, FreiburgLoopMatchThatSlidAlongACorridorIsDropped) {
 // Duke loop5 (raw odometry, 251 scans, under 1 s; no reference trajectory).
 // With the reader's laser offset and scan lag and the corridor matches, the
 // loop's end meets its start without any loop closure: measured 5262 cells
-// of 5 cm hit by the returns at the estimate, 5982 without the corridor
+// of 5 cm hit by the returns at the estimate (5190 with the wall model of
+// 2026-12-23), 5982 without the corridor
 // matches (--scan_match_slide_sigma 0), 11073 at dead reckoning. The end
 // stops 5 m short of the start, in a corridor whose doors repeat: the wide
 // search's best match there, 6 m along it, is a look-alike (the pipeline
@@ -379,32 +381,24 @@ TEST_F(LinesCliTest, BadFlagsAreClearErrors) {
   EXPECT_NE(r.output.find("search radius must be finite and > 0"),
             std::string::npos)
       << r.output;
-  for (const char* bad : {"0", "-1", "nan"}) {
-    r = RunSplam(std::string("lines --world office --segment_max_offset ") +
-                 bad + " --out " + dir_.string());
-    EXPECT_EQ(r.exit_code, 2) << bad;
-    EXPECT_NE(r.output.find("--segment_max_offset must be > 0"),
-              std::string::npos)
-        << r.output;
-  }
-  for (const char* bad : {"-0.5", "nan", "inf"}) {
-    r = RunSplam(std::string("lines --world office --wall_sigma ") + bad +
-                 " --out " + dir_.string());
-    EXPECT_EQ(r.exit_code, 2) << bad;
-    EXPECT_NE(r.output.find("--wall_sigma must be -1 (the default) or a finite "
-                            "value >= 0"),
-              std::string::npos)
-        << r.output;
-  }
-  for (const char* bad : {"0", "-1", "nan"}) {
-    r = RunSplam(std::string("lines --world office --loop_max_correction ") +
-                 bad + " --out " + dir_.string());
-    EXPECT_EQ(r.exit_code, 2) << bad;
-    EXPECT_NE(r.output.find("--loop_max_correction (inf: no bound): loop "
-                            "closure: max correction must be > 0"),
-              std::string::npos)
-        << r.output;
-  }
+  // Each value of `flag` is refused with exit code 2 and `message`.
+  const auto refused = [this](const std::string& flag,
+                              std::initializer_list<const char*> values,
+                              const std::string& message) {
+    for (const char* bad : values) {
+      const Result rb = RunSplam("lines --world office --" + flag + " " + bad +
+                                 " --out " + dir_.string());
+      EXPECT_EQ(rb.exit_code, 2) << flag << " " << bad;
+      EXPECT_NE(rb.output.find(message), std::string::npos) << rb.output;
+    }
+  };
+  refused("segment_max_offset", {"0", "-1", "nan"},
+          "--segment_max_offset must be > 0");
+  refused("wall_sigma", {"-0.5", "nan", "inf"},
+          "--wall_sigma must be -1 (the default) or a finite value >= 0");
+  refused("loop_max_correction", {"0", "-1", "nan"},
+          "--loop_max_correction (inf: no bound): loop closure: max "
+          "correction must be > 0");
   r = RunSplam("lines --world office --wide_loop_search maybe --out " +
                dir_.string());
   EXPECT_EQ(r.exit_code, 2);
