@@ -65,6 +65,14 @@ DEFINE_double(localise_release, -1,
 DEFINE_double(map_threshold, 0.2,
               "active mpc+attractor: improve the map when a feature's max "
               "eigenvalue exceeds this, m^2 (thesis 4.5.4)");
+DEFINE_double(well_defined, 0.02,
+              "active mpc+attractor: a feature is well defined below this "
+              "max eigenvalue, m^2; improve localisation steers to the "
+              "nearest such feature (thesis 4.5.4)");
+DEFINE_double(poorly_defined, 0.2,
+              "active mpc+attractor: a feature is poorly defined above this "
+              "max eigenvalue, m^2; improve map steers to the nearest such "
+              "feature (thesis 4.5.4)");
 DEFINE_int32(noise_level, 0,
              "active ch4-noise: process noise column of Table 4-1 (0..3: "
              "0.03 m/s, 3 deg/s ... 0.06 m/s, 6 deg/s)");
@@ -86,6 +94,7 @@ usage:
                [--attractor_distance M] [--explored_margin_sigma 2]
                [--stage_two_tour=true] [--localise_threshold 0.1]
                [--localise_release -1] [--map_threshold 0.2]
+               [--well_defined 0.02] [--poorly_defined 0.2]
                [--anchor_steps 30]
 
 Each trial k (world and noise seed seed + k): simulate -> estimate -> plan ->
@@ -124,7 +133,13 @@ writes:
                       sigmas, rigid_rotation_sigma_deg and
                       rigid_translation_sigma_m (means over the
                       rigid_trials trials with 2 or more features; -1 if
-                      none), ...
+                      none), start_rotation_sigma0_deg and
+                      start_rotation_sigma_deg (how well the features
+                      seen from the start fix the map's rotation about it,
+                      right after that first look and at the end),
+                      start_rotation_trace_per_row (the trace per row
+                      that rotation alone leaves in the final map), the
+                      four mode thresholds, ...
   DIR/trial_K.csv     per step: truth, estimate, trace/rows, pose NEES,
                       coverage, mode, attractor, reference, plan ms,
                       stop reason
@@ -329,6 +344,8 @@ int ActiveCommand(int argc, char** argv) {
       FLAGS_localise_release == -1 ? (estimator.name == "smoother" ? 0.5 : 1.0)
                                    : FLAGS_localise_release;
   setup.attractor.thresholds.map_feature = FLAGS_map_threshold;
+  setup.attractor.thresholds.well_defined = FLAGS_well_defined;
+  setup.attractor.thresholds.poorly_defined = FLAGS_poorly_defined;
   setup.attractor.explored_margin_sigma = FLAGS_explored_margin_sigma;
   setup.attractor.thresholds.stage_two_tour = FLAGS_stage_two_tour;
   setup.attractor.anchor_steps = FLAGS_anchor_steps;
@@ -339,7 +356,8 @@ int ActiveCommand(int argc, char** argv) {
   if (!setup.attractor.IsValid(&error)) {
     return Fail(
         "--attractor_distance/--explored_margin_sigma/--localise_threshold/"
-        "--localise_release/--map_threshold/--anchor_steps: " +
+        "--localise_release/--map_threshold/--well_defined/"
+        "--poorly_defined/--anchor_steps: " +
             error,
         2);
   }
@@ -461,6 +479,24 @@ int ActiveCommand(int argc, char** argv) {
   } else {  // undefined (fewer than 2 features in every trial)
     rigid_fraction = rigid_theta_deg = rigid_xy_m = -1.0;
   }
+  // The rotation about the start that the features seen from it fix (mean
+  // over the trials that saw any).
+  double start_sigma0_deg = 0, start_sigma_deg = 0, start_trace = 0;
+  int start_count = 0;
+  for (const ActiveRunResult& r : results) {
+    if (r.start_rotation_sigma_rad < 0.0) continue;
+    start_sigma0_deg += r.start_rotation_sigma0_rad * 180.0 / kPi;
+    start_sigma_deg += r.start_rotation_sigma_rad * 180.0 / kPi;
+    start_trace += r.start_rotation_trace_per_row;
+    ++start_count;
+  }
+  if (start_count > 0) {
+    start_sigma0_deg /= start_count;
+    start_sigma_deg /= start_count;
+    start_trace /= start_count;
+  } else {
+    start_sigma0_deg = start_sigma_deg = start_trace = -1.0;
+  }
   for (const ActiveRunResult& r : results) {
     coverage += r.coverage_pct / trials;
     trace += r.final_trace_per_row / trials;
@@ -501,6 +537,18 @@ int ActiveCommand(int argc, char** argv) {
        << ",\n  \"rigid_fraction\": " << JsonNumber(rigid_fraction)
        << ",\n  \"rigid_rotation_sigma_deg\": " << JsonNumber(rigid_theta_deg)
        << ",\n  \"rigid_translation_sigma_m\": " << JsonNumber(rigid_xy_m)
+       << ",\n  \"start_rotation_trials\": " << start_count
+       << ",\n  \"start_rotation_sigma0_deg\": " << JsonNumber(start_sigma0_deg)
+       << ",\n  \"start_rotation_sigma_deg\": " << JsonNumber(start_sigma_deg)
+       << ",\n  \"start_rotation_trace_per_row\": " << JsonNumber(start_trace)
+       << ",\n  \"well_defined\": "
+       << JsonNumber(setup.attractor.thresholds.well_defined)
+       << ",\n  \"poorly_defined\": "
+       << JsonNumber(setup.attractor.thresholds.poorly_defined)
+       << ",\n  \"localise_threshold\": "
+       << JsonNumber(setup.attractor.thresholds.localise_robot)
+       << ",\n  \"map_threshold\": "
+       << JsonNumber(setup.attractor.thresholds.map_feature)
        << ",\n  \"mode_changes\": " << JsonNumber(changes) << "\n}\n";
   s = WriteTextFile(FLAGS_out + "/summary.json", json.str(), "summary");
   if (!s.ok()) return Fail(s.message(), 1);

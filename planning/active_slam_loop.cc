@@ -1,6 +1,7 @@
 #include "planning/active_slam_loop.h"
 
 #include <Eigen/Cholesky>
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <limits>
@@ -182,6 +183,25 @@ Status RunActiveSlam(
   RemoveExplored(options.setup.attractor, setup.sensor, truth, &metric);
   s = estimator->Observe(observe(truth));
   if (!s.ok()) return Status::Error("step 0: " + s.message());
+  // What the start fixes: the features seen from it (by id, so the
+  // estimator's order does not matter) and their rotation about it.
+  const std::vector<LandmarkId> start_ids = estimator->feature_ids();
+  auto start_rotation = [&](StartRotation* r) {
+    std::vector<int> index;
+    const std::vector<LandmarkId>& ids = estimator->feature_ids();
+    for (LandmarkId id : start_ids) {
+      const auto it = std::find(ids.begin(), ids.end(), id);
+      if (it != ids.end()) index.push_back(static_cast<int>(it - ids.begin()));
+    }
+    return ComputeStartRotation(estimator->mean(), estimator->covariance(),
+                                world.start.head<2>(), index, r)
+        .ok();
+  };
+  out.start_features = static_cast<int>(start_ids.size());
+  StartRotation rotation0;
+  if (start_rotation(&rotation0)) {
+    out.start_rotation_sigma0_rad = rotation0.sigma_theta_rad;
+  }
 
   double total_ms = 0.0, nees_sum = 0.0;
   for (int t = 0; t < options.steps; ++t) {
@@ -259,6 +279,11 @@ Status RunActiveSlam(
   if (out.nees_steps > 0) out.mean_pose_nees = nees_sum / out.nees_steps;
   if (attractor_planner != nullptr) {
     out.transitions = attractor_planner->machine().transitions();
+  }
+  StartRotation rotation;
+  if (start_rotation(&rotation)) {
+    out.start_rotation_sigma_rad = rotation.sigma_theta_rad;
+    out.start_rotation_trace_per_row = rotation.trace_per_row;
   }
   out.mean = estimator->mean();
   out.covariance = estimator->covariance();

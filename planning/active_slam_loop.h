@@ -92,6 +92,14 @@ struct ActiveRunResult {
   double mean_pose_nees = 0.0;
   int nees_steps = 0;
   std::vector<ModeTransition> transitions;
+  /// The features seen from the known start, and the rotation of the map
+  /// about the start that they fix (ComputeStartRotation) right after that
+  /// first observation and at the end, with the trace per row that rotation
+  /// alone leaves in the final map. -1 when nothing was seen from the start.
+  int start_features = 0;
+  double start_rotation_sigma0_rad = -1.0;
+  double start_rotation_sigma_rad = -1.0;
+  double start_rotation_trace_per_row = -1.0;
   // Final estimate (for pictures): mean, covariance, feature ids.
   Eigen::VectorXd mean;
   Eigen::MatrixXd covariance;

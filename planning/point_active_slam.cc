@@ -305,6 +305,54 @@ Status ComputeRigidMapUncertainty(const Eigen::VectorXd& mean,
   return Status::Ok();
 }
 
+Status ComputeStartRotation(const Eigen::VectorXd& mean,
+                            const Eigen::MatrixXd& covariance,
+                            const Eigen::Vector2d& start,
+                            const std::vector<int>& start_features,
+                            StartRotation* out) {
+  const Eigen::Index n = mean.size();
+  if (out == nullptr) return Status::Error("start rotation: no output");
+  if (n < 3 || (n - 3) % 2 != 0 || covariance.rows() != n ||
+      covariance.cols() != n) {
+    return Status::Error(
+        "start rotation: need a state (x, y, theta, features) and a "
+        "matching covariance, got " +
+        std::to_string(n) + " and " + std::to_string(covariance.rows()) +
+        " x " + std::to_string(covariance.cols()));
+  }
+  if (!mean.allFinite() || !covariance.allFinite() || !start.allFinite()) {
+    return Status::Error("start rotation: non-finite mean or covariance");
+  }
+  if (start_features.empty()) {
+    return Status::Error("start rotation: no features seen from the start");
+  }
+  const int J = static_cast<int>((n - 3) / 2);
+  Eigen::VectorXd a = Eigen::VectorXd::Zero(n);
+  const double k = 1.0 / static_cast<double>(start_features.size());
+  for (int j : start_features) {
+    if (j < 0 || j >= J) {
+      return Status::Error("start rotation: feature index " +
+                           std::to_string(j) + " is not in the state (" +
+                           std::to_string(J) + " features)");
+    }
+    const Eigen::Vector2d d = mean.segment<2>(3 + 2 * j) - start;
+    const double r2 = d.squaredNorm();
+    if (!(r2 > 1e-12)) {
+      return Status::Error("start rotation: feature index " +
+                           std::to_string(j) + " sits at the start");
+    }
+    a.segment<2>(3 + 2 * j) += k * Eigen::Vector2d(-d.y(), d.x()) / r2;
+  }
+  const double var = std::max(0.0, a.dot(covariance * a));
+  double sum_r2 = 0.0;
+  for (int j = 0; j < J; ++j) {
+    sum_r2 += (mean.segment<2>(3 + 2 * j) - start).squaredNorm();
+  }
+  out->sigma_theta_rad = std::sqrt(var);
+  out->trace_per_row = var * sum_r2 / static_cast<double>(n);
+  return Status::Ok();
+}
+
 Status PredictionFromBelief(const Belief& belief, SlamPrediction* state) {
   if (belief.agent_states.size() != 1 || belief.agent_states[0].size() != 3) {
     return Status::Error("active SLAM belief: need one 3-DOF robot pose");

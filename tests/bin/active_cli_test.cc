@@ -5,6 +5,7 @@
 
 #include <algorithm>
 #include <array>
+#include <cmath>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
@@ -28,7 +29,8 @@ TEST_F(ActiveCliTest, AttractorPresetWritesSummaryCsvAndPictures) {
   const Result r = RunActive(
       "--world points --preset ch4-attractor "
       "--planner mpc+attractor --horizon 3 --options 5 "
-      "--trials 2 --steps 200 --seed 2 --out " +
+      "--trials 2 --steps 200 --seed 2 --well_defined 0.015 "
+      "--poorly_defined 0.25 --out " +
       dir_.string());
   ASSERT_EQ(r.exit_code, 0) << r.output;
   const std::string json = Slurp(dir_ / "summary.json");
@@ -40,6 +42,23 @@ TEST_F(ActiveCliTest, AttractorPresetWritesSummaryCsvAndPictures) {
   }
   // The EKF keeps the thesis' rule: no hysteresis.
   EXPECT_EQ(splam::cli_test::JsonNumber(json, "localise_release"), 1.0) << json;
+  // The thresholds in force are echoed.
+  EXPECT_EQ(splam::cli_test::JsonNumber(json, "well_defined"), 0.015) << json;
+  EXPECT_EQ(splam::cli_test::JsonNumber(json, "poorly_defined"), 0.25) << json;
+  EXPECT_EQ(splam::cli_test::JsonNumber(json, "localise_threshold"), 0.1);
+  EXPECT_EQ(splam::cli_test::JsonNumber(json, "map_threshold"), 0.2);
+  // The start's three bearings (1 deg each) fix the rotation to 1/sqrt(3)
+  // deg at first; the end can only be better.
+  EXPECT_NEAR(splam::cli_test::JsonNumber(json, "start_rotation_sigma0_deg"),
+              1.0 / std::sqrt(3.0), 1e-6)
+      << json;
+  const double end =
+      splam::cli_test::JsonNumber(json, "start_rotation_sigma_deg");
+  EXPECT_GT(end, 0.0) << json;
+  EXPECT_LE(end, 1.0 / std::sqrt(3.0) + 1e-9) << json;
+  EXPECT_LT(splam::cli_test::JsonNumber(json, "start_rotation_trace_per_row"),
+            splam::cli_test::JsonNumber(json, "trace_per_row"))
+      << json;
   // Most of a 200-step map's uncertainty is its rigid offset from the start.
   const double rigid = splam::cli_test::JsonNumber(json, "rigid_fraction");
   EXPECT_GT(rigid, 0.3) << json;
@@ -141,6 +160,17 @@ TEST_F(ActiveCliTest, BadFlagsAreClearErrors) {
   r = RunActive("--preset ch4-attractor --localise_release 1.5" + out);
   EXPECT_EQ(r.exit_code, 2);
   EXPECT_NE(r.output.find("localise_release must be in (0, 1]"),
+            std::string::npos)
+      << r.output;
+  r = RunActive("--preset ch4-attractor --well_defined nan" + out);
+  EXPECT_EQ(r.exit_code, 2);
+  EXPECT_NE(r.output.find("thresholds must be finite and > 0"),
+            std::string::npos)
+      << r.output;
+  r = RunActive("--preset ch4-attractor --well_defined 0.3" + out);
+  EXPECT_EQ(r.exit_code, 2);
+  EXPECT_NE(r.output.find("well-defined threshold must be below the "
+                          "poorly-defined one"),
             std::string::npos)
       << r.output;
   r = RunActive("--preset ch4-attractor --noise_level 2" + out);

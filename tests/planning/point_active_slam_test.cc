@@ -202,6 +202,62 @@ TEST(PointActiveSlamTest, RigidMapUncertaintySeparatesTheRigidPart) {
       << s.message();
 }
 
+// Three features seen once from an exactly known start: each bearing has
+// sigma_b, so their mean bearing has sigma_b / sqrt(3); a far feature that is
+// not a start feature only adds its r^2 to what the rotation costs.
+TEST(PointActiveSlamTest, StartRotationOfTheFirstFeatures) {
+  const double sb = 0.0174533, r = 3.0;
+  Eigen::VectorXd mean(11);
+  mean << 0.0, 0.0, 0.0, r, 0.0, 0.0, r, -r, 0.0, 10.0, 0.0;
+  Eigen::MatrixXd P = Eigen::MatrixXd::Zero(11, 11);
+  // Radial 0.04, across the line of sight (r sigma_b)^2.
+  P(3, 3) = 0.04;
+  P(4, 4) = r * r * sb * sb;
+  P(5, 5) = r * r * sb * sb;
+  P(6, 6) = 0.04;
+  P(7, 7) = 0.04;
+  P(8, 8) = r * r * sb * sb;
+  StartRotation out;
+  const Eigen::Vector2d start = Eigen::Vector2d::Zero();
+  ASSERT_TRUE(ComputeStartRotation(mean, P, start, {0, 1, 2}, &out).ok());
+  EXPECT_NEAR(out.sigma_theta_rad, sb / std::sqrt(3.0), 1e-12);
+  EXPECT_NEAR(out.trace_per_row, sb * sb / 3.0 * (3 * r * r + 100.0) / 11.0,
+              1e-15);
+
+  // A covariance that is one rotation about the start (sigma 0.01) of the
+  // pose and every feature: the start features' rotation is that sigma, and
+  // the trace it leaves is the features' whole trace.
+  Eigen::VectorXd g = Eigen::VectorXd::Zero(11);
+  g(2) = 1.0;  // the heading turns with the map; the pose sits at the start
+  for (int j = 0; j < 4; ++j) {
+    g.segment<2>(3 + 2 * j) << -mean(4 + 2 * j), mean(3 + 2 * j);
+  }
+  const Eigen::MatrixXd R = 1e-4 * g * g.transpose();
+  ASSERT_TRUE(ComputeStartRotation(mean, R, start, {0, 1}, &out).ok());
+  EXPECT_NEAR(out.sigma_theta_rad, 0.01, 1e-12);
+  EXPECT_NEAR(out.trace_per_row, (R.trace() - 1e-4) / 11.0, 1e-15);
+
+  // Bad input names what is wrong.
+  auto message = [&](const Eigen::VectorXd& m, const Eigen::MatrixXd& c,
+                     const std::vector<int>& f) {
+    const Status s = ComputeStartRotation(m, c, start, f, &out);
+    return s.ok() ? std::string("ok") : s.message();
+  };
+  EXPECT_NE(message(mean, P, {}).find("no features seen from the start"),
+            std::string::npos);
+  EXPECT_NE(message(mean, P, {4}).find("feature index 4 is not in the state"),
+            std::string::npos);
+  EXPECT_NE(message(mean.head(10), P, {0}).find("matching covariance"),
+            std::string::npos);
+  Eigen::VectorXd at_start = mean;
+  at_start.segment<2>(3).setZero();
+  EXPECT_NE(message(at_start, P, {0}).find("sits at the start"),
+            std::string::npos);
+  Eigen::MatrixXd nan = P;
+  nan(5, 5) = std::nan("");
+  EXPECT_NE(message(mean, nan, {0}).find("non-finite"), std::string::npos);
+}
+
 TEST(AttractorTest, DisabledAttractorPlansExactlyLikePlainMpc) {
   const ActiveSlamSetup setup = TestSetup();
   AttractorOptions off;
@@ -492,6 +548,18 @@ TEST(ActiveLoopTest, BaselinesRunAndUnknownPlannerIsAnError) {
   for (const char* name : {"random", "fixed", "mpc"}) {
     o.planner = name;
     ASSERT_TRUE(RunActiveSlam(w, o, &r).ok()) << name;
+    // The first look from the exactly known start gives each of the 3
+    // features a bearing sigma of 1 deg, so their mean bearing 1 / sqrt(3)
+    // deg; later looks can only narrow it.
+    EXPECT_EQ(r.start_features, 3) << name;
+    EXPECT_NEAR(r.start_rotation_sigma0_rad,
+                p.planner_setup.slam.sensor.sigma_bearing_rad / std::sqrt(3.0),
+                1e-9)
+        << name;
+    EXPECT_GT(r.start_rotation_sigma_rad, 0.0) << name;
+    EXPECT_LE(r.start_rotation_sigma_rad, r.start_rotation_sigma0_rad) << name;
+    EXPECT_GT(r.start_rotation_trace_per_row, 0.0) << name;
+    EXPECT_LT(r.start_rotation_trace_per_row, r.final_trace_per_row) << name;
     EXPECT_EQ(r.records.size(), 100u);
     EXPECT_GE(r.features_found, 3) << name;
     EXPECT_GT(r.coverage_pct, 0.0);
