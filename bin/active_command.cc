@@ -147,6 +147,8 @@ writes:
   DIR/trial_K.svg     path (coloured by mode), feature 3-sigma ellipses,
                       attractors, exploration grid
   DIR/coverage.svg    coverage over time, all trials
+  DIR/trace.svg       trace(P)/rows over time, all trials (ch4-attractor:
+                      with the thesis' 0.0048)
   DIR/table.md        per-trial table beside the thesis' numbers
 )";
 
@@ -374,7 +376,7 @@ int ActiveCommand(int argc, char** argv) {
                             ")";
 
   std::vector<ActiveRunResult> results;
-  std::vector<PlotSeries> coverage_series;
+  std::vector<PlotSeries> coverage_series, trace_series;
   for (int k = 0; k < trials; ++k) {
     const uint32_t seed = static_cast<uint32_t>(FLAGS_seed + k);
     ActiveWorld world;
@@ -450,7 +452,12 @@ int ActiveCommand(int argc, char** argv) {
       series.x.push_back(r.records[i].step);
       series.y.push_back(r.records[i].coverage_pct);
     }
-    coverage_series.push_back(std::move(series));
+    coverage_series.push_back(series);
+    series.y.clear();
+    for (size_t i = 0; i < r.records.size(); i += 10) {
+      series.y.push_back(r.records[i].trace_per_row);
+    }
+    trace_series.push_back(std::move(series));
     results.push_back(std::move(r));
   }
 
@@ -615,6 +622,28 @@ int ActiveCommand(int argc, char** argv) {
   po.y_min = 0;
   po.y_max = 100;
   s = WriteLinePlotSvg(FLAGS_out + "/coverage.svg", coverage_series, po);
+  if (!s.ok()) return Fail(s.message(), 1);
+  // trace/rows over time; the axis stops at 4x the largest final value so
+  // that the end, where the trials are compared, is readable (the early
+  // steps, larger, are drawn at the top edge).
+  double final_max = 0.0;
+  for (const ActiveRunResult& r : results) {
+    final_max = std::max(final_max, r.final_trace_per_row);
+  }
+  if (preset.name == "ch4-attractor" && !trace_series.empty()) {
+    PlotSeries thesis;
+    thesis.label = "thesis Table 4-2 mean (0.0048)";
+    thesis.colour = "#000000";
+    thesis.dashed = true;
+    thesis.x = {trace_series[0].x.front(), static_cast<double>(steps)};
+    thesis.y = {0.0048, 0.0048};
+    trace_series.push_back(std::move(thesis));
+  }
+  po.title = preset.name + " " + label + ": trace(P)/rows over time";
+  po.y_label = "trace(P) / rows";
+  po.y_min = 0;
+  po.y_max = final_max > 0.0 ? 4.0 * std::max(final_max, 0.0048) : 0.0;
+  s = WriteLinePlotSvg(FLAGS_out + "/trace.svg", trace_series, po);
   if (!s.ok()) return Fail(s.message(), 1);
   std::cout << "coverage " << Fmt(coverage, 1) << " %, full coverage at "
             << Fmt(full, 0) << " (" << full_count << "/" << trials

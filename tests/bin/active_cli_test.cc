@@ -64,8 +64,9 @@ TEST_F(ActiveCliTest, AttractorPresetWritesSummaryCsvAndPictures) {
   EXPECT_GT(rigid, 0.3) << json;
   EXPECT_LE(rigid, 1.0) << json;
   EXPECT_GT(splam::cli_test::JsonNumber(json, "rigid_rotation_sigma_deg"), 0.0);
-  for (const char* f : {"trial_0.csv", "trial_1.csv", "trial_0.svg",
-                        "trial_0_modes.txt", "coverage.svg", "table.md"}) {
+  for (const char* f :
+       {"trial_0.csv", "trial_1.csv", "trial_0.svg", "trial_0_modes.txt",
+        "coverage.svg", "trace.svg", "table.md"}) {
     EXPECT_TRUE(std::filesystem::exists(dir_ / f)) << f;
   }
   const std::string csv = Slurp(dir_ / "trial_0.csv");
@@ -75,6 +76,8 @@ TEST_F(ActiveCliTest, AttractorPresetWritesSummaryCsvAndPictures) {
             std::string::npos);
   EXPECT_NE(Slurp(dir_ / "table.md").find("1606"), std::string::npos);
   EXPECT_NE(Slurp(dir_ / "trial_0.svg").find("<svg"), std::string::npos);
+  EXPECT_NE(Slurp(dir_ / "trace.svg").find("thesis Table 4-2 mean"),
+            std::string::npos);
 }
 
 TEST_F(ActiveCliTest, NoisePresetWithBaselines) {
