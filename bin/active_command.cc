@@ -113,8 +113,8 @@ thesis (each can be switched off): the attractor is kept in the field of
 view (reachable), the planner forgets an exploration point only when it is
 in range with 2 sigma of margin, stage (ii) tours the features, and the
 first 30 steps are plain MPC (--anchor_steps): the start is the only
-absolute information, and what is learnt of the first features while the
-pose is still tied to it fixes the whole map's rigid offset for good.
+absolute information, and 30 looks at the first features while the pose
+is still tied to it average their ranges down before the robot leaves.
 presets:
   ch4-noise      Table 4-1: 20 features, N_omega 3, T 1000, no sensor limits,
                  --noise_level picks the process noise

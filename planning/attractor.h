@@ -55,12 +55,14 @@ struct AttractorOptions {
   double explored_margin_sigma = 2.0;
   /// Anchor phase: the first anchor_steps plans are plain MPC (no attractor,
   /// the mode machine not yet started). The start pose is the only absolute
-  /// information, so what the robot learns of the first features while its
-  /// pose is still tied to the start by odometry fixes the whole map's rigid
-  /// offset and rotation for good: at T = 3000 that rigid part is 80-93 % of
-  /// the features' covariance trace (ch4-attractor, seeds 1-6). Leaving at
-  /// once for the first exploration point gives that up. 30 steps: trace/rows
-  /// 0.0074 -> 0.0063 over seeds 1-30, every trial still complete (README).
+  /// information. The first look already fixes the map's rotation about the
+  /// start (ComputeStartRotation: 1/sqrt(3) deg with 3 features, and later
+  /// looks barely narrow it), but the first features' ranges (sigma 0.2 m a
+  /// look, against 1.2 cm of odometry noise a step) average down only while
+  /// the robot stays, and the features found next are mapped from that
+  /// better-known pose. Leaving at once for the first exploration point gives
+  /// that up. 30 steps: trace/rows 0.0074 -> 0.0063 over seeds 1-30, every
+  /// trial still complete (README).
   /// 0: the thesis (explore from the first step).
   int anchor_steps = 30;
   bool IsValid(std::string* error) const;

@@ -94,6 +94,9 @@ double TracePerRow(const Eigen::MatrixXd& covariance);
 /// g = (G^T G)^-1 G^T e of the feature errors e, G the 2J x 3 Jacobian of
 /// the features' positions with respect to a small motion (tx, ty, theta)
 /// about the origin, has covariance S = A P_ff A^T, A = (G^T G)^-1 G^T.
+/// The fit also takes in the common rotation that far features pick up
+/// from the robot's heading drift on its way out to them, which later loops
+/// reduce, so it is not what the start alone fixes (ComputeStartRotation).
 struct RigidMapUncertainty {
   /// trace(G S G^T) / trace(P_ff): 1 when all the uncertainty is rigid.
   double fraction = 0.0;
