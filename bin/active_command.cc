@@ -138,8 +138,11 @@ writes:
                       seen from the start fix the map's rotation about it,
                       right after that first look and at the end),
                       start_rotation_trace_per_row (the trace per row
-                      that rotation alone leaves in the final map), the
-                      four mode thresholds, ...
+                      that rotation alone leaves in the final map; means
+                      over the start_rotation_trials trials where both are
+                      defined, -1 if none), the mode thresholds in force
+                      (well_defined, poorly_defined, localise_threshold,
+                      map_threshold), ...
   DIR/trial_K.csv     per step: truth, estimate, trace/rows, pose NEES,
                       coverage, mode, attractor, reference, plan ms,
                       stop reason
@@ -491,7 +494,9 @@ int ActiveCommand(int argc, char** argv) {
   double start_sigma0_deg = 0, start_sigma_deg = 0, start_trace = 0;
   int start_count = 0;
   for (const ActiveRunResult& r : results) {
-    if (r.start_rotation_sigma_rad < 0.0) continue;
+    if (r.start_rotation_sigma0_rad < 0.0 || r.start_rotation_sigma_rad < 0.0) {
+      continue;
+    }
     start_sigma0_deg += r.start_rotation_sigma0_rad * 180.0 / kPi;
     start_sigma_deg += r.start_rotation_sigma_rad * 180.0 / kPi;
     start_trace += r.start_rotation_trace_per_row;
@@ -623,9 +628,10 @@ int ActiveCommand(int argc, char** argv) {
   po.y_max = 100;
   s = WriteLinePlotSvg(FLAGS_out + "/coverage.svg", coverage_series, po);
   if (!s.ok()) return Fail(s.message(), 1);
-  // trace/rows over time; the axis stops at 4x the largest final value so
-  // that the end, where the trials are compared, is readable (the early
-  // steps, larger, are drawn at the top edge).
+  // trace/rows over time. It starts near 0 at the exactly known start and
+  // peaks while exploring; the axis stops at 4x the largest final value (and
+  // the thesis' line on ch4-attractor) so that the end, where the trials are
+  // compared, is readable, and the peaks are drawn at the top edge.
   double final_max = 0.0;
   for (const ActiveRunResult& r : results) {
     final_max = std::max(final_max, r.final_trace_per_row);
@@ -642,7 +648,8 @@ int ActiveCommand(int argc, char** argv) {
   po.title = preset.name + " " + label + ": trace(P)/rows over time";
   po.y_label = "trace(P) / rows";
   po.y_min = 0;
-  po.y_max = final_max > 0.0 ? 4.0 * std::max(final_max, 0.0048) : 0.0;
+  const double line = preset.name == "ch4-attractor" ? 0.0048 : 0.0;
+  po.y_max = final_max > 0.0 ? 4.0 * std::max(final_max, line) : 0.0;
   s = WriteLinePlotSvg(FLAGS_out + "/trace.svg", trace_series, po);
   if (!s.ok()) return Fail(s.message(), 1);
   std::cout << "coverage " << Fmt(coverage, 1) << " %, full coverage at "

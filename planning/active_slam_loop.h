@@ -95,7 +95,8 @@ struct ActiveRunResult {
   /// The features seen from the known start, and the rotation of the map
   /// about the start that they fix (ComputeStartRotation) right after that
   /// first observation and at the end, with the trace per row that rotation
-  /// alone leaves in the final map. -1 when nothing was seen from the start.
+  /// alone leaves in the final map. -1 when it is not defined: nothing seen
+  /// from the start, or a start feature estimated at the start itself.
   int start_features = 0;
   double start_rotation_sigma0_rad = -1.0;
   double start_rotation_sigma_rad = -1.0;

@@ -320,8 +320,11 @@ Status ComputeStartRotation(const Eigen::VectorXd& mean,
         std::to_string(n) + " and " + std::to_string(covariance.rows()) +
         " x " + std::to_string(covariance.cols()));
   }
-  if (!mean.allFinite() || !covariance.allFinite() || !start.allFinite()) {
+  if (!mean.allFinite() || !covariance.allFinite()) {
     return Status::Error("start rotation: non-finite mean or covariance");
+  }
+  if (!start.allFinite()) {
+    return Status::Error("start rotation: non-finite start position");
   }
   if (start_features.empty()) {
     return Status::Error("start rotation: no features seen from the start");
@@ -329,12 +332,18 @@ Status ComputeStartRotation(const Eigen::VectorXd& mean,
   const int J = static_cast<int>((n - 3) / 2);
   Eigen::VectorXd a = Eigen::VectorXd::Zero(n);
   const double k = 1.0 / static_cast<double>(start_features.size());
+  std::vector<bool> listed(J, false);
   for (int j : start_features) {
     if (j < 0 || j >= J) {
       return Status::Error("start rotation: feature index " +
                            std::to_string(j) + " is not in the state (" +
                            std::to_string(J) + " features)");
     }
+    if (listed[j]) {
+      return Status::Error("start rotation: feature index " +
+                           std::to_string(j) + " is listed twice");
+    }
+    listed[j] = true;
     const Eigen::Vector2d d = mean.segment<2>(3 + 2 * j) - start;
     const double r2 = d.squaredNorm();
     if (!(r2 > 1e-12)) {

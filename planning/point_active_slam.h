@@ -111,17 +111,20 @@ Status ComputeRigidMapUncertainty(const Eigen::VectorXd& mean,
 
 /// How well the features seen from the known start fix the map's rotation
 /// about the start, and what that one rotation alone costs the whole map.
-/// theta = the mean bearing from `start` of the features at state indices
-/// `start_features` (0-based feature indices into (x, y, theta, f_0, f_1,
-/// ...)); sigma_theta_rad = sqrt(a^T P a), a its gradient (each feature's
-/// bearing moves by (-dy, dx) / r^2 per unit of position). A rotation of the
-/// whole map by that sigma about the start moves every feature j by
-/// sigma * r_j across its line of sight, so
+/// theta = the mean bearing from `start` of the features listed in
+/// `start_features`, each a feature index j of the state (x, y, theta, f_0,
+/// f_1, ...), i.e. state rows 3 + 2j and 4 + 2j; sigma_theta_rad =
+/// sqrt(a^T P a), a its gradient (each feature's bearing moves by
+/// (-dy, dx) / r^2 per unit of position). A rotation of the whole map by that
+/// sigma about the start moves every feature j by sigma * r_j across its line
+/// of sight, so
 ///   trace_per_row = sigma^2 * sum_j |f_j - start|^2 / rows
-/// is the trace per row that rotation alone leaves, even if the map's shape
-/// were exact (the shape itself, the translation and the pose add to it).
-/// Errors: sizes that do not match, no start features, an index out of
-/// range, a start feature at the start itself, non-finite input.
+/// (every feature, start or not; rows = the whole state, as TracePerRow) is
+/// the trace per row that rotation alone leaves in the features, even if the
+/// map's shape were exact (the shape itself, the translation and the pose
+/// add to it). Errors: sizes that do not match, no start features, an index
+/// out of range or listed twice, a start feature at the start itself,
+/// non-finite input.
 struct StartRotation {
   double sigma_theta_rad = 0.0;
   double trace_per_row = 0.0;

@@ -48,18 +48,20 @@ TEST_F(ActiveCliTest, AttractorPresetWritesSummaryCsvAndPictures) {
   EXPECT_EQ(splam::cli_test::JsonNumber(json, "localise_threshold"), 0.1);
   EXPECT_EQ(splam::cli_test::JsonNumber(json, "map_threshold"), 0.2);
   // The start's three bearings (1 deg each) fix the rotation to 1/sqrt(3)
-  // deg at first; the end can only be better.
+  // deg at first; later looks narrow it (5 % allowed: the bearing sigma is
+  // re-taken at the moved means).
   EXPECT_NEAR(splam::cli_test::JsonNumber(json, "start_rotation_sigma0_deg"),
               1.0 / std::sqrt(3.0), 1e-6)
       << json;
   const double end =
       splam::cli_test::JsonNumber(json, "start_rotation_sigma_deg");
   EXPECT_GT(end, 0.0) << json;
-  EXPECT_LE(end, 1.0 / std::sqrt(3.0) + 1e-9) << json;
+  EXPECT_LE(end, 1.05 / std::sqrt(3.0)) << json;
   EXPECT_LT(splam::cli_test::JsonNumber(json, "start_rotation_trace_per_row"),
             splam::cli_test::JsonNumber(json, "trace_per_row"))
       << json;
-  // Most of a 200-step map's uncertainty is its rigid offset from the start.
+  // The least-squares rigid fit takes most of a 200-step map's trace (it
+  // also absorbs common drift, so it is not what the start alone fixes).
   const double rigid = splam::cli_test::JsonNumber(json, "rigid_fraction");
   EXPECT_GT(rigid, 0.3) << json;
   EXPECT_LE(rigid, 1.0) << json;
