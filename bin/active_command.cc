@@ -607,10 +607,11 @@ int ActiveCommand(int argc, char** argv) {
           << Fmt(setup.slam.motion_noise.sigma_v_mps, 2) << " m/s).\n\n"
           << "| trial | splam P_Trace |\n|---|---|\n";
     for (int k = 0; k < trials; ++k) {
-      table << "| " << k << " | " << Fmt(results[k].final_trace_per_row)
+      // Six decimals: with no sensor limits our traces are ~7e-4.
+      table << "| " << k << " | " << Fmt(results[k].final_trace_per_row, 6)
             << " |\n";
     }
-    table << "| average | " << Fmt(trace) << " |\n\nThesis Table 4-1, this "
+    table << "| average | " << Fmt(trace, 6) << " |\n\nThesis Table 4-1, this "
           << "noise column:\n\n| D | P_Trace |\n|---|---|\n";
     for (int i = 0; i < 5; ++i) {
       table << "| " << rows[i] << " | " << Fmt(thesis[i][FLAGS_noise_level])
