@@ -454,7 +454,7 @@ Status PointMpcPlanner::Plan(const Belief& belief,
 }
 
 RandomControlPlanner::RandomControlPlanner(ActiveSlamSetup setup)
-    : setup_(std::move(setup)), state_(setup_.seed * 0x9E3779B97F4A7C15ULL) {}
+    : setup_(setup), state_(setup_.seed * 0x9E3779B97F4A7C15ULL) {}
 
 Status RandomControlPlanner::Plan(const Belief& belief,
                                   const PlanningConstraints& constraints,
