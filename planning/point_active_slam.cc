@@ -259,23 +259,41 @@ double TracePerRow(const Eigen::MatrixXd& covariance) {
   return covariance.trace() / static_cast<double>(covariance.rows());
 }
 
+namespace {
+
+// A state (x, y, theta, f_0, f_1, ...) with at least `min_features`
+// features, a covariance of its size, all finite; `what` names the caller.
+Status CheckSlamState(const Eigen::VectorXd& mean,
+                      const Eigen::MatrixXd& covariance,
+                      const std::string& what, int min_features) {
+  const Eigen::Index n = mean.size();
+  if (n < 3 + 2 * min_features || (n - 3) % 2 != 0 || covariance.rows() != n ||
+      covariance.cols() != n) {
+    return Status::Error(
+        what + ": need a state (x, y, theta, features)" +
+        (min_features > 0
+             ? " with at least " + std::to_string(min_features) + " features"
+             : std::string()) +
+        " and a matching covariance, got " + std::to_string(n) + " and " +
+        std::to_string(covariance.rows()) + " x " +
+        std::to_string(covariance.cols()));
+  }
+  if (!mean.allFinite() || !covariance.allFinite()) {
+    return Status::Error(what + ": non-finite mean or covariance");
+  }
+  return Status::Ok();
+}
+
+}  // namespace
+
 Status ComputeRigidMapUncertainty(const Eigen::VectorXd& mean,
                                   const Eigen::MatrixXd& covariance,
                                   RigidMapUncertainty* out) {
   const Eigen::Index n = mean.size();
   if (out == nullptr) return Status::Error("rigid map uncertainty: no output");
-  if (n < 7 || (n - 3) % 2 != 0 || covariance.rows() != n ||
-      covariance.cols() != n) {
-    return Status::Error(
-        "rigid map uncertainty: need a state (x, y, theta, features) with "
-        "at least 2 features and a matching covariance, got " +
-        std::to_string(n) + " and " + std::to_string(covariance.rows()) +
-        " x " + std::to_string(covariance.cols()));
-  }
-  if (!mean.allFinite() || !covariance.allFinite()) {
-    return Status::Error(
-        "rigid map uncertainty: non-finite mean or covariance");
-  }
+  const Status valid =
+      CheckSlamState(mean, covariance, "rigid map uncertainty", 2);
+  if (!valid.ok()) return valid;
   const Eigen::Index J = (n - 3) / 2;
   Eigen::MatrixXd G(2 * J, 3);
   for (Eigen::Index i = 0; i < J; ++i) {
@@ -312,17 +330,8 @@ Status ComputeStartRotation(const Eigen::VectorXd& mean,
                             StartRotation* out) {
   const Eigen::Index n = mean.size();
   if (out == nullptr) return Status::Error("start rotation: no output");
-  if (n < 3 || (n - 3) % 2 != 0 || covariance.rows() != n ||
-      covariance.cols() != n) {
-    return Status::Error(
-        "start rotation: need a state (x, y, theta, features) and a "
-        "matching covariance, got " +
-        std::to_string(n) + " and " + std::to_string(covariance.rows()) +
-        " x " + std::to_string(covariance.cols()));
-  }
-  if (!mean.allFinite() || !covariance.allFinite()) {
-    return Status::Error("start rotation: non-finite mean or covariance");
-  }
+  const Status valid = CheckSlamState(mean, covariance, "start rotation", 0);
+  if (!valid.ok()) return valid;
   if (!start.allFinite()) {
     return Status::Error("start rotation: non-finite start position");
   }

@@ -11,6 +11,7 @@
 #include <fstream>
 #include <sstream>
 #include <string>
+#include <utility>
 
 #include "cli_test_util.h"
 
@@ -116,74 +117,36 @@ TEST_F(ActiveCliTest, SmootherEstimatorRunsTheLoop) {
 
 TEST_F(ActiveCliTest, BadFlagsAreClearErrors) {
   const std::string out = " --out " + dir_.string();
-  Result r = RunActive("--preset ch9" + out);
-  EXPECT_EQ(r.exit_code, 2);
-  EXPECT_NE(r.output.find("unknown preset 'ch9'"), std::string::npos)
-      << r.output;
-  r = RunActive("--preset ch4-attractor --planner magic" + out);
-  EXPECT_EQ(r.exit_code, 2);
-  EXPECT_NE(r.output.find("known: fixed, mpc, mpc+attractor, random"),
-            std::string::npos)
-      << r.output;
-  r = RunActive("--preset ch4-attractor --estimator ukf" + out);
-  EXPECT_EQ(r.exit_code, 2);
-  EXPECT_NE(r.output.find("ekf, smoother"), std::string::npos) << r.output;
-  r = RunActive("--preset ch4-attractor --marg lag:10" + out);  // EKF
-  EXPECT_EQ(r.exit_code, 2);
-  EXPECT_NE(r.output.find("--estimator smoother only"), std::string::npos)
-      << r.output;
-  r = RunActive("--preset ch4-attractor --estimator smoother --marg lag:x" +
-                out);
-  EXPECT_EQ(r.exit_code, 2);
-  EXPECT_NE(r.output.find("--marg"), std::string::npos) << r.output;
-  r = RunActive(
-      "--preset ch4-attractor --estimator smoother "
-      "--drift_tolerance -1" +
-      out);
-  EXPECT_EQ(r.exit_code, 2);
-  EXPECT_NE(r.output.find("drift_tolerance must be >= 0"), std::string::npos)
-      << r.output;
-  r = RunActive("--preset ch4-attractor --horizon 0" + out);
-  EXPECT_EQ(r.exit_code, 2);
-  r = RunActive("--preset ch4-attractor --attractor_placement sideways" + out);
-  EXPECT_EQ(r.exit_code, 2);
-  EXPECT_NE(r.output.find("reachable or line"), std::string::npos) << r.output;
-  r = RunActive("--preset ch4-attractor --explored_margin_sigma -1" + out);
-  EXPECT_EQ(r.exit_code, 2);
-  EXPECT_NE(r.output.find("margin (sigma) must be finite and >= 0"),
-            std::string::npos)
-      << r.output;
-  r = RunActive("--preset ch4-attractor --anchor_steps -5" + out);
-  EXPECT_EQ(r.exit_code, 2);
-  EXPECT_NE(r.output.find("anchor steps must be >= 0"), std::string::npos)
-      << r.output;
-  r = RunActive("--preset ch4-attractor --localise_threshold 0" + out);
-  EXPECT_EQ(r.exit_code, 2);
-  EXPECT_NE(r.output.find("thresholds must be finite and > 0"),
-            std::string::npos)
-      << r.output;
-  r = RunActive("--preset ch4-attractor --localise_release 1.5" + out);
-  EXPECT_EQ(r.exit_code, 2);
-  EXPECT_NE(r.output.find("localise_release must be in (0, 1]"),
-            std::string::npos)
-      << r.output;
-  r = RunActive("--preset ch4-attractor --well_defined nan" + out);
-  EXPECT_EQ(r.exit_code, 2);
-  EXPECT_NE(r.output.find("thresholds must be finite and > 0"),
-            std::string::npos)
-      << r.output;
-  r = RunActive("--preset ch4-attractor --well_defined 0.3" + out);
-  EXPECT_EQ(r.exit_code, 2);
-  EXPECT_NE(r.output.find("well-defined threshold must be below the "
-                          "poorly-defined one"),
-            std::string::npos)
-      << r.output;
-  r = RunActive("--preset ch4-attractor --noise_level 2" + out);
-  EXPECT_EQ(r.exit_code, 2);
-  r = RunActive("--preset ch4-attractor --world lines" + out);
-  EXPECT_EQ(r.exit_code, 2);
-  r = RunActive("--preset ch4-attractor");
-  EXPECT_EQ(r.exit_code, 2);
+  const std::string att = "active --preset ch4-attractor ";
+  // Each: the arguments, and what the error must say ("" = only exit 2).
+  const std::pair<std::string, std::string> cases[] = {
+      {"active --preset ch9" + out, "unknown preset 'ch9'"},
+      {att + "--planner magic" + out,
+       "known: fixed, mpc, mpc+attractor, random"},
+      {att + "--estimator ukf" + out, "ekf, smoother"},
+      {att + "--marg lag:10" + out, "--estimator smoother only"},  // EKF
+      {att + "--estimator smoother --marg lag:x" + out, "--marg"},
+      {att + "--estimator smoother --drift_tolerance -1" + out,
+       "drift_tolerance must be >= 0"},
+      {att + "--horizon 0" + out, ""},
+      {att + "--attractor_placement sideways" + out, "reachable or line"},
+      {att + "--explored_margin_sigma -1" + out,
+       "margin (sigma) must be finite and >= 0"},
+      {att + "--anchor_steps -5" + out, "anchor steps must be >= 0"},
+      {att + "--localise_threshold 0" + out,
+       "thresholds must be finite and > 0"},
+      {att + "--localise_release 1.5" + out,
+       "localise_release must be in (0, 1]"},
+      {att + "--well_defined nan" + out, "thresholds must be finite and > 0"},
+      {att + "--well_defined 0.3" + out,
+       "well-defined threshold must be below the poorly-defined one"},
+      {att + "--noise_level 2" + out, ""},
+      {att + "--world lines" + out, ""},
+      {att, ""},  // no --out
+  };
+  for (const auto& [args, message] : cases) {
+    splam::cli_test::ExpectRefused(args, message);
+  }
 }
 
 }  // namespace

@@ -39,6 +39,15 @@ inline Result Run(const std::string& args) {
   return r;
 }
 
+/// Runs `splam ARGS` and expects it refused: exit code 2, and `message` in
+/// the output (any output when `message` is empty).
+inline void ExpectRefused(const std::string& args, const std::string& message) {
+  const Result r = Run(args);
+  EXPECT_EQ(r.exit_code, 2) << args << "\n" << r.output;
+  EXPECT_NE(r.output.find(message), std::string::npos) << args << "\n"
+                                                       << r.output;
+}
+
 inline std::string Slurp(const std::filesystem::path& p) {
   std::ifstream in(p);
   std::stringstream ss;
