@@ -12,6 +12,7 @@
 #include <vector>
 
 #include "bin/commands.h"
+#include "factors/chi_square.h"
 #include "planning/active_slam_loop.h"
 #include "solvers/graph_runner.h"
 #include "viz/json.h"
@@ -127,6 +128,11 @@ writes:
                       over the trials that did), trace_per_row, ms_per_plan,
                       infeasible_stops, features_found, pose_nees (mean
                       pose NEES over the steps, 3 if consistent),
+                      final_nees_per_dof (the final pose-and-map NEES
+                      summed over the final_nees_trials trials, divided
+                      by its final_nees_dof degrees of freedom: 1 if the
+                      final trace is honest) with its chi2 95 % band
+                      final_nees_per_dof_lo / _hi,
                       rigid_fraction (the share of the final features'
                       covariance trace that is one rigid motion of the map
                       about the start) with its rotation and translation
@@ -407,8 +413,10 @@ int ActiveCommand(int argc, char** argv) {
                 << Fmt(r.coverage_pct, 1) << " %, full at "
                 << r.steps_to_full_coverage << ", trace/rows "
                 << Fmt(r.final_trace_per_row, 5) << ", pose NEES "
-                << Fmt(r.mean_pose_nees, 2) << ", " << Fmt(r.ms_per_plan, 3)
-                << " ms/plan, " << r.infeasible_stops << " stops\n";
+                << Fmt(r.mean_pose_nees, 2) << ", final NEES "
+                << Fmt(r.final_nees, 1) << "/" << r.final_nees_dof << ", "
+                << Fmt(r.ms_per_plan, 3) << " ms/plan, " << r.infeasible_stops
+                << " stops\n";
     }
     const std::string base = FLAGS_out + "/trial_" + std::to_string(k);
     std::ostringstream csv;
@@ -523,6 +531,23 @@ int ActiveCommand(int argc, char** argv) {
     }
   }
   const double full = full_count > 0 ? full_sum / full_count : -1.0;
+  // Is the final trace honest? The trials' final state NEES summed over the
+  // trials that have one is chi2 with the summed dof when the estimator is
+  // consistent; report it per dof with the two-sided 95 % band.
+  double final_nees = 0.0;
+  int final_dof = 0, final_nees_trials = 0;
+  for (const ActiveRunResult& r : results) {
+    if (r.final_nees_dof <= 0) continue;
+    final_nees += r.final_nees;
+    final_dof += r.final_nees_dof;
+    ++final_nees_trials;
+  }
+  double nees_ratio = -1.0, nees_lo = -1.0, nees_hi = -1.0;
+  if (final_dof > 0) {
+    nees_ratio = final_nees / final_dof;
+    nees_lo = ChiSquareQuantile(0.025, final_dof) / final_dof;
+    nees_hi = ChiSquareQuantile(0.975, final_dof) / final_dof;
+  }
   std::ostringstream json;
   json << "{\n  \"preset\": " << JsonQuote(preset.name)
        << ",\n  \"planner\": " << JsonQuote(planner)
@@ -545,6 +570,11 @@ int ActiveCommand(int argc, char** argv) {
        << JsonNumber(setup.attractor.thresholds.localise_release)
        << ",\n  \"features_found\": " << JsonNumber(found)
        << ",\n  \"pose_nees\": " << JsonNumber(nees)
+       << ",\n  \"final_nees_trials\": " << final_nees_trials
+       << ",\n  \"final_nees_dof\": " << final_dof
+       << ",\n  \"final_nees_per_dof\": " << JsonNumber(nees_ratio)
+       << ",\n  \"final_nees_per_dof_lo\": " << JsonNumber(nees_lo)
+       << ",\n  \"final_nees_per_dof_hi\": " << JsonNumber(nees_hi)
        << ",\n  \"rigid_trials\": " << rigid_count
        << ",\n  \"rigid_fraction\": " << JsonNumber(rigid_fraction)
        << ",\n  \"rigid_rotation_sigma_deg\": " << JsonNumber(rigid_theta_deg)
@@ -571,19 +601,27 @@ int ActiveCommand(int argc, char** argv) {
   if (preset.name == "ch4-attractor") {
     table << "Table 4-2 layout: area covered (%), time steps to complete "
              "coverage, trace(P_T)/rows.\n\n";
-    table << "| trial | splam coverage | splam steps | splam trace/rows |\n"
-             "|---|---|---|---|\n";
+    table << "| trial | splam coverage | splam steps | splam trace/rows | "
+             "final NEES / dof |\n|---|---|---|---|---|\n";
     for (int k = 0; k < trials; ++k) {
       const ActiveRunResult& r = results[k];
       table << "| " << k << " | " << Fmt(r.coverage_pct, 1) << " | "
             << (r.steps_to_full_coverage < 0
                     ? std::string("N/A")
                     : std::to_string(r.steps_to_full_coverage))
-            << " | " << Fmt(r.final_trace_per_row) << " |\n";
+            << " | " << Fmt(r.final_trace_per_row) << " | "
+            << (r.final_nees_dof > 0 ? Fmt(r.final_nees, 1) + " / " +
+                                           std::to_string(r.final_nees_dof)
+                                     : std::string("N/A"))
+            << " |\n";
     }
     table << "| average | " << Fmt(coverage, 1) << " | "
           << (full < 0 ? std::string("N/A") : Fmt(full, 0)) << " | "
-          << Fmt(trace) << " |\n\nThesis Table 4-2 (6 trials each):\n\n"
+          << Fmt(trace) << " | "
+          << (final_dof > 0 ? Fmt(nees_ratio, 2) + " per dof (95 % band " +
+                                  Fmt(nees_lo, 2) + "-" + Fmt(nees_hi, 2) + ")"
+                            : std::string("N/A"))
+          << " |\n\nThesis Table 4-2 (6 trials each):\n\n"
           << "| method | coverage | steps | trace/rows |\n|---|---|---|---|\n";
     for (const ThesisRow& row : ThesisTable42()) {
       table << "| " << row.method << " (per trial) |";

@@ -46,6 +46,46 @@ double PoseNees(const Eigen::Vector3d& truth, const Eigen::Vector3d& estimate,
   return error.dot(llt.solve(error));
 }
 
+}  // namespace
+
+Status StateNees(const Eigen::VectorXd& mean, const Eigen::MatrixXd& covariance,
+                 const std::vector<LandmarkId>& ids,
+                 const Eigen::Vector3d& true_pose,
+                 const std::map<LandmarkId, Eigen::Vector2d>& landmarks,
+                 double* nees) {
+  const int n = static_cast<int>(mean.size());
+  if (n != 3 + 2 * static_cast<int>(ids.size()) || covariance.rows() != n ||
+      covariance.cols() != n) {
+    return Status::Error("state NEES: mean of size " + std::to_string(n) +
+                         ", covariance " + std::to_string(covariance.rows()) +
+                         "x" + std::to_string(covariance.cols()) + ", " +
+                         std::to_string(ids.size()) +
+                         " feature ids (need 3 + 2 per feature)");
+  }
+  if (!mean.allFinite() || !covariance.allFinite() || !true_pose.allFinite()) {
+    return Status::Error("state NEES: non-finite mean, covariance or truth");
+  }
+  Eigen::VectorXd error(n);
+  error.head<3>() = mean.head<3>() - true_pose;
+  error(2) = WrapAngle(error(2));
+  for (size_t j = 0; j < ids.size(); ++j) {
+    const auto it = landmarks.find(ids[j]);
+    if (it == landmarks.end()) {
+      return Status::Error("state NEES: feature id " + std::to_string(ids[j]) +
+                           " is not in the world");
+    }
+    error.segment<2>(3 + 2 * j) = mean.segment<2>(3 + 2 * j) - it->second;
+  }
+  const Eigen::LLT<Eigen::MatrixXd> llt(covariance);
+  if (llt.info() != Eigen::Success) {
+    return Status::Error("state NEES: covariance is not positive definite");
+  }
+  *nees = error.dot(llt.solve(error));
+  return Status::Ok();
+}
+
+namespace {
+
 void SetNoise(const Eigen::Vector2d& level, ActiveSlamSetup* s) {
   s->motion_noise.sigma_v_mps = level(0);
   s->motion_noise.sigma_omega_radps = level(1);
@@ -288,6 +328,13 @@ Status RunActiveSlam(
   out.mean = estimator->mean();
   out.covariance = estimator->covariance();
   out.feature_ids = estimator->feature_ids();
+  double nees = 0.0;
+  if (StateNees(out.mean, out.covariance, out.feature_ids, truth,
+                world.landmarks, &nees)
+          .ok()) {
+    out.final_nees = nees;
+    out.final_nees_dof = static_cast<int>(out.mean.size());
+  }
   *result = std::move(out);
   return Status::Ok();
 }

@@ -101,6 +101,12 @@ struct ActiveRunResult {
   double start_rotation_sigma0_rad = -1.0;
   double start_rotation_sigma_rad = -1.0;
   double start_rotation_trace_per_row = -1.0;
+  /// NEES of the whole final belief (pose and every feature) against the
+  /// truth (StateNees), chi2 with final_nees_dof = mean.size() degrees of
+  /// freedom when the estimator is consistent; -1 (and dof 0) when the
+  /// covariance is not positive definite.
+  double final_nees = -1.0;
+  int final_nees_dof = 0;
   // Final estimate (for pictures): mean, covariance, feature ids.
   Eigen::VectorXd mean;
   Eigen::MatrixXd covariance;
@@ -116,6 +122,17 @@ struct ActiveRunOptions {
   /// The estimator; its motion_noise is set from setup.slam.motion_noise.
   ActiveEstimatorOptions estimator;
 };
+
+/// NEES e^T P^-1 e of a belief [x, y, theta, f_1, ..., f_J] with feature
+/// ids `ids` against the true pose and landmarks: the heading error is
+/// wrapped, features are matched by id. Errors name what is wrong: sizes that
+/// do not match, an id the world does not have, a non-finite value, or a
+/// covariance that is not positive definite.
+Status StateNees(const Eigen::VectorXd& mean, const Eigen::MatrixXd& covariance,
+                 const std::vector<LandmarkId>& ids,
+                 const Eigen::Vector3d& true_pose,
+                 const std::map<LandmarkId, Eigen::Vector2d>& landmarks,
+                 double* nees);
 
 /// Runs the loop. `after_step` (optional) sees the belief's state dimension and
 /// the record after every step. Errors: unknown planner or estimator, invalid

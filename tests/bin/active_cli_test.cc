@@ -67,6 +67,18 @@ TEST_F(ActiveCliTest, AttractorPresetWritesSummaryCsvAndPictures) {
   EXPECT_GT(rigid, 0.3) << json;
   EXPECT_LE(rigid, 1.0) << json;
   EXPECT_GT(splam::cli_test::JsonNumber(json, "rigid_rotation_sigma_deg"), 0.0);
+  // The final NEES of both trials, per dof, with its chi2 95 % band; the
+  // table gives it per trial.
+  EXPECT_EQ(splam::cli_test::JsonNumber(json, "final_nees_trials"), 2) << json;
+  const double dof = splam::cli_test::JsonNumber(json, "final_nees_dof");
+  EXPECT_GE(dof, 2 * 9) << json;  // pose + 3 features, twice
+  const double lo = splam::cli_test::JsonNumber(json, "final_nees_per_dof_lo");
+  const double hi = splam::cli_test::JsonNumber(json, "final_nees_per_dof_hi");
+  EXPECT_LT(lo, 1.0) << json;
+  EXPECT_GT(hi, 1.0) << json;
+  EXPECT_GT(splam::cli_test::JsonNumber(json, "final_nees_per_dof"), 0.0);
+  EXPECT_NE(Slurp(dir_ / "table.md").find("final NEES / dof"),
+            std::string::npos);
   for (const char* f :
        {"trial_0.csv", "trial_1.csv", "trial_0.svg", "trial_0_modes.txt",
         "coverage.svg", "trace.svg", "table.md"}) {

@@ -39,22 +39,6 @@ ActiveRunResult RunLoop(const ActivePreset& preset, const ActiveWorld& world,
   return r;
 }
 
-// NEES of the whole final belief (pose and features) against the truth.
-double FinalStateNees(const ActiveWorld& world, const ActiveRunResult& r,
-                      int* dof) {
-  const int n = static_cast<int>(r.mean.size());
-  Eigen::VectorXd error(n);
-  const ActiveStepRecord& last = r.records.back();
-  error.head<3>() = r.mean.head<3>() - last.true_pose;
-  error(2) = WrapAngle(error(2));
-  for (size_t j = 0; j < r.feature_ids.size(); ++j) {
-    error.segment<2>(3 + 2 * j) =
-        r.mean.segment<2>(3 + 2 * j) - world.landmarks.at(r.feature_ids[j]);
-  }
-  *dof = n;
-  return error.dot(r.covariance.ldlt().solve(error));
-}
-
 TEST(ActiveEstimatorTest, UnknownEstimatorIsAnErrorNamingTheKnownOnes) {
   ActiveEstimatorOptions o;
   o.name = "ukf";
@@ -187,9 +171,9 @@ TEST(ActiveEstimatorTest, SmootherInTheLoopIsConsistent) {
       ASSERT_TRUE(MakeActiveWorld(preset, seed, &world).ok());
       const ActiveRunResult r =
           RunLoop(preset, world, "mpc", "smoother", marg, steps, seed);
-      int n = 0;
-      nees += FinalStateNees(world, r, &n);
-      dof += n;
+      ASSERT_GT(r.final_nees_dof, 0) << marg;
+      nees += r.final_nees;
+      dof += r.final_nees_dof;
       pose_nees += r.mean_pose_nees / trials;
       EXPECT_EQ(r.nees_steps, steps) << marg;
     }

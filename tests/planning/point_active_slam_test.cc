@@ -3,10 +3,12 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <map>
 #include <random>
 #include <set>
 
 #include "factors/angle.h"
+#include "factors/chi_square.h"
 #include "factors/range_bearing_factor.h"
 #include "planning/active_slam_loop.h"
 #include "planning/attractor.h"
@@ -543,6 +545,76 @@ TEST(ActiveLoopTest, PresetsAndWorlds) {
     }
     EXPECT_EQ(visible, 3);
   }
+}
+
+TEST(ActiveLoopTest, StateNeesMatchesFeaturesByIdAndWrapsTheHeading) {
+  const std::map<LandmarkId, Eigen::Vector2d> world = {
+      {7, Eigen::Vector2d(1.0, 2.0)}, {3, Eigen::Vector2d(-4.0, 0.5)}};
+  const Eigen::Vector3d truth(0.5, -0.5, -kPi + 0.01);
+  // The belief holds feature 3 before feature 7; the heading estimate is on
+  // the other side of +-pi, 0.02 rad from the truth.
+  Eigen::VectorXd mean(7);
+  mean << 0.6, -0.5, kPi - 0.01, -4.0, 0.2, 1.5, 2.0;
+  const Eigen::VectorXd sigma =
+      (Eigen::VectorXd(7) << 0.1, 0.2, 0.01, 0.3, 0.3, 0.5, 0.5).finished();
+  const Eigen::MatrixXd P = sigma.array().square().matrix().asDiagonal();
+  double nees = 0.0;
+  ASSERT_TRUE(StateNees(mean, P, {3, 7}, truth, world, &nees).ok());
+  // (0.1/0.1)^2 + 0 + (-0.02/0.01)^2 + 0 + (-0.3/0.3)^2 + (0.5/0.5)^2 + 0.
+  EXPECT_NEAR(nees, 1.0 + 4.0 + 1.0 + 1.0, 1e-9);
+
+  // Bad input is an error naming what is wrong; the output is untouched.
+  nees = -7.0;
+  Status s = StateNees(mean, P, {3, 8}, truth, world, &nees);
+  ASSERT_FALSE(s.ok());
+  EXPECT_NE(s.message().find("feature id 8"), std::string::npos) << s.message();
+  s = StateNees(mean, P, {3}, truth, world, &nees);
+  ASSERT_FALSE(s.ok());
+  EXPECT_NE(s.message().find("1 feature ids"), std::string::npos)
+      << s.message();
+  Eigen::MatrixXd not_pd = P;
+  not_pd(4, 4) = -0.1;
+  s = StateNees(mean, not_pd, {3, 7}, truth, world, &nees);
+  ASSERT_FALSE(s.ok());
+  EXPECT_NE(s.message().find("positive definite"), std::string::npos);
+  Eigen::VectorXd nan_mean = mean;
+  nan_mean(5) = std::nan("");
+  s = StateNees(nan_mean, P, {3, 7}, truth, world, &nees);
+  ASSERT_FALSE(s.ok());
+  EXPECT_NE(s.message().find("non-finite"), std::string::npos);
+  EXPECT_EQ(nees, -7.0);
+}
+
+// The EKF in the closed loop (MPC(3) + attractor, ch4-attractor): the final
+// pose-and-map NEES summed over 12 seeded trials of 400 steps is chi2 with
+// the summed dof when the final covariance (and so trace(P_T)/rows) is
+// honest; it must lie inside the two-sided 99 % band.
+TEST(ActiveLoopTest, EkfFinalBeliefIsConsistentInTheLoop) {
+  ActivePreset preset;
+  ASSERT_TRUE(GetActivePreset("ch4-attractor", &preset).ok());
+  double nees = 0.0;
+  int dof = 0;
+  for (uint32_t seed = 200; seed < 212; ++seed) {
+    ActiveWorld world;
+    ASSERT_TRUE(MakeActiveWorld(preset, seed, &world).ok());
+    ActiveRunOptions o;
+    o.setup = preset.planner_setup;
+    o.planner = "mpc+attractor";
+    o.steps = 400;
+    o.seed = seed;
+    ActiveRunResult r;
+    ASSERT_TRUE(RunActiveSlam(world, o, &r).ok()) << seed;
+    ASSERT_EQ(r.final_nees_dof, static_cast<int>(r.mean.size())) << seed;
+    double check = 0.0;
+    ASSERT_TRUE(StateNees(r.mean, r.covariance, r.feature_ids,
+                          r.records.back().true_pose, world.landmarks, &check)
+                    .ok());
+    EXPECT_DOUBLE_EQ(r.final_nees, check) << seed;
+    nees += r.final_nees;
+    dof += r.final_nees_dof;
+  }
+  EXPECT_GT(nees, ChiSquareQuantile(0.005, dof)) << "dof " << dof;
+  EXPECT_LT(nees, ChiSquareQuantile(0.995, dof)) << "dof " << dof;
 }
 
 TEST(ActiveLoopTest, BaselinesRunAndUnknownPlannerIsAnError) {
