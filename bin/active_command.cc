@@ -146,7 +146,11 @@ writes:
                       start_rotation_trace_per_row (the trace per row
                       that rotation alone leaves in the final map; means
                       over the start_rotation_trials trials where both are
-                      defined, -1 if none), the mode thresholds in force
+                      defined, -1 if none),
+                      start_conditional_trace_per_row (the final
+                      trace/rows if the features seen from the start were
+                      known exactly: the part the path after the start
+                      shapes; mean over start_conditional_trials), the mode thresholds in force
                       (well_defined, poorly_defined, localise_threshold,
                       map_threshold), ...
   DIR/trial_K.csv     per step: truth, estimate, trace/rows, pose NEES,
@@ -498,9 +502,18 @@ int ActiveCommand(int argc, char** argv) {
     rigid_fraction = rigid_theta_deg = rigid_xy_m = -1.0;
   }
   // The rotation about the start that the features seen from it fix (mean
-  // over the trials that saw any).
+  // over the trials that saw any), and the trace per row left if those
+  // features were exact (mean over the trials where it is defined).
   double start_sigma0_deg = 0, start_sigma_deg = 0, start_trace = 0;
   int start_count = 0;
+  double given_start = 0.0;
+  int given_start_count = 0;
+  for (const ActiveRunResult& r : results) {
+    if (r.start_given_trace_per_row < 0.0) continue;
+    given_start += r.start_given_trace_per_row;
+    ++given_start_count;
+  }
+  given_start = given_start_count > 0 ? given_start / given_start_count : -1.0;
   for (const ActiveRunResult& r : results) {
     if (r.start_rotation_sigma0_rad < 0.0 || r.start_rotation_sigma_rad < 0.0) {
       continue;
@@ -583,7 +596,9 @@ int ActiveCommand(int argc, char** argv) {
        << ",\n  \"start_rotation_sigma0_deg\": " << JsonNumber(start_sigma0_deg)
        << ",\n  \"start_rotation_sigma_deg\": " << JsonNumber(start_sigma_deg)
        << ",\n  \"start_rotation_trace_per_row\": " << JsonNumber(start_trace)
-       << ",\n  \"well_defined\": "
+       << ",\n  \"start_conditional_trials\": " << given_start_count
+       << ",\n  \"start_conditional_trace_per_row\": "
+       << JsonNumber(given_start) << ",\n  \"well_defined\": "
        << JsonNumber(setup.attractor.thresholds.well_defined)
        << ",\n  \"poorly_defined\": "
        << JsonNumber(setup.attractor.thresholds.poorly_defined)

@@ -324,6 +324,7 @@ Status RunActiveSlam(
   if (start_rotation(&rotation)) {
     out.start_rotation_sigma_rad = rotation.sigma_theta_rad;
     out.start_rotation_trace_per_row = rotation.trace_per_row;
+    out.start_given_trace_per_row = rotation.given_start_trace_per_row;
   }
   out.mean = estimator->mean();
   out.covariance = estimator->covariance();

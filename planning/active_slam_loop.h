@@ -101,6 +101,9 @@ struct ActiveRunResult {
   double start_rotation_sigma0_rad = -1.0;
   double start_rotation_sigma_rad = -1.0;
   double start_rotation_trace_per_row = -1.0;
+  /// The final trace per row if the start features were known exactly
+  /// (StartRotation::given_start_trace_per_row); -1 when not defined.
+  double start_given_trace_per_row = -1.0;
   /// NEES of the whole final belief (pose and every feature) against the
   /// truth (StateNees), chi2 with final_nees_dof = mean.size() degrees of
   /// freedom when the estimator is consistent; -1 (and dof 0) when the

@@ -368,6 +368,26 @@ Status ComputeStartRotation(const Eigen::VectorXd& mean,
   }
   out->sigma_theta_rad = std::sqrt(var);
   out->trace_per_row = var * sum_r2 / static_cast<double>(n);
+  // P conditioned on the start features: Schur complement of P_ss.
+  const int m = static_cast<int>(start_features.size());
+  Eigen::MatrixXd S(n, 2 * m);  // the start features' columns of P
+  for (int i = 0; i < m; ++i) {
+    S.middleCols<2>(2 * i) =
+        covariance.middleCols<2>(3 + 2 * start_features[i]);
+  }
+  Eigen::MatrixXd Pss(2 * m, 2 * m);
+  for (int i = 0; i < m; ++i) {
+    Pss.middleRows<2>(2 * i) = S.middleRows<2>(3 + 2 * start_features[i]);
+  }
+  const Eigen::LLT<Eigen::MatrixXd> llt(Pss);
+  out->given_start_trace_per_row = -1.0;
+  if (llt.info() == Eigen::Success) {
+    // trace(P - S P_ss^-1 S^T) over every row; the start rows come out 0.
+    const Eigen::MatrixXd L_inv_St = llt.matrixL().solve(S.transpose());
+    const double explained = L_inv_St.squaredNorm();
+    out->given_start_trace_per_row =
+        std::max(0.0, covariance.trace() - explained) / static_cast<double>(n);
+  }
   return Status::Ok();
 }
 

@@ -125,9 +125,20 @@ Status ComputeRigidMapUncertainty(const Eigen::VectorXd& mean,
 /// add to it). Errors: sizes that do not match, no start features, an index
 /// out of range or listed twice, a start feature at the start itself,
 /// non-finite input.
+///
+/// given_start_trace_per_row is the other side of the same question: the
+/// trace per row of P conditioned on the start features' positions,
+///   trace(P_rr - P_rs P_ss^-1 P_sr) / rows
+/// (s = the start features' rows, r = every other row; the start rows are
+/// then exact and count 0). It is what would remain if the start features
+/// were known exactly, the part of the map's uncertainty that the path
+/// after the start shapes; TracePerRow(P) minus it is what the start
+/// features' own uncertainty leaves in the map. -1 when P_ss is not
+/// positive definite.
 struct StartRotation {
   double sigma_theta_rad = 0.0;
   double trace_per_row = 0.0;
+  double given_start_trace_per_row = -1.0;
 };
 Status ComputeStartRotation(const Eigen::VectorXd& mean,
                             const Eigen::MatrixXd& covariance,

@@ -61,6 +61,11 @@ TEST_F(ActiveCliTest, AttractorPresetWritesSummaryCsvAndPictures) {
   EXPECT_LT(splam::cli_test::JsonNumber(json, "start_rotation_trace_per_row"),
             splam::cli_test::JsonNumber(json, "trace_per_row"))
       << json;
+  const double given =
+      splam::cli_test::JsonNumber(json, "start_conditional_trace_per_row");
+  EXPECT_GT(given, 0.0) << json;
+  EXPECT_LT(given, splam::cli_test::JsonNumber(json, "trace_per_row")) << json;
+  EXPECT_EQ(splam::cli_test::JsonNumber(json, "start_conditional_trials"), 2);
   // The least-squares rigid fit takes most of a 200-step map's trace (it
   // also absorbs common drift, so it is not what the start alone fixes).
   const double rigid = splam::cli_test::JsonNumber(json, "rigid_fraction");

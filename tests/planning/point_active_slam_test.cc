@@ -225,6 +225,37 @@ TEST(PointActiveSlamTest, StartRotationOfTheFirstFeatures) {
   EXPECT_NEAR(out.sigma_theta_rad, sb / std::sqrt(3.0), 1e-12);
   EXPECT_NEAR(out.trace_per_row, sb * sb / 3.0 * (3 * r * r + 100.0) / 11.0,
               1e-15);
+  // Block-diagonal P: knowing the start features exactly leaves only the
+  // far feature (rows 9, 10, both 0 here) and the pose (0): nothing.
+  EXPECT_NEAR(out.given_start_trace_per_row, 0.0, 1e-15);
+  ASSERT_TRUE(ComputeStartRotation(mean, P, start, {0}, &out).ok());
+  EXPECT_NEAR(out.given_start_trace_per_row,
+              (P.trace() - P(3, 3) - P(4, 4)) / 11.0, 1e-15);
+
+  // A dense P: the conditional covariance of the other rows is also the
+  // inverse of their block of the information matrix.
+  {
+    std::mt19937 rng(7);
+    std::normal_distribution<double> nd(0.0, 1.0);
+    Eigen::MatrixXd A(11, 11);
+    for (int i = 0; i < 11; ++i) {
+      for (int j = 0; j < 11; ++j) A(i, j) = 0.1 * nd(rng);
+    }
+    const Eigen::MatrixXd D =
+        A * A.transpose() + 1e-3 * Eigen::MatrixXd::Identity(11, 11);
+    ASSERT_TRUE(ComputeStartRotation(mean, D, start, {2, 0}, &out).ok());
+    const Eigen::MatrixXd info = D.inverse();
+    std::vector<int> rest = {0, 1, 2, 5, 6, 9, 10};  // not features 0, 2
+    Eigen::MatrixXd info_rr(rest.size(), rest.size());
+    for (size_t i = 0; i < rest.size(); ++i) {
+      for (size_t j = 0; j < rest.size(); ++j) {
+        info_rr(i, j) = info(rest[i], rest[j]);
+      }
+    }
+    EXPECT_NEAR(out.given_start_trace_per_row, info_rr.inverse().trace() / 11.0,
+                1e-12);
+    EXPECT_LT(out.given_start_trace_per_row, D.trace() / 11.0);
+  }
 
   // A covariance that is one rotation about the start (sigma 0.01) of the
   // pose and every feature: the start features' rotation is that sigma, and
@@ -238,6 +269,8 @@ TEST(PointActiveSlamTest, StartRotationOfTheFirstFeatures) {
   ASSERT_TRUE(ComputeStartRotation(mean, R, start, {0, 1}, &out).ok());
   EXPECT_NEAR(out.sigma_theta_rad, 0.01, 1e-12);
   EXPECT_NEAR(out.trace_per_row, (R.trace() - 1e-4) / 11.0, 1e-15);
+  // A rank-one P has no positive-definite start block: not defined.
+  EXPECT_EQ(out.given_start_trace_per_row, -1.0);
 
   // Bad input names what is wrong.
   auto message = [&](const Eigen::VectorXd& m, const Eigen::MatrixXd& c,
@@ -647,6 +680,8 @@ TEST(ActiveLoopTest, BaselinesRunAndUnknownPlannerIsAnError) {
         << name;
     EXPECT_GT(r.start_rotation_trace_per_row, 0.0) << name;
     EXPECT_LT(r.start_rotation_trace_per_row, r.final_trace_per_row) << name;
+    EXPECT_GT(r.start_given_trace_per_row, 0.0) << name;
+    EXPECT_LT(r.start_given_trace_per_row, r.final_trace_per_row) << name;
     EXPECT_EQ(r.records.size(), 100u);
     EXPECT_GE(r.features_found, 3) << name;
     EXPECT_GT(r.coverage_pct, 0.0);
