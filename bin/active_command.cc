@@ -150,9 +150,10 @@ writes:
                       start_conditional_trace_per_row (the final
                       trace/rows if the features seen from the start were
                       known exactly: the part the path after the start
-                      shapes; mean over start_conditional_trials), the mode thresholds in force
-                      (well_defined, poorly_defined, localise_threshold,
-                      map_threshold), ...
+                      shapes; mean over the start_conditional_trials
+                      trials where it is defined, -1 if none), the mode
+                      thresholds in force (well_defined, poorly_defined,
+                      localise_threshold, map_threshold), ...
   DIR/trial_K.csv     per step: truth, estimate, trace/rows, pose NEES,
                       coverage, mode, attractor, reference, plan ms,
                       stop reason
@@ -509,8 +510,8 @@ int ActiveCommand(int argc, char** argv) {
   double given_start = 0.0;
   int given_start_count = 0;
   for (const ActiveRunResult& r : results) {
-    if (r.start_given_trace_per_row < 0.0) continue;
-    given_start += r.start_given_trace_per_row;
+    if (r.start_conditional_trace_per_row < 0.0) continue;
+    given_start += r.start_conditional_trace_per_row;
     ++given_start_count;
   }
   given_start = given_start_count > 0 ? given_start / given_start_count : -1.0;

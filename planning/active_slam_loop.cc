@@ -53,6 +53,7 @@ Status StateNees(const Eigen::VectorXd& mean, const Eigen::MatrixXd& covariance,
                  const Eigen::Vector3d& true_pose,
                  const std::map<LandmarkId, Eigen::Vector2d>& landmarks,
                  double* nees) {
+  if (nees == nullptr) return Status::Error("state NEES: no output");
   const int n = static_cast<int>(mean.size());
   if (n != 3 + 2 * static_cast<int>(ids.size()) || covariance.rows() != n ||
       covariance.cols() != n) {
@@ -62,8 +63,12 @@ Status StateNees(const Eigen::VectorXd& mean, const Eigen::MatrixXd& covariance,
                          std::to_string(ids.size()) +
                          " feature ids (need 3 + 2 per feature)");
   }
-  if (!mean.allFinite() || !covariance.allFinite() || !true_pose.allFinite()) {
-    return Status::Error("state NEES: non-finite mean, covariance or truth");
+  if (!mean.allFinite()) return Status::Error("state NEES: non-finite mean");
+  if (!covariance.allFinite()) {
+    return Status::Error("state NEES: non-finite covariance");
+  }
+  if (!true_pose.allFinite()) {
+    return Status::Error("state NEES: non-finite true pose");
   }
   Eigen::VectorXd error(n);
   error.head<3>() = mean.head<3>() - true_pose;
@@ -74,13 +79,14 @@ Status StateNees(const Eigen::VectorXd& mean, const Eigen::MatrixXd& covariance,
       return Status::Error("state NEES: feature id " + std::to_string(ids[j]) +
                            " is not in the world");
     }
+    if (!it->second.allFinite()) {
+      return Status::Error("state NEES: non-finite true position of feature " +
+                           std::to_string(ids[j]));
+    }
     error.segment<2>(3 + 2 * j) = mean.segment<2>(3 + 2 * j) - it->second;
   }
   const Eigen::LLT<Eigen::MatrixXd> llt(covariance);
-  if (llt.info() != Eigen::Success) {
-    return Status::Error("state NEES: covariance is not positive definite");
-  }
-  *nees = error.dot(llt.solve(error));
+  *nees = llt.info() == Eigen::Success ? error.dot(llt.solve(error)) : -1.0;
   return Status::Ok();
 }
 
@@ -324,15 +330,16 @@ Status RunActiveSlam(
   if (start_rotation(&rotation)) {
     out.start_rotation_sigma_rad = rotation.sigma_theta_rad;
     out.start_rotation_trace_per_row = rotation.trace_per_row;
-    out.start_given_trace_per_row = rotation.given_start_trace_per_row;
+    out.start_conditional_trace_per_row = rotation.conditional_trace_per_row;
   }
   out.mean = estimator->mean();
   out.covariance = estimator->covariance();
   out.feature_ids = estimator->feature_ids();
-  double nees = 0.0;
-  if (StateNees(out.mean, out.covariance, out.feature_ids, truth,
-                world.landmarks, &nees)
-          .ok()) {
+  double nees = -1.0;
+  s = StateNees(out.mean, out.covariance, out.feature_ids, truth,
+                world.landmarks, &nees);
+  if (!s.ok()) return Status::Error("final belief: " + s.message());
+  if (nees >= 0.0) {
     out.final_nees = nees;
     out.final_nees_dof = static_cast<int>(out.mean.size());
   }

@@ -102,12 +102,13 @@ struct ActiveRunResult {
   double start_rotation_sigma_rad = -1.0;
   double start_rotation_trace_per_row = -1.0;
   /// The final trace per row if the start features were known exactly
-  /// (StartRotation::given_start_trace_per_row); -1 when not defined.
-  double start_given_trace_per_row = -1.0;
+  /// (StartRotation::conditional_trace_per_row); -1 when not defined.
+  double start_conditional_trace_per_row = -1.0;
   /// NEES of the whole final belief (pose and every feature) against the
   /// truth (StateNees), chi2 with final_nees_dof = mean.size() degrees of
   /// freedom when the estimator is consistent; -1 (and dof 0) when the
-  /// covariance is not positive definite.
+  /// covariance is not positive definite. (Bad input to StateNees is an
+  /// error of RunActiveSlam.)
   double final_nees = -1.0;
   int final_nees_dof = 0;
   // Final estimate (for pictures): mean, covariance, feature ids.
@@ -128,9 +129,10 @@ struct ActiveRunOptions {
 
 /// NEES e^T P^-1 e of a belief [x, y, theta, f_1, ..., f_J] with feature
 /// ids `ids` against the true pose and landmarks: the heading error is
-/// wrapped, features are matched by id. Errors name what is wrong: sizes that
-/// do not match, an id the world does not have, a non-finite value, or a
-/// covariance that is not positive definite.
+/// wrapped, features are matched by id; -1 when P is not positive definite
+/// (as for the pose NEES). Errors name what is wrong, and leave *nees as it
+/// was: no output, sizes that do not match, an id the world does not have, a
+/// non-finite mean, covariance, true pose or true feature.
 Status StateNees(const Eigen::VectorXd& mean, const Eigen::MatrixXd& covariance,
                  const std::vector<LandmarkId>& ids,
                  const Eigen::Vector3d& true_pose,

@@ -380,12 +380,12 @@ Status ComputeStartRotation(const Eigen::VectorXd& mean,
     Pss.middleRows<2>(2 * i) = S.middleRows<2>(3 + 2 * start_features[i]);
   }
   const Eigen::LLT<Eigen::MatrixXd> llt(Pss);
-  out->given_start_trace_per_row = -1.0;
+  out->conditional_trace_per_row = -1.0;
   if (llt.info() == Eigen::Success) {
     // trace(P - S P_ss^-1 S^T) over every row; the start rows come out 0.
     const Eigen::MatrixXd L_inv_St = llt.matrixL().solve(S.transpose());
     const double explained = L_inv_St.squaredNorm();
-    out->given_start_trace_per_row =
+    out->conditional_trace_per_row =
         std::max(0.0, covariance.trace() - explained) / static_cast<double>(n);
   }
   return Status::Ok();

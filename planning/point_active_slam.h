@@ -126,7 +126,7 @@ Status ComputeRigidMapUncertainty(const Eigen::VectorXd& mean,
 /// out of range or listed twice, a start feature at the start itself,
 /// non-finite input.
 ///
-/// given_start_trace_per_row is the other side of the same question: the
+/// conditional_trace_per_row is the other side of the same question: the
 /// trace per row of P conditioned on the start features' positions,
 ///   trace(P_rr - P_rs P_ss^-1 P_sr) / rows
 /// (s = the start features' rows, r = every other row; the start rows are
@@ -138,7 +138,7 @@ Status ComputeRigidMapUncertainty(const Eigen::VectorXd& mean,
 struct StartRotation {
   double sigma_theta_rad = 0.0;
   double trace_per_row = 0.0;
-  double given_start_trace_per_row = -1.0;
+  double conditional_trace_per_row = -1.0;
 };
 Status ComputeStartRotation(const Eigen::VectorXd& mean,
                             const Eigen::MatrixXd& covariance,

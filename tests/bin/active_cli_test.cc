@@ -14,6 +14,7 @@
 #include <utility>
 
 #include "cli_test_util.h"
+#include "factors/chi_square.h"
 
 namespace {
 
@@ -65,7 +66,8 @@ TEST_F(ActiveCliTest, AttractorPresetWritesSummaryCsvAndPictures) {
       splam::cli_test::JsonNumber(json, "start_conditional_trace_per_row");
   EXPECT_GT(given, 0.0) << json;
   EXPECT_LT(given, splam::cli_test::JsonNumber(json, "trace_per_row")) << json;
-  EXPECT_EQ(splam::cli_test::JsonNumber(json, "start_conditional_trials"), 2);
+  EXPECT_EQ(splam::cli_test::JsonNumber(json, "start_conditional_trials"), 2)
+      << json;
   // The least-squares rigid fit takes most of a 200-step map's trace (it
   // also absorbs common drift, so it is not what the start alone fixes).
   const double rigid = splam::cli_test::JsonNumber(json, "rigid_fraction");
@@ -75,13 +77,20 @@ TEST_F(ActiveCliTest, AttractorPresetWritesSummaryCsvAndPictures) {
   // The final NEES of both trials, per dof, with its chi2 95 % band; the
   // table gives it per trial.
   EXPECT_EQ(splam::cli_test::JsonNumber(json, "final_nees_trials"), 2) << json;
+  // dof: the pose and 2 per feature, in each trial (features_found is the
+  // mean over the two).
   const double dof = splam::cli_test::JsonNumber(json, "final_nees_dof");
-  EXPECT_GE(dof, 2 * 9) << json;  // pose + 3 features, twice
+  EXPECT_EQ(dof,
+            2 * 3 + 4 * splam::cli_test::JsonNumber(json, "features_found"))
+      << json;
+  // The band is chi2(0.025 / 0.975, dof) / dof.
   const double lo = splam::cli_test::JsonNumber(json, "final_nees_per_dof_lo");
   const double hi = splam::cli_test::JsonNumber(json, "final_nees_per_dof_hi");
-  EXPECT_LT(lo, 1.0) << json;
-  EXPECT_GT(hi, 1.0) << json;
-  EXPECT_GT(splam::cli_test::JsonNumber(json, "final_nees_per_dof"), 0.0);
+  EXPECT_NEAR(lo, splam::ChiSquareQuantile(0.025, dof) / dof, 1e-12) << json;
+  EXPECT_NEAR(hi, splam::ChiSquareQuantile(0.975, dof) / dof, 1e-12) << json;
+  const double ratio = splam::cli_test::JsonNumber(json, "final_nees_per_dof");
+  EXPECT_GT(ratio, 0.3) << json;
+  EXPECT_LT(ratio, 3.0) << json;
   EXPECT_NE(Slurp(dir_ / "table.md").find("final NEES / dof"),
             std::string::npos);
   for (const char* f :

@@ -8,7 +8,6 @@
 #include <cmath>
 #include <limits>
 
-#include "factors/angle.h"
 #include "factors/chi_square.h"
 #include "planning/active_slam_loop.h"
 

@@ -227,9 +227,9 @@ TEST(PointActiveSlamTest, StartRotationOfTheFirstFeatures) {
               1e-15);
   // Block-diagonal P: knowing the start features exactly leaves only the
   // far feature (rows 9, 10, both 0 here) and the pose (0): nothing.
-  EXPECT_NEAR(out.given_start_trace_per_row, 0.0, 1e-15);
+  EXPECT_NEAR(out.conditional_trace_per_row, 0.0, 1e-15);
   ASSERT_TRUE(ComputeStartRotation(mean, P, start, {0}, &out).ok());
-  EXPECT_NEAR(out.given_start_trace_per_row,
+  EXPECT_NEAR(out.conditional_trace_per_row,
               (P.trace() - P(3, 3) - P(4, 4)) / 11.0, 1e-15);
 
   // A dense P: the conditional covariance of the other rows is also the
@@ -245,16 +245,16 @@ TEST(PointActiveSlamTest, StartRotationOfTheFirstFeatures) {
         A * A.transpose() + 1e-3 * Eigen::MatrixXd::Identity(11, 11);
     ASSERT_TRUE(ComputeStartRotation(mean, D, start, {2, 0}, &out).ok());
     const Eigen::MatrixXd info = D.inverse();
-    std::vector<int> rest = {0, 1, 2, 5, 6, 9, 10};  // not features 0, 2
+    const std::vector<int> rest = {0, 1, 2, 5, 6, 9, 10};  // not 0, 2
     Eigen::MatrixXd info_rr(rest.size(), rest.size());
     for (size_t i = 0; i < rest.size(); ++i) {
       for (size_t j = 0; j < rest.size(); ++j) {
         info_rr(i, j) = info(rest[i], rest[j]);
       }
     }
-    EXPECT_NEAR(out.given_start_trace_per_row, info_rr.inverse().trace() / 11.0,
+    EXPECT_NEAR(out.conditional_trace_per_row, info_rr.inverse().trace() / 11.0,
                 1e-12);
-    EXPECT_LT(out.given_start_trace_per_row, D.trace() / 11.0);
+    EXPECT_LT(out.conditional_trace_per_row, D.trace() / 11.0);
   }
 
   // A covariance that is one rotation about the start (sigma 0.01) of the
@@ -270,7 +270,7 @@ TEST(PointActiveSlamTest, StartRotationOfTheFirstFeatures) {
   EXPECT_NEAR(out.sigma_theta_rad, 0.01, 1e-12);
   EXPECT_NEAR(out.trace_per_row, (R.trace() - 1e-4) / 11.0, 1e-15);
   // A rank-one P has no positive-definite start block: not defined.
-  EXPECT_EQ(out.given_start_trace_per_row, -1.0);
+  EXPECT_EQ(out.conditional_trace_per_row, -1.0);
 
   // Bad input names what is wrong.
   auto message = [&](const Eigen::VectorXd& m, const Eigen::MatrixXd& c,
@@ -605,17 +605,24 @@ TEST(ActiveLoopTest, StateNeesMatchesFeaturesByIdAndWrapsTheHeading) {
   ASSERT_FALSE(s.ok());
   EXPECT_NE(s.message().find("1 feature ids"), std::string::npos)
       << s.message();
-  Eigen::MatrixXd not_pd = P;
-  not_pd(4, 4) = -0.1;
-  s = StateNees(mean, not_pd, {3, 7}, truth, world, &nees);
-  ASSERT_FALSE(s.ok());
-  EXPECT_NE(s.message().find("positive definite"), std::string::npos);
   Eigen::VectorXd nan_mean = mean;
   nan_mean(5) = std::nan("");
   s = StateNees(nan_mean, P, {3, 7}, truth, world, &nees);
   ASSERT_FALSE(s.ok());
-  EXPECT_NE(s.message().find("non-finite"), std::string::npos);
+  EXPECT_NE(s.message().find("non-finite mean"), std::string::npos);
+  std::map<LandmarkId, Eigen::Vector2d> nan_world = world;
+  nan_world[7].x() = std::nan("");
+  s = StateNees(mean, P, {3, 7}, truth, nan_world, &nees);
+  ASSERT_FALSE(s.ok());
+  EXPECT_NE(s.message().find("true position of feature 7"), std::string::npos)
+      << s.message();
+  EXPECT_FALSE(StateNees(mean, P, {3, 7}, truth, world, nullptr).ok());
   EXPECT_EQ(nees, -7.0);
+  // A covariance that is not positive definite has no NEES: -1, as the pose's.
+  Eigen::MatrixXd not_pd = P;
+  not_pd(4, 4) = -0.1;
+  ASSERT_TRUE(StateNees(mean, not_pd, {3, 7}, truth, world, &nees).ok());
+  EXPECT_EQ(nees, -1.0);
 }
 
 // The EKF in the closed loop (MPC(3) + attractor, ch4-attractor): the final
@@ -680,8 +687,8 @@ TEST(ActiveLoopTest, BaselinesRunAndUnknownPlannerIsAnError) {
         << name;
     EXPECT_GT(r.start_rotation_trace_per_row, 0.0) << name;
     EXPECT_LT(r.start_rotation_trace_per_row, r.final_trace_per_row) << name;
-    EXPECT_GT(r.start_given_trace_per_row, 0.0) << name;
-    EXPECT_LT(r.start_given_trace_per_row, r.final_trace_per_row) << name;
+    EXPECT_GT(r.start_conditional_trace_per_row, 0.0) << name;
+    EXPECT_LT(r.start_conditional_trace_per_row, r.final_trace_per_row) << name;
     EXPECT_EQ(r.records.size(), 100u);
     EXPECT_GE(r.features_found, 3) << name;
     EXPECT_GT(r.coverage_pct, 0.0);
