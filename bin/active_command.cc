@@ -12,6 +12,7 @@
 #include <vector>
 
 #include "bin/commands.h"
+#include "factors/angle.h"
 #include "factors/chi_square.h"
 #include "planning/active_slam_loop.h"
 #include "solvers/graph_runner.h"
@@ -74,6 +75,14 @@ DEFINE_double(poorly_defined, 0.2,
               "active mpc+attractor: a feature is poorly defined above this "
               "max eigenvalue, m^2; improve map steers to the nearest such "
               "feature (thesis 4.5.4)");
+DEFINE_double(sensor_range, 5.0,
+              "active: the sensor's range, m, replacing the preset's when "
+              "given (inf: no range limit). ch4-noise's 'sensor limitations "
+              "removed' is read as no limit on range or field of view");
+DEFINE_double(fov_half_deg, 45.0,
+              "active: half the sensor's field of view, degrees, in "
+              "(0, 180], replacing the preset's when given (180: all round; "
+              "22.5 is 4.4.3's +-pi/8)");
 DEFINE_int32(noise_level, 0,
              "active ch4-noise: process noise column of Table 4-1 (0..3: "
              "0.03 m/s, 3 deg/s ... 0.06 m/s, 6 deg/s)");
@@ -96,7 +105,7 @@ usage:
                [--stage_two_tour=true] [--localise_threshold 0.1]
                [--localise_release -1] [--map_threshold 0.2]
                [--well_defined 0.02] [--poorly_defined 0.2]
-               [--anchor_steps 30]
+               [--anchor_steps 30] [--sensor_range M] [--fov_half_deg A]
 
 Each trial k (world and noise seed seed + k): simulate -> estimate -> plan ->
 act. The estimator is the EKF or the smoother (one pose per step, odometry
@@ -121,6 +130,9 @@ presets:
                  --noise_level picks the process noise
   ch4-attractor  Table 4-2: 22 features (3 in view at start), range 5 m,
                  FOV +-pi/4, N_omega 5, T 3000
+  --sensor_range and --fov_half_deg replace a preset's sensor limits (the
+  world's start features are then placed for that sensor); summary.json
+  echoes them as sensor_range_m (null: no limit) and fov_half_angle_deg.
 
 writes:
   DIR/summary.json    flat means over trials: coverage_pct,
@@ -334,6 +346,25 @@ int ActiveCommand(int argc, char** argv) {
   auto is_default = [](const char* flag) {
     return gflags::GetCommandLineFlagInfoOrDie(flag).is_default;
   };
+  // Set on the preset, so that the world's "visible at the start" features
+  // are placed for the sensor the robot has.
+  PointSensor& sensor = preset.planner_setup.slam.sensor;
+  if (!is_default("sensor_range")) {
+    if (!(FLAGS_sensor_range > sensor.min_range_m)) {  // also NaN
+      return Fail("--sensor_range must be > " + Fmt(sensor.min_range_m, 2) +
+                      " m (inf: no limit), got " + Fmt(FLAGS_sensor_range, 3),
+                  2);
+    }
+    sensor.max_range_m = FLAGS_sensor_range;
+  }
+  if (!is_default("fov_half_deg")) {
+    if (!(FLAGS_fov_half_deg > 0.0 && FLAGS_fov_half_deg <= 180.0)) {
+      return Fail("--fov_half_deg must be in (0, 180], got " +
+                      Fmt(FLAGS_fov_half_deg, 3),
+                  2);
+    }
+    sensor.fov_half_angle_rad = FLAGS_fov_half_deg * kPi / 180.0;
+  }
   const std::string planner = is_default("planner") ? "mpc" : FLAGS_planner;
   const int steps = is_default("steps") ? preset.steps : FLAGS_steps;
   const int trials = is_default("trials") ? 6 : FLAGS_trials;
@@ -574,6 +605,10 @@ int ActiveCommand(int argc, char** argv) {
        << JsonNumber(setup.slam.motion_noise.sigma_v_mps)
        << ",\n  \"sigma_omega_radps\": "
        << JsonNumber(setup.slam.motion_noise.sigma_omega_radps)
+       << ",\n  \"sensor_range_m\": "
+       << JsonNumber(setup.slam.sensor.max_range_m)
+       << ",\n  \"fov_half_angle_deg\": "
+       << JsonNumber(setup.slam.sensor.fov_half_angle_rad * 180.0 / kPi)
        << ",\n  \"coverage_pct\": " << JsonNumber(coverage)
        << ",\n  \"steps_to_full_coverage\": " << JsonNumber(full)
        << ",\n  \"trials_with_full_coverage\": " << full_count

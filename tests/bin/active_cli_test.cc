@@ -122,6 +122,36 @@ TEST_F(ActiveCliTest, NoisePresetWithBaselines) {
   }
 }
 
+// --sensor_range / --fov_half_deg replace the preset's limits, in the
+// robot's sensor and in the world's placement of the start features.
+TEST_F(ActiveCliTest, SensorFlagsReplaceThePresetsLimits) {
+  // ch4-noise sees every feature from the start; with 4.4.3's +-pi/8 it
+  // cannot (20 features in the box, at most a few in a 45 deg wedge).
+  Result r = RunActive(
+      "--preset ch4-noise --planner fixed --trials 1 --steps 1 "
+      "--sensor_range inf --fov_half_deg 22.5 --out " +
+      dir_.string());
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  std::string json = Slurp(dir_ / "summary.json");
+  EXPECT_NE(json.find("\"sensor_range_m\": null"), std::string::npos) << json;
+  EXPECT_EQ(splam::cli_test::JsonNumber(json, "fov_half_angle_deg"), 22.5);
+  EXPECT_LT(splam::cli_test::JsonNumber(json, "features_found"), 10.0) << json;
+  // ch4-attractor places 3 features in view of the start: in view of the
+  // narrower sensor given here, so the first look still fixes the rotation
+  // to 1 / sqrt(3) deg.
+  r = RunActive(
+      "--preset ch4-attractor --planner mpc --trials 1 --steps 1 --seed 4 "
+      "--sensor_range 2.5 --fov_half_deg 20 --out " +
+      dir_.string());
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  json = Slurp(dir_ / "summary.json");
+  EXPECT_EQ(splam::cli_test::JsonNumber(json, "sensor_range_m"), 2.5);
+  EXPECT_EQ(splam::cli_test::JsonNumber(json, "fov_half_angle_deg"), 20.0);
+  EXPECT_NEAR(splam::cli_test::JsonNumber(json, "start_rotation_sigma0_deg"),
+              1.0 / std::sqrt(3.0), 1e-6)
+      << json;
+}
+
 TEST_F(ActiveCliTest, SmootherEstimatorRunsTheLoop) {
   const Result r = RunActive(
       "--preset ch4-attractor --planner mpc+attractor --estimator smoother "
@@ -167,6 +197,10 @@ TEST_F(ActiveCliTest, BadFlagsAreClearErrors) {
       {att + "--well_defined 0.3" + out,
        "well-defined threshold must be below the poorly-defined one"},
       {att + "--noise_level 2" + out, ""},
+      {att + "--sensor_range 0" + out, "--sensor_range must be > 0.05 m"},
+      {att + "--sensor_range nan" + out, "--sensor_range must be"},
+      {att + "--fov_half_deg 0" + out, "--fov_half_deg must be in (0, 180]"},
+      {att + "--fov_half_deg 200" + out, "--fov_half_deg must be in (0, 180]"},
       {att + "--world lines" + out, ""},
       {att, ""},  // no --out
   };
