@@ -75,14 +75,13 @@ DEFINE_double(poorly_defined, 0.2,
               "active mpc+attractor: a feature is poorly defined above this "
               "max eigenvalue, m^2; improve map steers to the nearest such "
               "feature (thesis 4.5.4)");
-DEFINE_double(sensor_range, 5.0,
-              "active: the sensor's range, m, replacing the preset's when "
-              "given (inf: no range limit). ch4-noise's 'sensor limitations "
-              "removed' is read as no limit on range or field of view");
-DEFINE_double(fov_half_deg, 45.0,
+DEFINE_double(sensor_range, 0.0,
+              "active: the sensor's range, m (inf: no range limit); when "
+              "not given, the preset's (ch4-noise: none, ch4-attractor: 5)");
+DEFINE_double(fov_half_deg, 0.0,
               "active: half the sensor's field of view, degrees, in "
-              "(0, 180], replacing the preset's when given (180: all round; "
-              "22.5 is 4.4.3's +-pi/8)");
+              "(0, 180] (180: all round; 22.5 is 4.4.3's +-pi/8); when not "
+              "given, the preset's (ch4-noise: 180, ch4-attractor: 45)");
 DEFINE_int32(noise_level, 0,
              "active ch4-noise: process noise column of Table 4-1 (0..3: "
              "0.03 m/s, 3 deg/s ... 0.06 m/s, 6 deg/s)");
@@ -130,9 +129,10 @@ presets:
                  --noise_level picks the process noise
   ch4-attractor  Table 4-2: 22 features (3 in view at start), range 5 m,
                  FOV +-pi/4, N_omega 5, T 3000
-  --sensor_range and --fov_half_deg replace a preset's sensor limits (the
-  world's start features are then placed for that sensor); summary.json
-  echoes them as sensor_range_m (null: no limit) and fov_half_angle_deg.
+  --sensor_range and --fov_half_deg replace a preset's sensor limits
+  (ch4-attractor then places its 3 start features in view of that sensor);
+  summary.json echoes them as sensor_range_m (null: no limit) and
+  fov_half_deg, and table.md names them.
 
 writes:
   DIR/summary.json    flat means over trials: coverage_pct,
@@ -426,8 +426,15 @@ int ActiveCommand(int argc, char** argv) {
     const uint32_t seed = static_cast<uint32_t>(FLAGS_seed + k);
     ActiveWorld world;
     s = MakeActiveWorld(preset, seed, &world);
-    if (!s.ok())
-      return Fail("trial " + std::to_string(k) + ": " + s.message(), 1);
+    if (!s.ok()) {
+      const bool narrowed =
+          !is_default("sensor_range") || !is_default("fov_half_deg");
+      return Fail("trial " + std::to_string(k) + ": " + s.message() +
+                      (narrowed ? " (a wider --sensor_range / --fov_half_deg "
+                                  "leaves more room for the start features)"
+                                : ""),
+                  1);
+    }
     ActiveRunOptions o;
     o.setup = setup;
     o.setup.slam.seed = seed;
@@ -606,8 +613,7 @@ int ActiveCommand(int argc, char** argv) {
        << ",\n  \"sigma_omega_radps\": "
        << JsonNumber(setup.slam.motion_noise.sigma_omega_radps)
        << ",\n  \"sensor_range_m\": "
-       << JsonNumber(setup.slam.sensor.max_range_m)
-       << ",\n  \"fov_half_angle_deg\": "
+       << JsonNumber(setup.slam.sensor.max_range_m) << ",\n  \"fov_half_deg\": "
        << JsonNumber(setup.slam.sensor.fov_half_angle_rad * 180.0 / kPi)
        << ",\n  \"coverage_pct\": " << JsonNumber(coverage)
        << ",\n  \"steps_to_full_coverage\": " << JsonNumber(full)
@@ -649,6 +655,15 @@ int ActiveCommand(int argc, char** argv) {
   // The table in the thesis' layout, beside its numbers.
   std::ostringstream table;
   table << "# splam active --preset " << preset.name << " " << label << "\n\n";
+  table << "Sensor: range "
+        << (std::isfinite(setup.slam.sensor.max_range_m)
+                ? Fmt(setup.slam.sensor.max_range_m, 2) + " m"
+                : std::string("unlimited"))
+        << ", field of view +-"
+        << Fmt(setup.slam.sensor.fov_half_angle_rad * 180.0 / kPi, 1) << " deg"
+        << (is_default("sensor_range") && is_default("fov_half_deg")
+                ? std::string(" (the preset's).\n\n")
+                : std::string(" (--sensor_range / --fov_half_deg).\n\n"));
   if (preset.name == "ch4-attractor") {
     table << "Table 4-2 layout: area covered (%), time steps to complete "
              "coverage, trace(P_T)/rows.\n\n";
