@@ -137,7 +137,11 @@ presets:
 writes:
   DIR/summary.json    flat means over trials: coverage_pct,
                       steps_to_full_coverage (-1 if no trial got there; mean
-                      over the trials that did), trace_per_row, ms_per_plan,
+                      over the trials that did), trace_per_row,
+                      final_sq_error_per_row (e^T e / rows of the final
+                      pose and map against the truth: what trace_per_row
+                      predicts, equal in expectation if consistent),
+                      ms_per_plan,
                       infeasible_stops, features_found, pose_nees (mean
                       pose NEES over the steps, 3 if consistent),
                       final_nees_per_dof (the final pose-and-map NEES
@@ -455,7 +459,8 @@ int ActiveCommand(int argc, char** argv) {
       std::cerr << "\rtrial " << k + 1 << "/" << trials << ": coverage "
                 << Fmt(r.coverage_pct, 1) << " %, full at "
                 << r.steps_to_full_coverage << ", trace/rows "
-                << Fmt(r.final_trace_per_row, 5) << ", pose NEES "
+                << Fmt(r.final_trace_per_row, 5) << " (error^2/rows "
+                << Fmt(r.final_sq_error_per_row, 5) << "), pose NEES "
                 << Fmt(r.mean_pose_nees, 2) << ", final NEES "
                 << Fmt(r.final_nees, 1) << "/" << r.final_nees_dof << ", "
                 << Fmt(r.ms_per_plan, 3) << " ms/plan, " << r.infeasible_stops
@@ -516,6 +521,7 @@ int ActiveCommand(int argc, char** argv) {
   }
 
   double coverage = 0, trace = 0, ms = 0, stops = 0, found = 0, changes = 0;
+  double sq_error = 0;
   double nees = 0;
   double full_sum = 0;
   int full_count = 0;
@@ -572,6 +578,7 @@ int ActiveCommand(int argc, char** argv) {
   for (const ActiveRunResult& r : results) {
     coverage += r.coverage_pct / trials;
     trace += r.final_trace_per_row / trials;
+    sq_error += r.final_sq_error_per_row / trials;
     ms += r.ms_per_plan / trials;
     stops += static_cast<double>(r.infeasible_stops) / trials;
     found += static_cast<double>(r.features_found) / trials;
@@ -619,6 +626,7 @@ int ActiveCommand(int argc, char** argv) {
        << ",\n  \"steps_to_full_coverage\": " << JsonNumber(full)
        << ",\n  \"trials_with_full_coverage\": " << full_count
        << ",\n  \"trace_per_row\": " << JsonNumber(trace)
+       << ",\n  \"final_sq_error_per_row\": " << JsonNumber(sq_error)
        << ",\n  \"ms_per_plan\": " << JsonNumber(ms)
        << ",\n  \"infeasible_stops\": " << JsonNumber(stops)
        << ",\n  \"localise_release\": "
@@ -668,7 +676,8 @@ int ActiveCommand(int argc, char** argv) {
     table << "Table 4-2 layout: area covered (%), time steps to complete "
              "coverage, trace(P_T)/rows.\n\n";
     table << "| trial | splam coverage | splam steps | splam trace/rows | "
-             "final NEES / dof |\n|---|---|---|---|---|\n";
+             "final NEES / dof | final error^2/rows |\n"
+             "|---|---|---|---|---|---|\n";
     for (int k = 0; k < trials; ++k) {
       const ActiveRunResult& r = results[k];
       table << "| " << k << " | " << Fmt(r.coverage_pct, 1) << " | "
@@ -679,7 +688,7 @@ int ActiveCommand(int argc, char** argv) {
             << (r.final_nees_dof > 0 ? Fmt(r.final_nees, 1) + " / " +
                                            std::to_string(r.final_nees_dof)
                                      : std::string("N/A"))
-            << " |\n";
+            << " | " << Fmt(r.final_sq_error_per_row) << " |\n";
     }
     table << "| average | " << Fmt(coverage, 1) << " | "
           << (full < 0 ? std::string("N/A") : Fmt(full, 0)) << " | "
@@ -687,6 +696,7 @@ int ActiveCommand(int argc, char** argv) {
           << (final_dof > 0 ? Fmt(nees_ratio, 2) + " per dof (95 % band " +
                                   Fmt(nees_lo, 2) + "-" + Fmt(nees_hi, 2) + ")"
                             : std::string("N/A"))
+          << " | " << Fmt(sq_error)
           << " |\n\nThesis Table 4-2 (6 trials each):\n\n"
           << "| method | coverage | steps | trace/rows |\n|---|---|---|---|\n";
     for (const ThesisRow& row : ThesisTable42()) {

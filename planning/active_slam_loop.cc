@@ -48,6 +48,41 @@ double PoseNees(const Eigen::Vector3d& truth, const Eigen::Vector3d& estimate,
 
 }  // namespace
 
+Status StateError(const Eigen::VectorXd& mean,
+                  const std::vector<LandmarkId>& ids,
+                  const Eigen::Vector3d& true_pose,
+                  const std::map<LandmarkId, Eigen::Vector2d>& landmarks,
+                  Eigen::VectorXd* error) {
+  if (error == nullptr) return Status::Error("state error: no output");
+  const int n = static_cast<int>(mean.size());
+  if (n != 3 + 2 * static_cast<int>(ids.size())) {
+    return Status::Error("state error: mean of size " + std::to_string(n) +
+                         ", " + std::to_string(ids.size()) +
+                         " feature ids (need 3 + 2 per feature)");
+  }
+  if (!mean.allFinite()) return Status::Error("state error: non-finite mean");
+  if (!true_pose.allFinite()) {
+    return Status::Error("state error: non-finite true pose");
+  }
+  Eigen::VectorXd e(n);
+  e.head<3>() = mean.head<3>() - true_pose;
+  e(2) = WrapAngle(e(2));
+  for (size_t j = 0; j < ids.size(); ++j) {
+    const auto it = landmarks.find(ids[j]);
+    if (it == landmarks.end()) {
+      return Status::Error("state error: feature id " + std::to_string(ids[j]) +
+                           " is not in the world");
+    }
+    if (!it->second.allFinite()) {
+      return Status::Error("state error: non-finite true position of feature " +
+                           std::to_string(ids[j]));
+    }
+    e.segment<2>(3 + 2 * j) = mean.segment<2>(3 + 2 * j) - it->second;
+  }
+  *error = std::move(e);
+  return Status::Ok();
+}
+
 Status StateNees(const Eigen::VectorXd& mean, const Eigen::MatrixXd& covariance,
                  const std::vector<LandmarkId>& ids,
                  const Eigen::Vector3d& true_pose,
@@ -55,36 +90,17 @@ Status StateNees(const Eigen::VectorXd& mean, const Eigen::MatrixXd& covariance,
                  double* nees) {
   if (nees == nullptr) return Status::Error("state NEES: no output");
   const int n = static_cast<int>(mean.size());
-  if (n != 3 + 2 * static_cast<int>(ids.size()) || covariance.rows() != n ||
-      covariance.cols() != n) {
+  if (covariance.rows() != n || covariance.cols() != n) {
     return Status::Error("state NEES: mean of size " + std::to_string(n) +
                          ", covariance " + std::to_string(covariance.rows()) +
-                         "x" + std::to_string(covariance.cols()) + ", " +
-                         std::to_string(ids.size()) +
-                         " feature ids (need 3 + 2 per feature)");
+                         "x" + std::to_string(covariance.cols()));
   }
-  if (!mean.allFinite()) return Status::Error("state NEES: non-finite mean");
   if (!covariance.allFinite()) {
     return Status::Error("state NEES: non-finite covariance");
   }
-  if (!true_pose.allFinite()) {
-    return Status::Error("state NEES: non-finite true pose");
-  }
-  Eigen::VectorXd error(n);
-  error.head<3>() = mean.head<3>() - true_pose;
-  error(2) = WrapAngle(error(2));
-  for (size_t j = 0; j < ids.size(); ++j) {
-    const auto it = landmarks.find(ids[j]);
-    if (it == landmarks.end()) {
-      return Status::Error("state NEES: feature id " + std::to_string(ids[j]) +
-                           " is not in the world");
-    }
-    if (!it->second.allFinite()) {
-      return Status::Error("state NEES: non-finite true position of feature " +
-                           std::to_string(ids[j]));
-    }
-    error.segment<2>(3 + 2 * j) = mean.segment<2>(3 + 2 * j) - it->second;
-  }
+  Eigen::VectorXd error;
+  const Status s = StateError(mean, ids, true_pose, landmarks, &error);
+  if (!s.ok()) return s;
   const Eigen::LLT<Eigen::MatrixXd> llt(covariance);
   *nees = llt.info() == Eigen::Success ? error.dot(llt.solve(error)) : -1.0;
   return Status::Ok();
@@ -343,6 +359,11 @@ Status RunActiveSlam(
     out.final_nees = nees;
     out.final_nees_dof = static_cast<int>(out.mean.size());
   }
+  Eigen::VectorXd final_error;
+  s = StateError(out.mean, out.feature_ids, truth, world.landmarks,
+                 &final_error);
+  if (!s.ok()) return Status::Error("final belief: " + s.message());
+  out.final_sq_error_per_row = final_error.squaredNorm() / final_error.size();
   *result = std::move(out);
   return Status::Ok();
 }

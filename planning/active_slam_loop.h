@@ -111,6 +111,11 @@ struct ActiveRunResult {
   /// error of RunActiveSlam.)
   double final_nees = -1.0;
   int final_nees_dof = 0;
+  /// e^T e / rows of the final belief against the truth (StateError):
+  /// the squared error that final_trace_per_row predicts (their expected
+  /// values are equal when the estimator is consistent), so planners can
+  /// be compared on their maps' true error, not only on their covariance.
+  double final_sq_error_per_row = -1.0;
   // Final estimate (for pictures): mean, covariance, feature ids.
   Eigen::VectorXd mean;
   Eigen::MatrixXd covariance;
@@ -126,6 +131,17 @@ struct ActiveRunOptions {
   /// The estimator; its motion_noise is set from setup.slam.motion_noise.
   ActiveEstimatorOptions estimator;
 };
+
+/// The error e = estimate - truth of a belief [x, y, theta, f_1, ..., f_J]
+/// with feature ids `ids`: the heading error wrapped, features matched by
+/// id. Errors name what is wrong, and leave *error as it was: no output,
+/// a size that does not match the ids, an id the world does not have, a
+/// non-finite mean, true pose or true feature.
+Status StateError(const Eigen::VectorXd& mean,
+                  const std::vector<LandmarkId>& ids,
+                  const Eigen::Vector3d& true_pose,
+                  const std::map<LandmarkId, Eigen::Vector2d>& landmarks,
+                  Eigen::VectorXd* error);
 
 /// NEES e^T P^-1 e of a belief [x, y, theta, f_1, ..., f_J] with feature
 /// ids `ids` against the true pose and landmarks: the heading error is

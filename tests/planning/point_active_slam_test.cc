@@ -595,6 +595,18 @@ TEST(ActiveLoopTest, StateNeesMatchesFeaturesByIdAndWrapsTheHeading) {
   ASSERT_TRUE(StateNees(mean, P, {3, 7}, truth, world, &nees).ok());
   // (0.1/0.1)^2 + 0 + (-0.02/0.01)^2 + 0 + (-0.3/0.3)^2 + (0.5/0.5)^2 + 0.
   EXPECT_NEAR(nees, 1.0 + 4.0 + 1.0 + 1.0, 1e-9);
+  // The error itself, the same matching and wrap.
+  Eigen::VectorXd error;
+  ASSERT_TRUE(StateError(mean, {3, 7}, truth, world, &error).ok());
+  const Eigen::VectorXd expected =
+      (Eigen::VectorXd(7) << 0.1, 0.0, -0.02, 0.0, -0.3, 0.5, 0.0).finished();
+  EXPECT_LT((error - expected).cwiseAbs().maxCoeff(), 1e-12) << error;
+  EXPECT_FALSE(StateError(mean, {3, 7}, truth, world, nullptr).ok());
+  const Eigen::VectorXd kept = error;
+  const Status bad_id = StateError(mean, {8, 7}, truth, world, &error);
+  ASSERT_FALSE(bad_id.ok());
+  EXPECT_NE(bad_id.message().find("feature id 8"), std::string::npos);
+  EXPECT_EQ(error, kept);
 
   // Bad input is an error naming what is wrong; the output is untouched.
   nees = -7.0;
@@ -634,6 +646,9 @@ TEST(ActiveLoopTest, EkfFinalBeliefIsConsistentInTheLoop) {
   ASSERT_TRUE(GetActivePreset("ch4-attractor", &preset).ok());
   double nees = 0.0;
   int dof = 0;
+  // e^T e against trace(P): equal in expectation, with variance
+  // 2 trace(P^2) per trial if e ~ N(0, P).
+  double sq_error = 0.0, trace = 0.0, trace_var = 0.0;
   for (uint32_t seed = 200; seed < 212; ++seed) {
     ActiveWorld world;
     ASSERT_TRUE(MakeActiveWorld(preset, seed, &world).ok());
@@ -652,9 +667,22 @@ TEST(ActiveLoopTest, EkfFinalBeliefIsConsistentInTheLoop) {
     EXPECT_DOUBLE_EQ(r.final_nees, check) << seed;
     nees += r.final_nees;
     dof += r.final_nees_dof;
+    Eigen::VectorXd error;
+    ASSERT_TRUE(StateError(r.mean, r.feature_ids, r.records.back().true_pose,
+                           world.landmarks, &error)
+                    .ok());
+    EXPECT_DOUBLE_EQ(r.final_sq_error_per_row,
+                     error.squaredNorm() / error.size())
+        << seed;
+    sq_error += error.squaredNorm();
+    trace += r.covariance.trace();
+    trace_var += 2.0 * (r.covariance * r.covariance).trace();
   }
   EXPECT_GT(nees, ChiSquareQuantile(0.005, dof)) << "dof " << dof;
   EXPECT_LT(nees, ChiSquareQuantile(0.995, dof)) << "dof " << dof;
+  // The squared error the final trace predicts (3 sigma).
+  EXPECT_NEAR(sq_error, trace, 3.0 * std::sqrt(trace_var))
+      << "sum e^T e " << sq_error << ", sum trace(P) " << trace;
 }
 
 TEST(ActiveLoopTest, BaselinesRunAndUnknownPlannerIsAnError) {
