@@ -125,14 +125,18 @@ TEST_F(ActiveCliTest, NoisePresetWithBaselines) {
 // --sensor_range / --fov_half_deg replace the preset's limits, in the
 // robot's sensor and in the world's placement of the start features.
 TEST_F(ActiveCliTest, SensorFlagsReplaceThePresetsLimits) {
+  // One trial of one step; the summary it writes ("" if it failed).
+  auto summary = [&](const std::string& args) {
+    const Result r =
+        RunActive(args + " --trials 1 --steps 1 --out " + dir_.string());
+    EXPECT_EQ(r.exit_code, 0) << args << "\n" << r.output;
+    return r.exit_code == 0 ? Slurp(dir_ / "summary.json") : std::string();
+  };
   // ch4-noise sees every feature from the start; with 4.4.3's +-pi/8 it
   // cannot (20 features in the box, a few in a 45 deg wedge of 12 m).
-  Result r = RunActive(
-      "--preset ch4-noise --planner fixed --trials 1 --steps 1 "
-      "--sensor_range 12 --fov_half_deg 22.5 --out " +
-      dir_.string());
-  ASSERT_EQ(r.exit_code, 0) << r.output;
-  std::string json = Slurp(dir_ / "summary.json");
+  std::string json = summary(
+      "--preset ch4-noise --planner fixed --sensor_range 12 "
+      "--fov_half_deg 22.5");
   EXPECT_EQ(splam::cli_test::JsonNumber(json, "sensor_range_m"), 12.0);
   EXPECT_NEAR(splam::cli_test::JsonNumber(json, "fov_half_deg"), 22.5, 1e-12);
   EXPECT_LT(splam::cli_test::JsonNumber(json, "features_found"), 10.0) << json;
@@ -141,24 +145,16 @@ TEST_F(ActiveCliTest, SensorFlagsReplaceThePresetsLimits) {
                       "(--sensor_range / --fov_half_deg)"),
             std::string::npos);
   // No range limit is written as null.
-  r = RunActive(
-      "--preset ch4-attractor --planner mpc --trials 1 --steps 1 "
-      "--sensor_range inf --out " +
-      dir_.string());
-  ASSERT_EQ(r.exit_code, 0) << r.output;
-  json = Slurp(dir_ / "summary.json");
+  json = summary("--preset ch4-attractor --planner mpc --sensor_range inf");
   EXPECT_NE(json.find("\"sensor_range_m\": null"), std::string::npos) << json;
   EXPECT_NEAR(splam::cli_test::JsonNumber(json, "fov_half_deg"), 45.0, 1e-12);
   // ch4-attractor places 3 features in view of the start: in view of the
   // narrower sensor given here (a world placed for 5 m / 45 deg would have
   // all 3 inside 3 m / 30 deg about 1 % of the time), so the first look
   // still fixes the rotation to 1 / sqrt(3) deg.
-  r = RunActive(
-      "--preset ch4-attractor --planner mpc --trials 1 --steps 1 --seed 4 "
-      "--sensor_range 3 --fov_half_deg 30 --out " +
-      dir_.string());
-  ASSERT_EQ(r.exit_code, 0) << r.output;
-  json = Slurp(dir_ / "summary.json");
+  json = summary(
+      "--preset ch4-attractor --planner mpc --seed 4 --sensor_range 3 "
+      "--fov_half_deg 30");
   EXPECT_EQ(splam::cli_test::JsonNumber(json, "sensor_range_m"), 3.0);
   EXPECT_NEAR(splam::cli_test::JsonNumber(json, "fov_half_deg"), 30.0, 1e-12);
   EXPECT_NEAR(splam::cli_test::JsonNumber(json, "start_rotation_sigma0_deg"),
