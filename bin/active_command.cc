@@ -688,7 +688,7 @@ int ActiveCommand(int argc, char** argv) {
             << (r.final_nees_dof > 0 ? Fmt(r.final_nees, 1) + " / " +
                                            std::to_string(r.final_nees_dof)
                                      : std::string("N/A"))
-            << " | " << Fmt(r.final_sq_error_per_row) << " |\n";
+            << " | " << Fmt(r.final_sq_error_per_row, 5) << " |\n";
     }
     table << "| average | " << Fmt(coverage, 1) << " | "
           << (full < 0 ? std::string("N/A") : Fmt(full, 0)) << " | "
@@ -696,7 +696,7 @@ int ActiveCommand(int argc, char** argv) {
           << (final_dof > 0 ? Fmt(nees_ratio, 2) + " per dof (95 % band " +
                                   Fmt(nees_lo, 2) + "-" + Fmt(nees_hi, 2) + ")"
                             : std::string("N/A"))
-          << " | " << Fmt(sq_error)
+          << " | " << Fmt(sq_error, 5)
           << " |\n\nThesis Table 4-2 (6 trials each):\n\n"
           << "| method | coverage | steps | trace/rows |\n|---|---|---|---|\n";
     for (const ThesisRow& row : ThesisTable42()) {

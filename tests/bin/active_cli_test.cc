@@ -49,6 +49,11 @@ TEST_F(ActiveCliTest, AttractorPresetWritesSummaryCsvAndPictures) {
   EXPECT_EQ(splam::cli_test::JsonNumber(json, "poorly_defined"), 0.25) << json;
   EXPECT_EQ(splam::cli_test::JsonNumber(json, "localise_threshold"), 0.1);
   EXPECT_EQ(splam::cli_test::JsonNumber(json, "map_threshold"), 0.2);
+  // The final squared error against the truth, beside the trace.
+  EXPECT_GT(splam::cli_test::JsonNumber(json, "final_sq_error_per_row"), 0.0)
+      << json;
+  EXPECT_NE(Slurp(dir_ / "table.md").find("| final error^2/rows |"),
+            std::string::npos);
   // The start's three bearings (1 deg each) fix the rotation to 1/sqrt(3)
   // deg at first; later looks narrow it (5 % allowed: the bearing sigma is
   // re-taken at the moved means).

@@ -629,6 +629,15 @@ TEST(ActiveLoopTest, StateNeesMatchesFeaturesByIdAndWrapsTheHeading) {
   EXPECT_NE(s.message().find("true position of feature 7"), std::string::npos)
       << s.message();
   EXPECT_FALSE(StateNees(mean, P, {3, 7}, truth, world, nullptr).ok());
+  Eigen::MatrixXd nan_P = P;
+  nan_P(2, 3) = std::nan("");
+  s = StateNees(mean, nan_P, {3, 7}, truth, world, &nees);
+  ASSERT_FALSE(s.ok());
+  EXPECT_NE(s.message().find("non-finite covariance"), std::string::npos);
+  s = StateNees(mean, P.topLeftCorner(5, 5), {3, 7}, truth, world, &nees);
+  ASSERT_FALSE(s.ok());
+  EXPECT_NE(s.message().find("covariance 5x5"), std::string::npos)
+      << s.message();
   EXPECT_EQ(nees, -7.0);
   // A covariance that is not positive definite has no NEES: -1, as the pose's.
   Eigen::MatrixXd not_pd = P;
@@ -646,9 +655,12 @@ TEST(ActiveLoopTest, EkfFinalBeliefIsConsistentInTheLoop) {
   ASSERT_TRUE(GetActivePreset("ch4-attractor", &preset).ok());
   double nees = 0.0;
   int dof = 0;
-  // e^T e against trace(P): equal in expectation, with variance
-  // 2 trace(P^2) per trial if e ~ N(0, P).
-  double sq_error = 0.0, trace = 0.0, trace_var = 0.0;
+  // e^T e = sum_i lambda_i chi2_1 if e ~ N(0, P): mean trace(P), variance
+  // 2 trace(P^2). Its sum over the trials is matched to c chi2_nu with
+  // c = sum trace(P^2) / sum trace(P) and nu = (sum trace(P))^2 /
+  // sum trace(P^2) (one eigen-direction carries most of each trace, so a
+  // normal approximation would be poor).
+  double sq_error = 0.0, trace = 0.0, trace_sq = 0.0;
   for (uint32_t seed = 200; seed < 212; ++seed) {
     ActiveWorld world;
     ASSERT_TRUE(MakeActiveWorld(preset, seed, &world).ok());
@@ -676,13 +688,18 @@ TEST(ActiveLoopTest, EkfFinalBeliefIsConsistentInTheLoop) {
         << seed;
     sq_error += error.squaredNorm();
     trace += r.covariance.trace();
-    trace_var += 2.0 * (r.covariance * r.covariance).trace();
+    trace_sq += r.covariance.squaredNorm();  // trace(P^2), P symmetric
   }
   EXPECT_GT(nees, ChiSquareQuantile(0.005, dof)) << "dof " << dof;
   EXPECT_LT(nees, ChiSquareQuantile(0.995, dof)) << "dof " << dof;
-  // The squared error the final trace predicts (3 sigma).
-  EXPECT_NEAR(sq_error, trace, 3.0 * std::sqrt(trace_var))
-      << "sum e^T e " << sq_error << ", sum trace(P) " << trace;
+  // The squared error the final trace predicts, two-sided 99 %.
+  const double c = trace_sq / trace, nu = trace * trace / trace_sq;
+  EXPECT_GT(sq_error / c, ChiSquareQuantile(0.005, nu))
+      << "sum e^T e " << sq_error << ", sum trace(P) " << trace << ", nu "
+      << nu;
+  EXPECT_LT(sq_error / c, ChiSquareQuantile(0.995, nu))
+      << "sum e^T e " << sq_error << ", sum trace(P) " << trace << ", nu "
+      << nu;
 }
 
 TEST(ActiveLoopTest, BaselinesRunAndUnknownPlannerIsAnError) {
