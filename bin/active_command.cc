@@ -142,7 +142,10 @@ writes:
                       pose and map against the truth: what trace_per_row
                       predicts, equal in expectation if consistent),
                       ms_per_plan,
-                      infeasible_stops, features_found, pose_nees (mean
+                      infeasible_stops (plans with no feasible branch),
+                      escape_moves (those of them that drove out of a box
+                      edge or no-go zone the estimate had already crossed),
+                      features_found, pose_nees (mean
                       pose NEES over the steps, 3 if consistent),
                       final_nees_per_dof (the final pose-and-map NEES
                       summed over the final_nees_trials trials, divided
@@ -172,7 +175,9 @@ writes:
                       localise_threshold, map_threshold), ...
   DIR/trial_K.csv     per step: truth, estimate, trace/rows, pose NEES,
                       coverage, mode, attractor, reference, plan ms,
-                      stop reason
+                      stop reason (searched, horizon_doubled,
+                      random_feasible, no_feasible_control: stop and turn,
+                      escape: drive out of a crossed constraint)
   DIR/trial_K_modes.txt  every mode change with its reason
   DIR/trial_K.svg     path (coloured by mode), feature 3-sigma ellipses,
                       attractors, exploration grid
@@ -249,7 +254,8 @@ Status WriteTrialSvg(const std::string& path, const ActiveWorld& world,
                    Fmt(r.final_trace_per_row, 5) + ", " +
                    std::to_string(r.features_found) + "/" +
                    std::to_string(world.landmarks.size()) + " features, " +
-                   std::to_string(r.infeasible_stops) + " stop-and-turns");
+                   std::to_string(r.infeasible_stops) + " infeasible plans (" +
+                   std::to_string(r.escape_moves) + " escapes)");
   svg.SetLegend({{"#9a9a9a", "true path", LegendSymbol::kDashedLine},
                  {"#1f77b4", "estimate (no mode)", LegendSymbol::kLine},
                  {"#2ca02c", "explore", LegendSymbol::kLine},
@@ -464,7 +470,7 @@ int ActiveCommand(int argc, char** argv) {
                 << Fmt(r.mean_pose_nees, 2) << ", final NEES "
                 << Fmt(r.final_nees, 1) << "/" << r.final_nees_dof << ", "
                 << Fmt(r.ms_per_plan, 3) << " ms/plan, " << r.infeasible_stops
-                << " stops\n";
+                << " stops (" << r.escape_moves << " escapes)\n";
     }
     const std::string base = FLAGS_out + "/trial_" + std::to_string(k);
     std::ostringstream csv;
@@ -520,7 +526,8 @@ int ActiveCommand(int argc, char** argv) {
     results.push_back(std::move(r));
   }
 
-  double coverage = 0, trace = 0, ms = 0, stops = 0, found = 0, changes = 0;
+  double coverage = 0, trace = 0, ms = 0, stops = 0, escapes = 0, found = 0,
+         changes = 0;
   double sq_error = 0;
   double nees = 0;
   double full_sum = 0;
@@ -581,6 +588,7 @@ int ActiveCommand(int argc, char** argv) {
     sq_error += r.final_sq_error_per_row / trials;
     ms += r.ms_per_plan / trials;
     stops += static_cast<double>(r.infeasible_stops) / trials;
+    escapes += static_cast<double>(r.escape_moves) / trials;
     found += static_cast<double>(r.features_found) / trials;
     changes += static_cast<double>(r.transitions.size()) / trials;
     nees += r.mean_pose_nees / trials;
@@ -629,6 +637,7 @@ int ActiveCommand(int argc, char** argv) {
        << ",\n  \"final_sq_error_per_row\": " << JsonNumber(sq_error)
        << ",\n  \"ms_per_plan\": " << JsonNumber(ms)
        << ",\n  \"infeasible_stops\": " << JsonNumber(stops)
+       << ",\n  \"escape_moves\": " << JsonNumber(escapes)
        << ",\n  \"localise_release\": "
        << JsonNumber(setup.attractor.thresholds.localise_release)
        << ",\n  \"features_found\": " << JsonNumber(found)

@@ -282,9 +282,13 @@ Status RunActiveSlam(
     if (!s.ok())
       return Status::Error("step " + std::to_string(t) + ": " + s.message());
     total_ms += ms;
-    if (plan.summary.stop_reason == StopReason::kNoFeasibleControl) {
-      ++out.infeasible_stops;
-    }
+    // No branch feasible: a stop-and-turn, or (FallbackControl) a drive out
+    // of a constraint the estimate already violates.
+    const bool infeasible =
+        plan.summary.stop_reason == StopReason::kNoFeasibleControl;
+    const bool escape = infeasible && plan.controls[0](0) > 0.0;
+    if (infeasible) ++out.infeasible_stops;
+    if (escape) ++out.escape_moves;
     UnicycleControl u;
     u.v_mps = plan.controls[0](0);
     u.omega_radps = plan.controls[0](1);
@@ -321,7 +325,8 @@ Status RunActiveSlam(
     rec.coverage_pct = metric.CoveragePct();
     rec.features = estimator->NumFeatures();
     rec.plan_ms = ms;
-    rec.stop_reason = StopReasonName(plan.summary.stop_reason);
+    rec.stop_reason =
+        escape ? "escape" : StopReasonName(plan.summary.stop_reason);
     if (attractor_planner != nullptr) {
       rec.mode = ActiveModeName(attractor_planner->machine().current().mode);
       rec.has_attractor = attractor_planner->has_attractor();

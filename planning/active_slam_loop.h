@@ -13,9 +13,12 @@
 //
 // Per step: constraints = 0.3 m no-go discs around every ESTIMATED feature;
 // plan; if no control is feasible the robot stops and turns on the spot
-// (counted in infeasible_stops). Coverage = share of the exploration grid
-// (planning/mode_machine.h, spacing 0.5 x range) explored from the TRUE pose
-// (within sensor range, AttractorOptions::explored_needs_fov).
+// (counted in infeasible_stops), or, when its estimated position already
+// violates a constraint, drives out of it (FallbackControl; counted in
+// infeasible_stops and escape_moves, stop_reason "escape"). Coverage = share of
+// the exploration grid (planning/mode_machine.h, spacing 0.5 x range) explored
+// from the TRUE pose (within sensor range,
+// AttractorOptions::explored_needs_fov).
 #pragma once
 
 #include <Eigen/Core>
@@ -85,7 +88,10 @@ struct ActiveRunResult {
   int steps_to_full_coverage = -1;
   double final_trace_per_row = 0.0;
   double ms_per_plan = 0.0;
+  /// Plans with no feasible branch, and those of them that drove out of a
+  /// violated constraint instead of turning on the spot.
   int infeasible_stops = 0;
+  int escape_moves = 0;
   int features_found = 0;
   /// Mean pose NEES over the steps that have one (3 for a consistent
   /// estimator), and its count.

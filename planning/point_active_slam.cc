@@ -451,6 +451,70 @@ bool PositionFeasible(const ActiveSlamSetup& setup,
   return true;
 }
 
+double PositionMargin(const ActiveSlamSetup& setup,
+                      const PlanningConstraints& constraints,
+                      const Eigen::Vector2d& position) {
+  const double limit = setup.world_half_size_m - setup.boundary_margin_m;
+  double margin = limit - position.cwiseAbs().maxCoeff();
+  for (const NoGoZone& zone : constraints.no_go) {
+    margin =
+        std::min(margin, (position - zone.center_m).norm() - zone.radius_m);
+  }
+  return margin;
+}
+
+namespace {
+
+// The summed violation of every constraint (0 when feasible): unlike the
+// margin, it sees both walls of a corner.
+double PositionViolation(const ActiveSlamSetup& setup,
+                         const PlanningConstraints& constraints,
+                         const Eigen::Vector2d& position) {
+  const double limit = setup.world_half_size_m - setup.boundary_margin_m;
+  double violation = std::max(0.0, std::abs(position(0)) - limit) +
+                     std::max(0.0, std::abs(position(1)) - limit);
+  for (const NoGoZone& zone : constraints.no_go) {
+    violation +=
+        std::max(0.0, zone.radius_m - (position - zone.center_m).norm());
+  }
+  return violation;
+}
+
+}  // namespace
+
+UnicycleControl FallbackControl(const ActiveSlamSetup& setup,
+                                const PlanningConstraints& constraints,
+                                const Eigen::Vector3d& pose) {
+  UnicycleControl stop = setup.StopAndTurn();
+  if (PositionFeasible(setup, constraints, pose.head<2>())) return stop;
+  std::vector<UnicycleControl> candidates = setup.Controls();
+  candidates.push_back(stop);
+  stop.omega_radps = -stop.omega_radps;
+  candidates.push_back(stop);
+  // Lexicographic: the margin after the step, then the summed violation
+  // after one more straight step at speed (which of the turns on the spot
+  // faces the nearer way out).
+  UnicycleControl best = candidates.back();
+  double best_margin = -std::numeric_limits<double>::infinity();
+  double best_ahead = std::numeric_limits<double>::infinity();
+  for (const UnicycleControl& u : candidates) {
+    const Eigen::Vector3d next =
+        UnicycleStep<double>(pose, u.v_mps, u.omega_radps, u.dt_s);
+    const double margin = PositionMargin(setup, constraints, next.head<2>());
+    const Eigen::Vector3d ahead =
+        UnicycleStep<double>(next, setup.speed_mps, 0.0, setup.dt_s);
+    const double violation_ahead =
+        PositionViolation(setup, constraints, ahead.head<2>());
+    if (margin > best_margin ||
+        (margin == best_margin && violation_ahead < best_ahead)) {
+      best_margin = margin;
+      best_ahead = violation_ahead;
+      best = u;
+    }
+  }
+  return best;
+}
+
 Status PointMpcPlanner::Plan(const Belief& belief,
                              const PlanningConstraints& constraints,
                              PlanResult* result) {
@@ -459,6 +523,7 @@ Status PointMpcPlanner::Plan(const Belief& belief,
   SlamPrediction root;
   Status s = PredictionFromBelief(belief, &root);
   if (!s.ok()) return s;
+  const Eigen::Vector3d pose = root.mean.head<3>();
   const PointSlamModel model(setup_, constraints, std::move(root));
   const EetsResult eets = RunEets(model, setup_.eets);
   const std::vector<UnicycleControl> controls = setup_.Controls();
@@ -468,7 +533,7 @@ Status PointMpcPlanner::Plan(const Belief& belief,
   PlanResult out;
   out.summary = eets.summary;
   if (eets.summary.stop_reason == StopReason::kNoFeasibleControl) {
-    out.controls = {as_vector(setup_.StopAndTurn())};
+    out.controls = {as_vector(FallbackControl(setup_, constraints, pose))};
     out.sequence = {out.controls};
   } else {
     for (const std::vector<int>& step : eets.options) {
@@ -502,8 +567,9 @@ Status RandomControlPlanner::Plan(const Belief& belief,
     }
   }
   PlanResult out;
-  UnicycleControl u = setup_.StopAndTurn();
+  UnicycleControl u;
   if (feasible.empty()) {
+    u = FallbackControl(setup_, constraints, root.mean.head<3>());
     out.summary.stop_reason = StopReason::kNoFeasibleControl;
   } else {
     // splitmix64: a fixed, platform-independent sequence.

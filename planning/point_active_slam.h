@@ -20,7 +20,8 @@
 // enters a no-go zone (0.3 m around every estimated feature, passed in
 // PlanningConstraints) or leaves the world box. When nothing is feasible the
 // robot stops and turns on the spot (4.6.4, PlanSummary::stop_reason
-// kNoFeasibleControl).
+// kNoFeasibleControl), or, when its estimated position already violates a
+// constraint, drives out of it (FallbackControl).
 #pragma once
 
 #include <Eigen/Core>
@@ -159,6 +160,27 @@ Belief BeliefFromSlamState(const Eigen::VectorXd& mean,
 bool PositionFeasible(const ActiveSlamSetup& setup,
                       const PlanningConstraints& constraints,
                       const Eigen::Vector2d& position);
+
+/// Signed clearance of `position`: the smallest of its distances inside the
+/// box limit (half size minus the boundary margin) and outside every no-go
+/// zone. Negative by how far it violates the worst constraint.
+double PositionMargin(const ActiveSlamSetup& setup,
+                      const PlanningConstraints& constraints,
+                      const Eigen::Vector2d& position);
+
+/// The control applied when no branch is feasible from `pose`. If `pose` is
+/// itself feasible: stop and turn (4.6.4). If it is not (the estimate drifted
+/// past the box, or a feature's no-go zone moved onto it), turning on the spot
+/// would never make a branch feasible and the robot would spin for ever, so
+/// the control is the one of Controls() and the two turns on the spot (+ and
+/// - max turn rate) whose next position has the largest PositionMargin; ties
+/// (the turns on the spot) go to the smaller summed violation of all
+/// constraints after one more straight step, then to the earliest. The robot
+/// drives back out of the violation as fast as it can, or turns the short way
+/// until it faces a way out.
+UnicycleControl FallbackControl(const ActiveSlamSetup& setup,
+                                const PlanningConstraints& constraints,
+                                const Eigen::Vector3d& pose);
 
 /// MPC over the EKF-predicted covariance by EETS ("mpc").
 class PointMpcPlanner : public Planner {

@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <iostream>
 #include <map>
 #include <random>
 #include <set>
@@ -100,27 +101,112 @@ TEST(PointActiveSlamTest, ObservingReducesAndMovingBlindGrowsTrace) {
   EXPECT_EQ(blind.observations, 0);
 }
 
-TEST(PointActiveSlamTest, StopsAndTurnsWhenBoxedIn) {
+// A belief of MakeEkf with its pose moved to `pose`.
+Belief BeliefAt(const ActiveSlamSetup& setup, const Eigen::Vector3d& pose) {
+  Ekf ekf = MakeEkf(setup, 2);
+  Eigen::VectorXd mean = ekf.mean();
+  mean.head<3>() = pose;
+  return BeliefFromSlamState(mean, ekf.covariance());
+}
+
+TEST(PointActiveSlamTest, StopsAndTurnsWhenEveryBranchLeavesTheBox) {
   ActiveSlamSetup setup = TestSetup();
   setup.eets.horizon = 2;
-  Ekf ekf = MakeEkf(setup, 2);
-  Belief belief = BeliefFromSlamState(ekf.mean(), ekf.covariance());
-  PlanningConstraints constraints;
-  constraints.no_go.push_back({ekf.Pose().head<2>(), 1.0});  // engulfs it
+  const double limit = setup.world_half_size_m - setup.boundary_margin_m;
+  // Feasible, 5 cm inside the limit, facing out: every step of every branch
+  // (at most 6 deg of turn, 8 cm forward) crosses it.
+  const Eigen::Vector3d pose(limit - 0.05, 0.0, 0.0);
+  ASSERT_TRUE(PositionFeasible(setup, PlanningConstraints(), pose.head<2>()));
+  const Belief belief = BeliefAt(setup, pose);
   PointMpcPlanner mpc(setup);
   PlanResult plan;
-  ASSERT_TRUE(mpc.Plan(belief, constraints, &plan).ok());
+  ASSERT_TRUE(mpc.Plan(belief, PlanningConstraints(), &plan).ok());
   EXPECT_EQ(plan.summary.stop_reason, StopReason::kNoFeasibleControl);
   EXPECT_EQ(plan.controls[0](0), 0.0);
   EXPECT_EQ(plan.controls[0](1), setup.max_omega_radps);
   RandomControlPlanner random(setup);
-  ASSERT_TRUE(random.Plan(belief, constraints, &plan).ok());
+  ASSERT_TRUE(random.Plan(belief, PlanningConstraints(), &plan).ok());
   EXPECT_EQ(plan.summary.stop_reason, StopReason::kNoFeasibleControl);
   EXPECT_EQ(plan.controls[0](0), 0.0);
-  // Free space: MPC finds a feasible, searched control.
-  ASSERT_TRUE(mpc.Plan(belief, PlanningConstraints(), &plan).ok());
+  EXPECT_EQ(plan.controls[0](1), setup.max_omega_radps);
+  // Facing into the box: MPC finds a feasible, searched control.
+  const Belief inward = BeliefAt(setup, Eigen::Vector3d(limit - 0.05, 0, kPi));
+  ASSERT_TRUE(mpc.Plan(inward, PlanningConstraints(), &plan).ok());
   EXPECT_NE(plan.summary.stop_reason, StopReason::kNoFeasibleControl);
   EXPECT_EQ(plan.controls[0](0), setup.speed_mps);
+}
+
+TEST(PointActiveSlamTest, DrivesOutOfAZoneThatMovedOntoIt) {
+  ActiveSlamSetup setup = TestSetup();
+  setup.eets.horizon = 2;
+  Ekf ekf = MakeEkf(setup, 2);
+  const Belief belief = BeliefFromSlamState(ekf.mean(), ekf.covariance());
+  const Eigen::Vector3d pose = ekf.Pose();
+  // A zone of 1 m centred 0.2 m behind the robot: no 2-step branch leaves
+  // it, and turning on the spot would never change that.
+  PlanningConstraints constraints;
+  const Eigen::Vector2d behind(-std::cos(pose(2)), -std::sin(pose(2)));
+  constraints.no_go.push_back({pose.head<2>() + 0.2 * behind, 1.0});
+  const double margin0 = PositionMargin(setup, constraints, pose.head<2>());
+  EXPECT_NEAR(margin0, -0.8, 1e-12);
+  PointMpcPlanner mpc(setup);
+  RandomControlPlanner random(setup);
+  for (Planner* planner : std::vector<Planner*>{&mpc, &random}) {
+    PlanResult plan;
+    ASSERT_TRUE(planner->Plan(belief, constraints, &plan).ok());
+    EXPECT_EQ(plan.summary.stop_reason, StopReason::kNoFeasibleControl);
+    // Straight ahead is straight out of the zone: the widest margin.
+    EXPECT_EQ(plan.controls[0](0), setup.speed_mps) << planner->name();
+    EXPECT_NEAR(plan.controls[0](1), 0.0, 1e-12) << planner->name();
+  }
+  const UnicycleControl u = FallbackControl(setup, constraints, pose);
+  const Eigen::Vector3d next =
+      UnicycleStep<double>(pose, u.v_mps, u.omega_radps, u.dt_s);
+  EXPECT_NEAR(PositionMargin(setup, constraints, next.head<2>()),
+              margin0 + setup.speed_mps * setup.dt_s, 1e-9);
+}
+
+// Applied step after step from any estimate outside the box, the fallback
+// brings the robot back in: it turns the short way until it faces a way in
+// (at most half a turn), then drives. Without it the robot turned on the
+// spot for the rest of the run.
+TEST(PointActiveSlamTest, FallbackReturnsAnEstimateThatLeftTheBox) {
+  const ActiveSlamSetup setup = TestSetup();
+  const PlanningConstraints none;
+  const double limit = setup.world_half_size_m - setup.boundary_margin_m;
+  const double step_m = setup.speed_mps * setup.dt_s;
+  const double turn_rad = setup.max_omega_radps * setup.dt_s;
+  int worst = 0;
+  for (double heading = -kPi; heading < kPi; heading += kPi / 8) {
+    for (const Eigen::Vector2d& p :
+         {Eigen::Vector2d(limit + 2.0, 0.3), Eigen::Vector2d(-limit - 1.0, 4.0),
+          Eigen::Vector2d(limit + 0.5, -limit - 0.5)}) {
+      Eigen::Vector3d pose(p(0), p(1), heading);
+      double margin = PositionMargin(setup, none, pose.head<2>());
+      ASSERT_LT(margin, 0.0);
+      // A half turn to face in, then twice the straight-line distance (the
+      // corner case walks a diagonal, sqrt(2) of it, and the turn ends in an
+      // arc).
+      const int bound = static_cast<int>(std::ceil(kPi / turn_rad)) +
+                        static_cast<int>(std::ceil(2.0 * std::sqrt(2.0) *
+                                                   (-margin) / step_m));
+      int steps = 0;
+      while (!PositionFeasible(setup, none, pose.head<2>()) && steps <= bound) {
+        const UnicycleControl u = FallbackControl(setup, none, pose);
+        pose = UnicycleStep<double>(pose, u.v_mps, u.omega_radps, u.dt_s);
+        const double next = PositionMargin(setup, none, pose.head<2>());
+        // It never makes the violation worse.
+        EXPECT_GE(next, margin - 1e-12) << heading;
+        margin = next;
+        ++steps;
+      }
+      EXPECT_LE(steps, bound)
+          << "heading " << heading << " from " << p.transpose();
+      worst = std::max(worst, steps);
+    }
+  }
+  EXPECT_GT(worst, 0);
+  std::cout << "longest return: " << worst << " steps\n";
 }
 
 TEST(PointActiveSlamTest, MpcPicksTheBranchWithTheSmallestPredictedTrace) {
@@ -700,6 +786,48 @@ TEST(ActiveLoopTest, EkfFinalBeliefIsConsistentInTheLoop) {
   EXPECT_LT(sq_error / c, ChiSquareQuantile(0.995, nu))
       << "sum e^T e " << sq_error << ", sum trace(P) " << trace << ", nu "
       << nu;
+}
+
+// 4.4's +-pi/8 view with no range limit (ch4-noise, level 1, MPC(1)): the
+// EKF drifts, and in 4 of these 10 trials its estimate left the box. The
+// robot then turned on the spot for the rest of the run (608-764 steps in a
+// row). With FallbackControl it drives back in.
+TEST(ActiveLoopTest, AnEstimateOutsideTheBoxDoesNotFreezeTheRobot) {
+  ActivePreset preset;
+  ASSERT_TRUE(GetActivePreset("ch4-noise", &preset).ok());
+  preset.planner_setup.slam.sensor.fov_half_angle_rad = kPi / 8.0;
+  ActivePlannerSetup setup = preset.planner_setup;
+  setup.slam.motion_noise.sigma_v_mps = preset.noise_levels[1](0);
+  setup.slam.motion_noise.sigma_omega_radps = preset.noise_levels[1](1);
+  setup.slam.eets.horizon = 1;
+  const int full_turn = static_cast<int>(
+      std::ceil(2.0 * kPi / (setup.slam.max_omega_radps * setup.slam.dt_s)));
+  int escapes = 0;
+  for (uint32_t seed = 1; seed <= 10; ++seed) {
+    ActiveWorld world;
+    ASSERT_TRUE(MakeActiveWorld(preset, seed, &world).ok());
+    ActiveRunOptions o;
+    o.setup = setup;
+    o.setup.slam.seed = seed;
+    o.planner = "mpc";
+    o.steps = 1000;
+    o.seed = seed;
+    ActiveRunResult r;
+    ASSERT_TRUE(RunActiveSlam(world, o, &r).ok()) << seed;
+    int run = 0, longest = 0, escape_records = 0;
+    for (const ActiveStepRecord& rec : r.records) {
+      run = rec.stop_reason == "no_feasible_control" ? run + 1 : 0;
+      longest = std::max(longest, run);
+      escape_records += rec.stop_reason == "escape";
+    }
+    // Stop-and-turns in a row: a whole turn passes every heading; the
+    // estimate moves while turning (odometry noise, updates), so allow two.
+    EXPECT_LE(longest, 2 * full_turn) << "seed " << seed;
+    EXPECT_EQ(escape_records, r.escape_moves) << "seed " << seed;
+    EXPECT_LE(r.escape_moves, r.infeasible_stops) << "seed " << seed;
+    escapes += r.escape_moves;
+  }
+  EXPECT_GT(escapes, 0);  // the runs do exercise the fallback
 }
 
 TEST(ActiveLoopTest, BaselinesRunAndUnknownPlannerIsAnError) {
