@@ -177,7 +177,8 @@ TEST(PointActiveSlamTest, FallbackReturnsAnEstimateThatLeftTheBox) {
   const double step_m = setup.speed_mps * setup.dt_s;
   const double turn_rad = setup.max_omega_radps * setup.dt_s;
   int worst = 0;
-  for (double heading = -kPi; heading < kPi; heading += kPi / 8) {
+  for (int k = -8; k < 8; ++k) {
+    const double heading = k * kPi / 8;
     for (const Eigen::Vector2d& p :
          {Eigen::Vector2d(limit + 2.0, 0.3), Eigen::Vector2d(-limit - 1.0, 4.0),
           Eigen::Vector2d(limit + 0.5, -limit - 0.5)}) {
