@@ -143,8 +143,9 @@ writes:
                       predicts, equal in expectation if consistent),
                       ms_per_plan,
                       infeasible_stops (plans with no feasible branch),
-                      escape_moves (those of them that drove out of a box
-                      edge or no-go zone the estimate had already crossed),
+                      escape_moves (those of them made from an estimate
+                      already past the box limit or inside a no-go zone:
+                      the control heads out instead of turning in place),
                       features_found, pose_nees (mean
                       pose NEES over the steps, 3 if consistent),
                       final_nees_per_dof (the final pose-and-map NEES
@@ -177,7 +178,7 @@ writes:
                       coverage, mode, attractor, reference, plan ms,
                       stop reason (searched, horizon_doubled,
                       random_feasible, no_feasible_control: stop and turn,
-                      escape: drive out of a crossed constraint)
+                      escape: head out of a crossed constraint)
   DIR/trial_K_modes.txt  every mode change with its reason
   DIR/trial_K.svg     path (coloured by mode), feature 3-sigma ellipses,
                       attractors, exploration grid

@@ -282,11 +282,11 @@ Status RunActiveSlam(
     if (!s.ok())
       return Status::Error("step " + std::to_string(t) + ": " + s.message());
     total_ms += ms;
-    // No branch feasible: a stop-and-turn, or (FallbackControl) a drive out
-    // of a constraint the estimate already violates.
+    // No branch feasible: a stop-and-turn, or (FallbackControl) a way out of
+    // a constraint the estimate already violates.
     const bool infeasible =
         plan.summary.stop_reason == StopReason::kNoFeasibleControl;
-    const bool escape = infeasible && plan.controls[0](0) > 0.0;
+    const bool escape = infeasible && plan.summary.escape;
     if (infeasible) ++out.infeasible_stops;
     if (escape) ++out.escape_moves;
     UnicycleControl u;

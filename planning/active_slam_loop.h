@@ -14,7 +14,7 @@
 // Per step: constraints = 0.3 m no-go discs around every ESTIMATED feature;
 // plan; if no control is feasible the robot stops and turns on the spot
 // (counted in infeasible_stops), or, when its estimated position already
-// violates a constraint, drives out of it (FallbackControl; counted in
+// violates a constraint, heads out of it (FallbackControl; counted in
 // infeasible_stops and escape_moves, stop_reason "escape"). Coverage = share of
 // the exploration grid (planning/mode_machine.h, spacing 0.5 x range) explored
 // from the TRUE pose (within sensor range,
@@ -79,6 +79,8 @@ struct ActiveStepRecord {
   /// the attractor leads to; valid when has_attractor.
   Eigen::Vector2d reference = Eigen::Vector2d::Zero();
   double plan_ms = 0.0;
+  /// StopReasonName of the plan, or "escape" for a plan counted in
+  /// ActiveRunResult::escape_moves.
   std::string stop_reason;
 };
 
@@ -88,8 +90,9 @@ struct ActiveRunResult {
   int steps_to_full_coverage = -1;
   double final_trace_per_row = 0.0;
   double ms_per_plan = 0.0;
-  /// Plans with no feasible branch, and those of them that drove out of a
-  /// violated constraint instead of turning on the spot.
+  /// Plans with no feasible branch, and those of them made from an estimate
+  /// that already violated a constraint, whose control is FallbackControl's
+  /// way out (a drive, or a turn on the spot towards one).
   int infeasible_stops = 0;
   int escape_moves = 0;
   int features_found = 0;

@@ -121,6 +121,10 @@ struct PlanSummary {
   int attempts = 0;        ///< 1 + horizon doublings tried
   int threads_used = 1;
   StopReason stop_reason = StopReason::kSearched;
+  /// With kNoFeasibleControl: the planner's own position already violated a
+  /// constraint, and the control is a way out of it rather than the plain
+  /// stop-and-turn (planning/point_active_slam.h FallbackControl).
+  bool escape = false;
   double plan_ms = 0.0;
   /// Filled by planners that refine the EETS answer.
   double eets_value = std::numeric_limits<double>::quiet_NaN();

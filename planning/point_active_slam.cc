@@ -406,6 +406,9 @@ Status PredictionFromBelief(const Belief& belief, SlamPrediction* state) {
   if (!belief.joint_covariance.allFinite()) {
     return Status::Error("active SLAM belief: covariance is not finite");
   }
+  if (!belief.agent_states[0].allFinite()) {
+    return Status::Error("active SLAM belief: robot pose is not finite");
+  }
   state->mean.resize(n);
   state->mean.head<3>() = belief.agent_states[0];
   for (size_t j = 0; j < belief.feature_means.size(); ++j) {
@@ -438,7 +441,7 @@ Belief BeliefFromSlamState(const Eigen::VectorXd& mean,
 bool PositionFeasible(const ActiveSlamSetup& setup,
                       const PlanningConstraints& constraints,
                       const Eigen::Vector2d& position) {
-  const double limit = setup.world_half_size_m - setup.boundary_margin_m;
+  const double limit = setup.BoxLimit();
   if (std::abs(position(0)) > limit || std::abs(position(1)) > limit) {
     return false;
   }
@@ -451,26 +454,10 @@ bool PositionFeasible(const ActiveSlamSetup& setup,
   return true;
 }
 
-double PositionMargin(const ActiveSlamSetup& setup,
-                      const PlanningConstraints& constraints,
-                      const Eigen::Vector2d& position) {
-  const double limit = setup.world_half_size_m - setup.boundary_margin_m;
-  double margin = limit - position.cwiseAbs().maxCoeff();
-  for (const NoGoZone& zone : constraints.no_go) {
-    margin =
-        std::min(margin, (position - zone.center_m).norm() - zone.radius_m);
-  }
-  return margin;
-}
-
-namespace {
-
-// The summed violation of every constraint (0 when feasible): unlike the
-// margin, it sees both walls of a corner.
 double PositionViolation(const ActiveSlamSetup& setup,
                          const PlanningConstraints& constraints,
                          const Eigen::Vector2d& position) {
-  const double limit = setup.world_half_size_m - setup.boundary_margin_m;
+  const double limit = setup.BoxLimit();
   double violation = std::max(0.0, std::abs(position(0)) - limit) +
                      std::max(0.0, std::abs(position(1)) - limit);
   for (const NoGoZone& zone : constraints.no_go) {
@@ -480,34 +467,37 @@ double PositionViolation(const ActiveSlamSetup& setup,
   return violation;
 }
 
-}  // namespace
-
 UnicycleControl FallbackControl(const ActiveSlamSetup& setup,
                                 const PlanningConstraints& constraints,
-                                const Eigen::Vector3d& pose) {
+                                const Eigen::Vector3d& pose, bool* escape) {
   UnicycleControl stop = setup.StopAndTurn();
-  if (PositionFeasible(setup, constraints, pose.head<2>())) return stop;
+  const bool feasible = PositionFeasible(setup, constraints, pose.head<2>());
+  if (escape != nullptr) *escape = !feasible;
+  if (feasible) return stop;
   std::vector<UnicycleControl> candidates = setup.Controls();
   candidates.push_back(stop);
   stop.omega_radps = -stop.omega_radps;
   candidates.push_back(stop);
-  // Lexicographic: the margin after the step, then the summed violation
-  // after one more straight step at speed (which of the turns on the spot
-  // faces the nearer way out).
-  UnicycleControl best = candidates.back();
-  double best_margin = -std::numeric_limits<double>::infinity();
-  double best_ahead = std::numeric_limits<double>::infinity();
+  // Lexicographic: the summed violation after the step, then after one more
+  // straight step at speed (which of the turns on the spot faces the nearer
+  // way out). The sum, not the worst constraint: inside overlapping discs
+  // every step may deepen one of them, and a worst-first rule would then
+  // turn on the spot for ever.
+  UnicycleControl best = candidates.front();
+  double best_violation = std::numeric_limits<double>::infinity();
+  double best_ahead = best_violation;
   for (const UnicycleControl& u : candidates) {
     const Eigen::Vector3d next =
         UnicycleStep<double>(pose, u.v_mps, u.omega_radps, u.dt_s);
-    const double margin = PositionMargin(setup, constraints, next.head<2>());
+    const double violation =
+        PositionViolation(setup, constraints, next.head<2>());
     const Eigen::Vector3d ahead =
         UnicycleStep<double>(next, setup.speed_mps, 0.0, setup.dt_s);
     const double violation_ahead =
         PositionViolation(setup, constraints, ahead.head<2>());
-    if (margin > best_margin ||
-        (margin == best_margin && violation_ahead < best_ahead)) {
-      best_margin = margin;
+    if (violation < best_violation ||
+        (violation == best_violation && violation_ahead < best_ahead)) {
+      best_violation = violation;
       best_ahead = violation_ahead;
       best = u;
     }
@@ -533,7 +523,8 @@ Status PointMpcPlanner::Plan(const Belief& belief,
   PlanResult out;
   out.summary = eets.summary;
   if (eets.summary.stop_reason == StopReason::kNoFeasibleControl) {
-    out.controls = {as_vector(FallbackControl(setup_, constraints, pose))};
+    out.controls = {as_vector(
+        FallbackControl(setup_, constraints, pose, &out.summary.escape))};
     out.sequence = {out.controls};
   } else {
     for (const std::vector<int>& step : eets.options) {
@@ -569,7 +560,8 @@ Status RandomControlPlanner::Plan(const Belief& belief,
   PlanResult out;
   UnicycleControl u;
   if (feasible.empty()) {
-    u = FallbackControl(setup_, constraints, root.mean.head<3>());
+    u = FallbackControl(setup_, constraints, root.mean.head<3>(),
+                        &out.summary.escape);
     out.summary.stop_reason = StopReason::kNoFeasibleControl;
   } else {
     // splitmix64: a fixed, platform-independent sequence.

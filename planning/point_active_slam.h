@@ -70,6 +70,8 @@ struct ActiveSlamSetup {
   std::vector<UnicycleControl> Controls() const;
   /// The stop-and-turn control applied when nothing is feasible.
   UnicycleControl StopAndTurn() const;
+  /// The box limit on |x| and |y|: world_half_size_m - boundary_margin_m.
+  double BoxLimit() const { return world_half_size_m - boundary_margin_m; }
 };
 
 /// The planning state: mean zeta (3 + 2J) and covariance P.
@@ -161,26 +163,27 @@ bool PositionFeasible(const ActiveSlamSetup& setup,
                       const PlanningConstraints& constraints,
                       const Eigen::Vector2d& position);
 
-/// Signed clearance of `position`: the smallest of its distances inside the
-/// box limit (half size minus the boundary margin) and outside every no-go
-/// zone. Negative by how far it violates the worst constraint.
-double PositionMargin(const ActiveSlamSetup& setup,
-                      const PlanningConstraints& constraints,
-                      const Eigen::Vector2d& position);
+/// How far `position` violates the constraints, summed over them: its
+/// excess over the box limit in x and in y, plus its depth inside every
+/// no-go zone. 0 exactly when PositionFeasible.
+double PositionViolation(const ActiveSlamSetup& setup,
+                         const PlanningConstraints& constraints,
+                         const Eigen::Vector2d& position);
 
 /// The control applied when no branch is feasible from `pose`. If `pose` is
 /// itself feasible: stop and turn (4.6.4). If it is not (the estimate drifted
 /// past the box, or a feature's no-go zone moved onto it), turning on the spot
 /// would never make a branch feasible and the robot would spin for ever, so
 /// the control is the one of Controls() and the two turns on the spot (+ and
-/// - max turn rate) whose next position has the largest PositionMargin; ties
-/// (the turns on the spot) go to the smaller summed violation of all
-/// constraints after one more straight step, then to the earliest. The robot
-/// drives back out of the violation as fast as it can, or turns the short way
-/// until it faces a way out.
+/// - max turn rate) whose next position has the smallest PositionViolation;
+/// ties (the turns on the spot) go to the smaller violation after one more
+/// straight step, then to the earliest. The robot drives out as fast as it
+/// can, or turns the short way until a step leads out. `escape` (optional)
+/// says which case it was.
 UnicycleControl FallbackControl(const ActiveSlamSetup& setup,
                                 const PlanningConstraints& constraints,
-                                const Eigen::Vector3d& pose);
+                                const Eigen::Vector3d& pose,
+                                bool* escape = nullptr);
 
 /// MPC over the EKF-predicted covariance by EETS ("mpc").
 class PointMpcPlanner : public Planner {

@@ -112,28 +112,36 @@ Belief BeliefAt(const ActiveSlamSetup& setup, const Eigen::Vector3d& pose) {
 TEST(PointActiveSlamTest, StopsAndTurnsWhenEveryBranchLeavesTheBox) {
   ActiveSlamSetup setup = TestSetup();
   setup.eets.horizon = 2;
-  const double limit = setup.world_half_size_m - setup.boundary_margin_m;
-  // Feasible, 5 cm inside the limit, facing out: every step of every branch
-  // (at most 6 deg of turn, 8 cm forward) crosses it.
-  const Eigen::Vector3d pose(limit - 0.05, 0.0, 0.0);
+  const double limit = setup.BoxLimit();
+  // Feasible, 5 cm inside the limit, facing out (0.3 rad right of the
+  // normal): every step of every branch (at most 6 deg of turn, 8 cm
+  // forward) crosses it. The thesis' stop-and-turn turns left; the way-out
+  // rule would turn right, the short way.
+  const Eigen::Vector3d pose(limit - 0.05, 0.0, -0.3);
   ASSERT_TRUE(PositionFeasible(setup, PlanningConstraints(), pose.head<2>()));
   const Belief belief = BeliefAt(setup, pose);
   PointMpcPlanner mpc(setup);
-  PlanResult plan;
-  ASSERT_TRUE(mpc.Plan(belief, PlanningConstraints(), &plan).ok());
-  EXPECT_EQ(plan.summary.stop_reason, StopReason::kNoFeasibleControl);
-  EXPECT_EQ(plan.controls[0](0), 0.0);
-  EXPECT_EQ(plan.controls[0](1), setup.max_omega_radps);
   RandomControlPlanner random(setup);
-  ASSERT_TRUE(random.Plan(belief, PlanningConstraints(), &plan).ok());
-  EXPECT_EQ(plan.summary.stop_reason, StopReason::kNoFeasibleControl);
-  EXPECT_EQ(plan.controls[0](0), 0.0);
-  EXPECT_EQ(plan.controls[0](1), setup.max_omega_radps);
+  for (Planner* planner : std::vector<Planner*>{&mpc, &random}) {
+    PlanResult plan;
+    ASSERT_TRUE(planner->Plan(belief, PlanningConstraints(), &plan).ok());
+    EXPECT_EQ(plan.summary.stop_reason, StopReason::kNoFeasibleControl)
+        << planner->name();
+    EXPECT_FALSE(plan.summary.escape) << planner->name();
+    EXPECT_EQ(plan.controls[0](0), 0.0) << planner->name();
+    EXPECT_EQ(plan.controls[0](1), setup.max_omega_radps) << planner->name();
+  }
   // Facing into the box: MPC finds a feasible, searched control.
+  PlanResult plan;
   const Belief inward = BeliefAt(setup, Eigen::Vector3d(limit - 0.05, 0, kPi));
   ASSERT_TRUE(mpc.Plan(inward, PlanningConstraints(), &plan).ok());
   EXPECT_NE(plan.summary.stop_reason, StopReason::kNoFeasibleControl);
   EXPECT_EQ(plan.controls[0](0), setup.speed_mps);
+  // A pose that is not finite is bad input, not a stop-and-turn.
+  Belief bad = BeliefAt(setup, pose);
+  bad.agent_states[0](0) = std::numeric_limits<double>::quiet_NaN();
+  EXPECT_FALSE(mpc.Plan(bad, PlanningConstraints(), &plan).ok());
+  EXPECT_FALSE(random.Plan(bad, PlanningConstraints(), &plan).ok());
 }
 
 TEST(PointActiveSlamTest, DrivesOutOfAZoneThatMovedOntoIt) {
@@ -147,67 +155,109 @@ TEST(PointActiveSlamTest, DrivesOutOfAZoneThatMovedOntoIt) {
   PlanningConstraints constraints;
   const Eigen::Vector2d behind(-std::cos(pose(2)), -std::sin(pose(2)));
   constraints.no_go.push_back({pose.head<2>() + 0.2 * behind, 1.0});
-  const double margin0 = PositionMargin(setup, constraints, pose.head<2>());
-  EXPECT_NEAR(margin0, -0.8, 1e-12);
+  const double depth0 = PositionViolation(setup, constraints, pose.head<2>());
+  EXPECT_NEAR(depth0, 0.8, 1e-12);
   PointMpcPlanner mpc(setup);
   RandomControlPlanner random(setup);
   for (Planner* planner : std::vector<Planner*>{&mpc, &random}) {
     PlanResult plan;
     ASSERT_TRUE(planner->Plan(belief, constraints, &plan).ok());
     EXPECT_EQ(plan.summary.stop_reason, StopReason::kNoFeasibleControl);
-    // Straight ahead is straight out of the zone: the widest margin.
+    EXPECT_TRUE(plan.summary.escape) << planner->name();
+    // Straight ahead is straight out of the zone: the largest drop.
     EXPECT_EQ(plan.controls[0](0), setup.speed_mps) << planner->name();
     EXPECT_NEAR(plan.controls[0](1), 0.0, 1e-12) << planner->name();
   }
-  const UnicycleControl u = FallbackControl(setup, constraints, pose);
+  bool escape = false;
+  const UnicycleControl u = FallbackControl(setup, constraints, pose, &escape);
+  EXPECT_TRUE(escape);
   const Eigen::Vector3d next =
       UnicycleStep<double>(pose, u.v_mps, u.omega_radps, u.dt_s);
-  EXPECT_NEAR(PositionMargin(setup, constraints, next.head<2>()),
-              margin0 + setup.speed_mps * setup.dt_s, 1e-9);
+  EXPECT_NEAR(PositionViolation(setup, constraints, next.head<2>()),
+              depth0 - setup.speed_mps * setup.dt_s, 1e-9);
 }
 
-// Applied step after step from any estimate outside the box, the fallback
-// brings the robot back in: it turns the short way until it faces a way in
-// (at most half a turn), then drives. Without it the robot turned on the
-// spot for the rest of the run.
+// Applies FallbackControl until `pose` is feasible (noise-free motion, at
+// most `max_steps`); returns the steps taken and counts the turns on the
+// spot. The summed violation never grows.
+int ReturnSteps(const ActiveSlamSetup& setup, const PlanningConstraints& c,
+                Eigen::Vector3d pose, int max_steps, int* turns_in_place) {
+  double violation = PositionViolation(setup, c, pose.head<2>());
+  int steps = 0;
+  *turns_in_place = 0;
+  while (!PositionFeasible(setup, c, pose.head<2>()) && steps < max_steps) {
+    const UnicycleControl u = FallbackControl(setup, c, pose);
+    *turns_in_place += u.v_mps == 0.0;
+    pose = UnicycleStep<double>(pose, u.v_mps, u.omega_radps, u.dt_s);
+    const double next = PositionViolation(setup, c, pose.head<2>());
+    EXPECT_LE(next, violation + 1e-12) << "step " << steps;
+    violation = next;
+    ++steps;
+  }
+  return steps;
+}
+
+// From any heading outside the box, the fallback brings the robot back in:
+// it turns the short way (at most a quarter turn, until a step leads in),
+// then drives. Without it the robot turned on the spot for the rest of the
+// run.
 TEST(PointActiveSlamTest, FallbackReturnsAnEstimateThatLeftTheBox) {
   const ActiveSlamSetup setup = TestSetup();
   const PlanningConstraints none;
-  const double limit = setup.world_half_size_m - setup.boundary_margin_m;
+  const double limit = setup.BoxLimit();
   const double step_m = setup.speed_mps * setup.dt_s;
   const double turn_rad = setup.max_omega_radps * setup.dt_s;
-  int worst = 0;
+  const int quarter_turn = static_cast<int>(std::ceil(kPi / 2 / turn_rad)) + 1;
   for (int k = -8; k < 8; ++k) {
     const double heading = k * kPi / 8;
     for (const Eigen::Vector2d& p :
          {Eigen::Vector2d(limit + 2.0, 0.3), Eigen::Vector2d(-limit - 1.0, 4.0),
           Eigen::Vector2d(limit + 0.5, -limit - 0.5)}) {
-      Eigen::Vector3d pose(p(0), p(1), heading);
-      double margin = PositionMargin(setup, none, pose.head<2>());
-      ASSERT_LT(margin, 0.0);
-      // A half turn to face in, then twice the straight-line distance (the
-      // corner case walks a diagonal, sqrt(2) of it, and the turn ends in an
-      // arc).
-      const int bound = static_cast<int>(std::ceil(kPi / turn_rad)) +
-                        static_cast<int>(std::ceil(2.0 * std::sqrt(2.0) *
-                                                   (-margin) / step_m));
-      int steps = 0;
-      while (!PositionFeasible(setup, none, pose.head<2>()) && steps <= bound) {
-        const UnicycleControl u = FallbackControl(setup, none, pose);
-        pose = UnicycleStep<double>(pose, u.v_mps, u.omega_radps, u.dt_s);
-        const double next = PositionMargin(setup, none, pose.head<2>());
-        // It never makes the violation worse.
-        EXPECT_GE(next, margin - 1e-12) << heading;
-        margin = next;
-        ++steps;
-      }
+      const double depth = PositionViolation(setup, none, p);
+      ASSERT_GT(depth, 0.0);
+      // The turn, then up to twice the straight-line distance (the turn
+      // ends in an arc).
+      const int bound =
+          quarter_turn + static_cast<int>(std::ceil(2.0 * depth / step_m));
+      int turns = 0;
+      const int steps = ReturnSteps(
+          setup, none, Eigen::Vector3d(p(0), p(1), heading), bound + 1, &turns);
       EXPECT_LE(steps, bound)
           << "heading " << heading << " from " << p.transpose();
-      worst = std::max(worst, steps);
+      EXPECT_LE(turns, quarter_turn)
+          << "heading " << heading << " from " << p.transpose();
     }
   }
-  EXPECT_GT(worst, 0);
-  std::cout << "longest return: " << worst << " steps\n";
+}
+
+// Three overlapping no-go discs around the robot (estimated features close
+// together), and a disc across the box limit: every step deepens one disc,
+// but the summed violation falls, and the robot gets out.
+TEST(PointActiveSlamTest, FallbackLeavesOverlappingZones) {
+  const ActiveSlamSetup setup = TestSetup();
+  PlanningConstraints three;
+  for (int k = 0; k < 3; ++k) {
+    const double a = 2.0 * kPi * k / 3.0;
+    three.no_go.push_back(
+        {Eigen::Vector2d(0.2 * std::cos(a), 0.2 * std::sin(a)), 0.3});
+  }
+  PlanningConstraints edge;
+  const double limit = setup.BoxLimit();
+  edge.no_go.push_back({Eigen::Vector2d(limit, 0.0), 0.3});
+  edge.no_go.push_back({Eigen::Vector2d(limit - 0.2, 0.15), 0.3});
+  for (int k = -8; k < 8; ++k) {
+    const double heading = k * kPi / 8;
+    int turns = 0;
+    EXPECT_LE(
+        ReturnSteps(setup, three, Eigen::Vector3d(0, 0, heading), 60, &turns),
+        40)
+        << "three discs, heading " << heading;
+    EXPECT_LE(
+        ReturnSteps(setup, edge, Eigen::Vector3d(limit + 0.05, 0.05, heading),
+                    60, &turns),
+        40)
+        << "disc across the box limit, heading " << heading;
+  }
 }
 
 TEST(PointActiveSlamTest, MpcPicksTheBranchWithTheSmallestPredictedTrace) {
@@ -790,9 +840,9 @@ TEST(ActiveLoopTest, EkfFinalBeliefIsConsistentInTheLoop) {
 }
 
 // 4.4's +-pi/8 view with no range limit (ch4-noise, level 1, MPC(1)): the
-// EKF drifts, and in 4 of these 10 trials its estimate left the box. The
-// robot then turned on the spot for the rest of the run (608-764 steps in a
-// row). With FallbackControl it drives back in.
+// EKF drifts, and in several of these 10 trials its estimate left the box.
+// Before FallbackControl the robot then turned on the spot until the
+// estimate came back: 3 trials for their last 608-764 of 1000 steps.
 TEST(ActiveLoopTest, AnEstimateOutsideTheBoxDoesNotFreezeTheRobot) {
   ActivePreset preset;
   ASSERT_TRUE(GetActivePreset("ch4-noise", &preset).ok());
@@ -815,17 +865,24 @@ TEST(ActiveLoopTest, AnEstimateOutsideTheBoxDoesNotFreezeTheRobot) {
     o.seed = seed;
     ActiveRunResult r;
     ASSERT_TRUE(RunActiveSlam(world, o, &r).ok()) << seed;
-    int run = 0, longest = 0, escape_records = 0;
+    int run = 0, longest = 0, any_run = 0, longest_any = 0;
+    int escape_records = 0;
     for (const ActiveStepRecord& rec : r.records) {
+      const bool escape = rec.stop_reason == "escape";
       run = rec.stop_reason == "no_feasible_control" ? run + 1 : 0;
+      any_run = escape || run > 0 ? any_run + 1 : 0;
       longest = std::max(longest, run);
-      escape_records += rec.stop_reason == "escape";
+      longest_any = std::max(longest_any, any_run);
+      escape_records += escape;
     }
     // Stop-and-turns in a row: a whole turn passes every heading; the
     // estimate moves while turning (odometry noise, updates), so allow two.
     EXPECT_LE(longest, 2 * full_turn) << "seed " << seed;
+    // Nor do escapes and stop-and-turns hand the robot back and forth.
+    EXPECT_LE(longest_any, 3 * full_turn) << "seed " << seed;
+    std::cout << "seed " << seed << ": longest stop-and-turn run " << longest
+              << ", with escapes " << longest_any << "\n";
     EXPECT_EQ(escape_records, r.escape_moves) << "seed " << seed;
-    EXPECT_LE(r.escape_moves, r.infeasible_stops) << "seed " << seed;
     escapes += r.escape_moves;
   }
   EXPECT_GT(escapes, 0);  // the runs do exercise the fallback
