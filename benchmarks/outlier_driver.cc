@@ -42,7 +42,8 @@ struct Result {
 bool g_incremental = false;
 
 splam::Status Solve(const splam::Graph& graph, const char* loop_loss,
-                    splam::Estimate* estimate, std::vector<splam::FactorWeight>* loops,
+                    splam::Estimate* estimate,
+                    std::vector<splam::FactorWeight>* loops,
                     splam::RunSummary* run) {
   splam::RunOptions options;
   if (loop_loss != nullptr) {
@@ -51,8 +52,9 @@ splam::Status Solve(const splam::Graph& graph, const char* loop_loss,
     if (!s.ok()) return s;
   }
   splam::Smoother smoother(options.smoother);
-  splam::Status s = g_incremental ? splam::RunIncremental(graph, options, &smoother, run)
-                                  : splam::RunBatch(graph, options, &smoother, run);
+  splam::Status s = g_incremental
+                        ? splam::RunIncremental(graph, options, &smoother, run)
+                        : splam::RunBatch(graph, options, &smoother, run);
   if (!s.ok()) return s;
   *estimate = smoother.GetEstimate();
   *loops = smoother.RelativePoseWeights(splam::FactorFamily::kLoop);
@@ -79,12 +81,15 @@ int main(int argc, char** argv) {
   std::vector<double> fractions = {0.01, 0.05, 0.10};
   // dcs:11.34 = what `splam solve --outlier-rejection dcs` uses (phi = the
   // 99 % chi-square quantile of 3 DOF); dcs:1 is the paper's phi.
-  std::vector<const char*> losses = {nullptr, "dcs:11.3449", "dcs:1", "cauchy:1"};
+  std::vector<const char*> losses = {nullptr, "dcs:11.3449", "dcs:1",
+                                     "cauchy:1"};
   std::string dir = std::string(SPLAM_SOURCE_DIR) + "/../shared/datasets";
   for (int i = 1; i + 1 < argc; i += 2) {
-    if (std::strcmp(argv[i], "--seeds") == 0) seeds = std::max(1, std::atoi(argv[i + 1]));
+    if (std::strcmp(argv[i], "--seeds") == 0)
+      seeds = std::max(1, std::atoi(argv[i + 1]));
     if (std::strcmp(argv[i], "--datasets") == 0) dir = argv[i + 1];
-    if (std::strcmp(argv[i], "--mode") == 0) g_incremental = std::strcmp(argv[i + 1], "incremental") == 0;
+    if (std::strcmp(argv[i], "--mode") == 0)
+      g_incremental = std::strcmp(argv[i + 1], "incremental") == 0;
     if (std::strcmp(argv[i], "--only") == 0) only = argv[i + 1];
     if (std::strcmp(argv[i], "--losses") == 0) {
       losses.clear();
@@ -93,11 +98,14 @@ int main(int argc, char** argv) {
       size_t start = 0;
       while (start <= list.size()) {
         size_t comma = list.find(',', start);
-        storage.push_back(list.substr(start, comma == std::string::npos ? std::string::npos : comma - start));
+        storage.push_back(list.substr(start, comma == std::string::npos
+                                                 ? std::string::npos
+                                                 : comma - start));
         if (comma == std::string::npos) break;
         start = comma + 1;
       }
-      for (const std::string& l : storage) losses.push_back(l == "none" ? nullptr : l.c_str());
+      for (const std::string& l : storage)
+        losses.push_back(l == "none" ? nullptr : l.c_str());
     }
     if (std::strcmp(argv[i], "--fractions") == 0) {
       fractions.clear();
@@ -105,16 +113,21 @@ int main(int argc, char** argv) {
       size_t start = 0;
       while (start <= list.size()) {
         size_t comma = list.find(',', start);
-        fractions.push_back(std::atof(list.substr(start, comma == std::string::npos ? std::string::npos : comma - start).c_str()));
+        fractions.push_back(std::atof(
+            list.substr(start, comma == std::string::npos ? std::string::npos
+                                                          : comma - start)
+                .c_str()));
         if (comma == std::string::npos) break;
         start = comma + 1;
       }
     }
   }
   const std::pair<const char*, const char*> datasets[] = {
-      {"manhattan", "manhattan_g2o/manhattan.g2o"}, {"intel", "intel_g2o/intel.g2o"}};
+      {"manhattan", "manhattan_g2o/manhattan.g2o"},
+      {"intel", "intel_g2o/intel.g2o"}};
   std::printf(
-      "| dataset | false closures | loop loss | position RMSE vs clean optimum m "
+      "| dataset | false closures | loop loss | position RMSE vs clean optimum "
+      "m "
       "(median) | worst seed m | false rejected | true rejected | solve s | "
       "converged |\n|---|---:|---|---:|---:|---:|---:|---:|---:|\n");
   for (const auto& [name, relative] : datasets) {
@@ -135,8 +148,8 @@ int main(int argc, char** argv) {
       std::fprintf(stderr, "%s\n", s.message().c_str());
       return 1;
     }
-    std::fprintf(stderr, "%s: clean optimum cost %.4f, %zu loop closures\n", name,
-                 run.final_cost, clean_loops.size());
+    std::fprintf(stderr, "%s: clean optimum cost %.4f, %zu loop closures\n",
+                 name, run.final_cost, clean_loops.size());
     for (double fraction : fractions) {
       for (const char* loss : losses) {
         std::vector<double> rmse, seconds, false_rejected, true_rejected;
@@ -184,18 +197,24 @@ int main(int argc, char** argv) {
           false_rejected.push_back(fr);
           true_rejected.push_back(tr);
           converged += run.converged ? 1 : 0;
-          std::fprintf(stderr, "  %s %.0f%% %s seed %d: rmse %.4f m, %.2f s\n", name,
-                       100 * fraction, loss == nullptr ? "none" : loss, seed,
-                       rmse.back(), secs);
+          std::fprintf(stderr, "  %s %.0f%% %s seed %d: rmse %.4f m, %.2f s\n",
+                       name, 100 * fraction, loss == nullptr ? "none" : loss,
+                       seed, rmse.back(), secs);
         }
         const bool robust = loss != nullptr;
-        std::printf("| %s | %.0f %% (%d) | %s | %.4f | %.4f | %s | %s | %.2f | %d/%d |\n",
-                    name, 100 * fraction, added_count,
-                    robust ? loss : "none (least squares)", Median(rmse),
-                    *std::max_element(rmse.begin(), rmse.end()),
-                    robust ? std::to_string(static_cast<int>(Median(false_rejected))).c_str() : "-",
-                    robust ? std::to_string(static_cast<int>(Median(true_rejected))).c_str() : "-",
-                    Median(seconds), converged, seeds);
+        std::printf(
+            "| %s | %.0f %% (%d) | %s | %.4f | %.4f | %s | %s | %.2f | %d/%d "
+            "|\n",
+            name, 100 * fraction, added_count,
+            robust ? loss : "none (least squares)", Median(rmse),
+            *std::max_element(rmse.begin(), rmse.end()),
+            robust ? std::to_string(static_cast<int>(Median(false_rejected)))
+                         .c_str()
+                   : "-",
+            robust ? std::to_string(static_cast<int>(Median(true_rejected)))
+                         .c_str()
+                   : "-",
+            Median(seconds), converged, seeds);
         std::fflush(stdout);
       }
     }

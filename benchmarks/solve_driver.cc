@@ -43,12 +43,14 @@ int main(int argc, char** argv) {
   int runs = 3;
   std::string dir = std::string(SPLAM_SOURCE_DIR) + "/../shared/datasets";
   for (int i = 1; i + 1 < argc; i += 2) {
-    if (std::strcmp(argv[i], "--runs") == 0) runs = std::max(1, std::atoi(argv[i + 1]));
+    if (std::strcmp(argv[i], "--runs") == 0)
+      runs = std::max(1, std::atoi(argv[i + 1]));
     if (std::strcmp(argv[i], "--datasets") == 0) dir = argv[i + 1];
   }
   std::printf(
       "| dataset | mode | poses | factors | final cost | optimum | rel. gap | "
-      "total s | max step ms | p99 step ms | full solves | cost before final solve |\n"
+      "total s | max step ms | p99 step ms | full solves | cost before final "
+      "solve |\n"
       "|---|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|\n");
   for (const Dataset& d : kDatasets) {
     std::string path = dir + "/" + d.relative_path;
@@ -56,7 +58,8 @@ int main(int argc, char** argv) {
       const std::string bundled =
           std::string(SPLAM_SOURCE_DIR) + "/datasets/" + d.relative_path;
       if (!std::filesystem::exists(bundled)) {
-        std::fprintf(stderr, "skipping %s: %s not found\n", d.name, path.c_str());
+        std::fprintf(stderr, "skipping %s: %s not found\n", d.name,
+                     path.c_str());
         continue;
       }
       path = bundled;
@@ -90,14 +93,15 @@ int main(int argc, char** argv) {
                      r + 1, run.seconds, run.final_cost);
       }
       const bool inc = std::strcmp(mode, "incremental") == 0;
-      std::printf("| %s | %s | %d | %d | %.4f | %.4f | %.2e | %.3f | %s | %s | %s | %s |\n",
-                  d.name, mode, last.poses, last.factors, last.final_cost,
-                  d.optimum, (last.final_cost - d.optimum) / d.optimum,
-                  Median(seconds),
-                  inc ? std::to_string(Median(max_ms)).substr(0, 6).c_str() : "-",
-                  inc ? std::to_string(Median(p99_ms)).substr(0, 6).c_str() : "-",
-                  inc ? std::to_string(last.full_steps).c_str() : "-",
-                  inc ? std::to_string(last.cost_before_final_solve).c_str() : "-");
+      std::printf(
+          "| %s | %s | %d | %d | %.4f | %.4f | %.2e | %.3f | %s | %s | %s | %s "
+          "|\n",
+          d.name, mode, last.poses, last.factors, last.final_cost, d.optimum,
+          (last.final_cost - d.optimum) / d.optimum, Median(seconds),
+          inc ? std::to_string(Median(max_ms)).substr(0, 6).c_str() : "-",
+          inc ? std::to_string(Median(p99_ms)).substr(0, 6).c_str() : "-",
+          inc ? std::to_string(last.full_steps).c_str() : "-",
+          inc ? std::to_string(last.cost_before_final_solve).c_str() : "-");
       std::fflush(stdout);
     }
   }

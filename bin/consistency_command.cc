@@ -19,18 +19,20 @@
 #include "viz/plot.h"
 
 DECLARE_string(out);  // defined with `splam solve`: one --out for every command
-DECLARE_string(incremental_solver);  // bin/compare_command.cc
+DECLARE_string(incremental_solver);   // bin/compare_command.cc
 DECLARE_int32(max_window_landmarks);  // bin/compare_command.cc
 DEFINE_int32(runs, 50, "Monte Carlo runs (each a new simulated world)");
 DEFINE_int32(seed, 1, "seed of the first run (run i uses seed + i)");
 DEFINE_int32(steps, 1000, "controls per run (a pose every 5 controls)");
-DEFINE_string(policies, "full,lag:50,every:20,opportunistic",
-              "comma-separated: full | lag:K | every:K | opportunistic[:SIGMA_M]");
+DEFINE_string(
+    policies, "full,lag:50,every:20,opportunistic",
+    "comma-separated: full | lag:K | every:K | opportunistic[:SIGMA_M]");
 
 namespace splam {
 namespace {
 
-constexpr char kHelp[] = R"(splam consistency - is the smoother's robot-pose covariance honest?
+constexpr char kHelp[] =
+    R"(splam consistency - is the smoother's robot-pose covariance honest?
 
 usage:
   splam consistency --out DIR [--runs 50] [--seed 1] [--steps 1000]
@@ -78,9 +80,11 @@ int ConsistencyCommand(int argc, char** argv) {
   }
   gflags::ParseCommandLineNonHelpFlags(&argc, &argv, /*remove_flags=*/true);
   out_dir = FLAGS_out;
-  if (argc > 1) return Fail(std::string("unexpected argument '") + argv[1] + "'", 2);
+  if (argc > 1)
+    return Fail(std::string("unexpected argument '") + argv[1] + "'", 2);
   if (out_dir.empty()) return Fail("--out is required (see --help)", 2);
-  if (FLAGS_runs < 1 || FLAGS_steps < 10) return Fail("--runs >= 1 and --steps >= 10", 2);
+  if (FLAGS_runs < 1 || FLAGS_steps < 10)
+    return Fail("--runs >= 1 and --steps >= 10", 2);
   std::vector<PolicyRun> policies;
   {
     std::stringstream ss(FLAGS_policies);
@@ -102,7 +106,8 @@ int ConsistencyCommand(int argc, char** argv) {
   world.steps = FLAGS_steps;
   for (int r = 0; r < FLAGS_runs; ++r) {
     PointWorldRun sim;
-    Status s = SimulatePointWorld(world, static_cast<uint32_t>(FLAGS_seed + r), &sim);
+    Status s =
+        SimulatePointWorld(world, static_cast<uint32_t>(FLAGS_seed + r), &sim);
     if (!s.ok()) return Fail(s.message(), 1);
     for (PolicyRun& p : policies) {
       RunOptions options;
@@ -125,8 +130,7 @@ int ConsistencyCommand(int argc, char** argv) {
           if (k > 0) ++p.failures;
           return;
         }
-        const double nees =
-            PoseNees(smoother.Pose(id), cov, sim.true_poses[k]);
+        const double nees = PoseNees(smoother.Pose(id), cov, sim.true_poses[k]);
         if (!std::isfinite(nees)) {
           ++p.failures;
           return;
@@ -151,10 +155,13 @@ int ConsistencyCommand(int argc, char** argv) {
   json.Set("anees_low", low);
   json.Set("anees_high", high);
   std::vector<PlotSeries> series;
-  const char* colours[] = {"#1f77b4", "#d62728", "#2ca02c", "#9467bd", "#ff7f0e", "#8c564b"};
-  std::printf("robot-pose ANEES over %d runs, 95 %% bounds [%.3f, %.3f]\n", FLAGS_runs,
-              low, high);
-  std::printf("| policy | ANEES | inside | covariance failures |\n|---|---:|---|---:|\n");
+  const char* colours[] = {"#1f77b4", "#d62728", "#2ca02c",
+                           "#9467bd", "#ff7f0e", "#8c564b"};
+  std::printf("robot-pose ANEES over %d runs, 95 %% bounds [%.3f, %.3f]\n",
+              FLAGS_runs, low, high);
+  std::printf(
+      "| policy | ANEES | inside | covariance failures "
+      "|\n|---|---:|---|---:|\n");
   for (size_t i = 0; i < policies.size(); ++i) {
     PolicyRun& p = policies[i];
     PlotSeries curve;
@@ -195,7 +202,8 @@ int ConsistencyCommand(int argc, char** argv) {
   series.push_back(hi);
   PlotOptions po;
   po.title = "Robot-pose NEES, " + std::to_string(FLAGS_runs) + " runs";
-  po.subtitle = "average over runs per step; dashed: two-sided 95 % chi-square bounds";
+  po.subtitle =
+      "average over runs per step; dashed: two-sided 95 % chi-square bounds";
   po.x_label = "step (graph pose)";
   po.y_label = "NEES";
   po.y_min = 0.0;

@@ -10,12 +10,12 @@
 
 #include "bin/commands.h"
 #include "datasets/format.h"
-#include "factors/chi_square.h"
 #include "datasets/g2o_reader.h"
-#include "datasets/victoria_park_reader.h"
 #include "datasets/g2o_writer.h"
 #include "datasets/initial_guess.h"
 #include "datasets/tum_writer.h"
+#include "datasets/victoria_park_reader.h"
+#include "factors/chi_square.h"
 #include "solvers/graph_runner.h"
 #include "viz/json.h"
 #include "viz/map_svg.h"
@@ -26,21 +26,28 @@ DEFINE_string(format, "auto", "input format: auto | g2o | toro | victoria");
 DEFINE_string(mode, "incremental", "batch | incremental");
 DEFINE_string(out, "", "output directory (created if missing)");
 DEFINE_int32(window, 15, "incremental: poses re-optimised per step");
-DEFINE_double(window_probability, 0.9999,
-              "incremental: chi-square probability of the window acceptance test");
+DEFINE_double(
+    window_probability, 0.9999,
+    "incremental: chi-square probability of the window acceptance test");
 DEFINE_double(boundary_tolerance, 0.2,
-              "incremental: largest cost decrease that freeing a window's boundary may promise");
-DEFINE_int32(max_iterations, 100, "Levenberg-Marquardt iterations per full solve");
+              "incremental: largest cost decrease that freeing a window's "
+              "boundary may promise");
+DEFINE_int32(max_iterations, 100,
+             "Levenberg-Marquardt iterations per full solve");
 DEFINE_bool(final_solve, true, "incremental: one full solve at the end");
 DEFINE_bool(progress, true, "incremental: progress bar on stderr");
-DEFINE_bool(verbose, false, "incremental: log every step that needed more than a window");
-DEFINE_string(loss, "", "robust loss per factor family, e.g. loop=cauchy:1,odom=huber:2");
-DEFINE_string(outlier_rejection, "none", "false loop closures: none | dcs[:PHI]");
+DEFINE_bool(verbose, false,
+            "incremental: log every step that needed more than a window");
+DEFINE_string(loss, "",
+              "robust loss per factor family, e.g. loop=cauchy:1,odom=huber:2");
+DEFINE_string(outlier_rejection, "none",
+              "false loop closures: none | dcs[:PHI]");
 
 namespace splam {
 namespace {
 
-constexpr char kHelp[] = R"(splam solve - estimate a trajectory and map from a dataset file
+constexpr char kHelp[] =
+    R"(splam solve - estimate a trajectory and map from a dataset file
 
 usage:
   splam solve --input FILE --out DIR [--mode batch|incremental] [flags]
@@ -98,7 +105,8 @@ example:
 
 class ProgressBar {
  public:
-  ProgressBar(bool enabled, bool verbose) : enabled_(enabled), verbose_(verbose) {}
+  ProgressBar(bool enabled, bool verbose)
+      : enabled_(enabled), verbose_(verbose) {}
   void Update(int step, int total, const UpdateSummary& u) {
     if (verbose_ && u.escalations > 0) {
       std::fprintf(stderr,
@@ -148,18 +156,22 @@ int SolveCommand(int argc, char** argv) {
   }
   gflags::SetUsageMessage("splam solve --input FILE --out DIR");
   gflags::ParseCommandLineNonHelpFlags(&argc, &argv, /*remove_flags=*/true);
-  if (argc > 1) return Fail(std::string("unexpected argument '") + argv[1] + "' (see --help)", 2);
+  if (argc > 1)
+    return Fail(
+        std::string("unexpected argument '") + argv[1] + "' (see --help)", 2);
   if (FLAGS_input.empty()) return Fail("--input is required (see --help)", 2);
   if (FLAGS_out.empty()) return Fail("--out is required (see --help)", 2);
   if (FLAGS_mode != "batch" && FLAGS_mode != "incremental") {
-    return Fail("--mode must be batch or incremental, not '" + FLAGS_mode + "'", 2);
+    return Fail("--mode must be batch or incremental, not '" + FLAGS_mode + "'",
+                2);
   }
   RunOptions options;
   options.smoother.window_poses = FLAGS_window;
   {
     const Status solver =
         ParseIncrementalSolver(FLAGS_incremental_solver, &options.smoother);
-    if (!solver.ok()) return Fail("--incremental_solver: " + solver.message(), 2);
+    if (!solver.ok())
+      return Fail("--incremental_solver: " + solver.message(), 2);
   }
   options.smoother.full_solve_chi2_probability = FLAGS_window_probability;
   options.smoother.boundary_decrease_tolerance = FLAGS_boundary_tolerance;
@@ -176,17 +188,20 @@ int SolveCommand(int argc, char** argv) {
     // relative pose (11.34): a closure inside that gate keeps its full
     // weight. The paper's phi = 1 fails on manhattan from odometry even
     // without outliers (README, outlier table).
-    if (ls.ok() && FLAGS_outlier_rejection == "dcs") dcs.scale = ChiSquareQuantile(0.99, 3);
+    if (ls.ok() && FLAGS_outlier_rejection == "dcs")
+      dcs.scale = ChiSquareQuantile(0.99, 3);
     if (!ls.ok() || dcs.kind != LossKind::kDcs) {
       return Fail("--outlier-rejection must be none or dcs[:PHI], not '" +
                       FLAGS_outlier_rejection + "'",
                   2);
     }
-    LossSpec& loop = options.smoother.losses[static_cast<int>(FactorFamily::kLoop)];
+    LossSpec& loop =
+        options.smoother.losses[static_cast<int>(FactorFamily::kLoop)];
     if (loop.robust()) {
-      return Fail("--outlier-rejection and --loss loop=... both set the loop "
-                  "closures' loss; give one",
-                  2);
+      return Fail(
+          "--outlier-rejection and --loss loop=... both set the loop "
+          "closures' loss; give one",
+          2);
     }
     loop = dcs;
   }
@@ -211,11 +226,14 @@ int SolveCommand(int argc, char** argv) {
   if (!s.ok()) return Fail(s.message(), 1);
   Estimate initial;
   for (const PoseVertex& p : graph.poses) initial.poses[p.id] = p.initial;
-  for (const LandmarkVertex& l : graph.landmarks) initial.landmarks[l.id] = l.initial;
+  for (const LandmarkVertex& l : graph.landmarks)
+    initial.landmarks[l.id] = l.initial;
 
   std::error_code ec;
   std::filesystem::create_directories(FLAGS_out, ec);
-  if (ec) return Fail("cannot create output directory " + FLAGS_out + ": " + ec.message(), 1);
+  if (ec)
+    return Fail(
+        "cannot create output directory " + FLAGS_out + ": " + ec.message(), 1);
 
   std::cerr << "splam solve: " << FLAGS_input << ": " << graph.poses.size()
             << " poses, " << graph.landmarks.size() << " landmarks, "
@@ -223,7 +241,9 @@ int SolveCommand(int argc, char** argv) {
   Smoother smoother(options.smoother);
   RunSummary run;
   ProgressBar bar(FLAGS_progress && FLAGS_mode == "incremental", FLAGS_verbose);
-  options.progress = [&bar](int k, int n, const UpdateSummary& u) { bar.Update(k, n, u); };
+  options.progress = [&bar](int k, int n, const UpdateSummary& u) {
+    bar.Update(k, n, u);
+  };
   s = FLAGS_mode == "batch" ? RunBatch(graph, options, &smoother, &run)
                             : RunIncremental(graph, options, &smoother, &run);
   if (!s.ok()) return Fail(s.message(), 1);
@@ -239,7 +259,8 @@ int SolveCommand(int argc, char** argv) {
           << FLAGS_mode << ", cost " << run.final_cost;
     svg.title = title.str();
   }
-  if (s.ok()) s = WriteMapSvg(dir + "map.svg", graph, &initial, estimate, nullptr, svg);
+  if (s.ok())
+    s = WriteMapSvg(dir + "map.svg", graph, &initial, estimate, nullptr, svg);
   JsonObject json;
   json.Set("input", FLAGS_input);
   json.Set("format", FormatName(format));
@@ -256,10 +277,12 @@ int SolveCommand(int argc, char** argv) {
   json.Set("converged", run.converged);
   json.Set("message", run.message);
   for (int f = 0; f < kNumFactorFamilies; ++f) {
-    json.Set(std::string("loss_") + FactorFamilyName(static_cast<FactorFamily>(f)),
-             LossSpecText(options.smoother.losses[f]));
+    json.Set(
+        std::string("loss_") + FactorFamilyName(static_cast<FactorFamily>(f)),
+        LossSpecText(options.smoother.losses[f]));
   }
-  const std::vector<FactorWeight> loops = smoother.RelativePoseWeights(FactorFamily::kLoop);
+  const std::vector<FactorWeight> loops =
+      smoother.RelativePoseWeights(FactorFamily::kLoop);
   int rejected = 0;
   for (const FactorWeight& w : loops) rejected += w.weight < 0.1 ? 1 : 0;
   json.Set("loop_closures", static_cast<int>(loops.size()));
@@ -282,9 +305,11 @@ int SolveCommand(int argc, char** argv) {
       "  cost %.6g -> %.6g  iterations %d  %.3f s  converged %s\n",
       FLAGS_input.c_str(), FormatName(format), FLAGS_mode.c_str(), run.poses,
       run.landmarks, run.factors, run.components, run.initial_cost,
-      run.final_cost, run.iterations, run.seconds, run.converged ? "yes" : "no");
+      run.final_cost, run.iterations, run.seconds,
+      run.converged ? "yes" : "no");
   if (options.smoother.losses[static_cast<int>(FactorFamily::kLoop)].robust()) {
-    std::printf("  loop closures %zu, rejected (weight < 0.1) %d\n", loops.size(), rejected);
+    std::printf("  loop closures %zu, rejected (weight < 0.1) %d\n",
+                loops.size(), rejected);
   }
   if (FLAGS_mode == "incremental") {
     std::printf(
@@ -297,7 +322,8 @@ int SolveCommand(int argc, char** argv) {
   std::printf("  wrote %sestimate.g2o, trajectory.tum, map.svg, summary.json\n",
               dir.c_str());
   if (!run.converged) {
-    std::cerr << "splam solve: the solver did not converge: " << run.message << "\n";
+    std::cerr << "splam solve: the solver did not converge: " << run.message
+              << "\n";
     return 3;
   }
   return 0;

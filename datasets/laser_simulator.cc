@@ -100,7 +100,7 @@ bool LaserWorldOptions::IsValid(std::string* error) const {
 }
 
 Status SimulateLaserWorld(const World& world, const LaserWorldOptions& options,
-                         uint32_t seed, LaserWorldRun* run) {
+                          uint32_t seed, LaserWorldRun* run) {
   if (run == nullptr) return Status::Error("SimulateLaserWorld: null run");
   std::string error;
   if (!options.IsValid(&error)) return Status::Error(error);

@@ -86,7 +86,7 @@ struct LaserWorldRun {
 /// Simulates one run in `world` (which must have waypoints). Errors: invalid
 /// options, a world without waypoints, a null run.
 Status SimulateLaserWorld(const World& world, const LaserWorldOptions& options,
-                         uint32_t seed, LaserWorldRun* run);
+                          uint32_t seed, LaserWorldRun* run);
 
 }  // namespace splam
 

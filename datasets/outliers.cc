@@ -57,8 +57,9 @@ Status AddFalseLoopClosures(const FalseLoopClosureOptions& options,
     e.pose = graph->poses[a].id;
     e.other = graph->poses[b].id;
     const double t = options.max_translation_m;
-    e.measurement = Eigen::Vector3d(values.Uniform(-t, t), values.Uniform(-t, t),
-                                    WrapAngle(values.Uniform(-kPi, kPi)));
+    e.measurement =
+        Eigen::Vector3d(values.Uniform(-t, t), values.Uniform(-t, t),
+                        WrapAngle(values.Uniform(-kPi, kPi)));
     e.information = loops[pairs.UniformIndex(loops.size())]->information;
     e.source_line = 0;
     fresh.push_back(e);

@@ -37,7 +37,8 @@ class BearingFactor {
 
   static std::unique_ptr<ceres::CostFunction> Create(double bearing_rad,
                                                      double sqrt_information) {
-    return std::make_unique<ceres::AutoDiffCostFunction<BearingFactor, 1, 3, 2>>(
+    return std::make_unique<
+        ceres::AutoDiffCostFunction<BearingFactor, 1, 3, 2>>(
         new BearingFactor(bearing_rad, sqrt_information));
   }
 

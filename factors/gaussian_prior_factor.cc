@@ -40,9 +40,9 @@ std::unique_ptr<GaussianPriorFactor> GaussianPriorFactor::Create(
     return nullptr;
   }
   *status = Status::Ok();
-  return std::unique_ptr<GaussianPriorFactor>(new GaussianPriorFactor(
-      std::move(blocks), std::move(linearisation_point),
-      std::move(sqrt_information)));
+  return std::unique_ptr<GaussianPriorFactor>(
+      new GaussianPriorFactor(std::move(blocks), std::move(linearisation_point),
+                              std::move(sqrt_information)));
 }
 
 GaussianPriorFactor::GaussianPriorFactor(std::vector<PriorBlock> blocks,
@@ -80,9 +80,9 @@ bool GaussianPriorFactor::Evaluate(double const* const* parameters,
   if (jacobians != nullptr) {
     for (size_t k = 0; k < blocks_.size(); ++k) {
       if (jacobians[k] == nullptr) continue;
-      Eigen::Map<
-          Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>>(
-          jacobians[k], m, blocks_[k].size) =
+      Eigen::Map<Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic,
+                               Eigen::RowMajor>>(jacobians[k], m,
+                                                 blocks_[k].size) =
           sqrt_information_.middleCols(offsets_[k], blocks_[k].size);
     }
   }

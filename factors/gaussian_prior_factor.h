@@ -28,7 +28,8 @@ struct PriorBlock {
 class GaussianPriorFactor final : public ceres::CostFunction {
  public:
   /// Validates block sizes, that x0 matches them and U has as many columns
-  /// (and at most as many rows), and that both are finite. Returns nullptr and sets `status` on bad input.
+  /// (and at most as many rows), and that both are finite. Returns nullptr and
+  /// sets `status` on bad input.
   static std::unique_ptr<GaussianPriorFactor> Create(
       std::vector<PriorBlock> blocks, Eigen::VectorXd linearisation_point,
       Eigen::MatrixXd sqrt_information, Status* status);

@@ -62,8 +62,9 @@ struct LandmarkVertex {
 
 struct Edge {
   EdgeKind kind = EdgeKind::kRelativePose;
-  PoseId pose = 0;   ///< the observing pose (pose a of a relative pose).
-  int64_t other = 0; ///< pose b (kRelativePose) or the landmark id; unused for priors.
+  PoseId pose = 0;  ///< the observing pose (pose a of a relative pose).
+  int64_t other =
+      0;  ///< pose b (kRelativePose) or the landmark id; unused for priors.
   /// Only the first MeasurementDim(kind) entries / the top-left block are used.
   Eigen::Vector3d measurement = Eigen::Vector3d::Zero();
   Eigen::Matrix3d information = Eigen::Matrix3d::Identity();

@@ -1,4 +1,5 @@
-// Line feature (alpha, d) observed in the robot frame (thesis eq. 5.1, 5.8, 5.11).
+// Line feature (alpha, d) observed in the robot frame (thesis
+// eq. 5.1, 5.8, 5.11).
 //
 // A line is { p : p . (cos alpha, sin alpha) = d }, alpha in (-pi, pi].
 // ONE observation model (ARCHITECTURE rule 2): transform the world line into
@@ -52,7 +53,8 @@ class LineFactor {
  public:
   LineFactor(const Eigen::Vector2d& line_a_measured,
              const Eigen::Matrix2d& sqrt_information)
-      : line_a_measured_(line_a_measured), sqrt_information_(sqrt_information) {}
+      : line_a_measured_(line_a_measured),
+        sqrt_information_(sqrt_information) {}
 
   template <typename T>
   bool operator()(const T* const T_w_a, const T* const line_w,

@@ -58,7 +58,8 @@ Status SqrtInformationFromInformation(
   const Eigen::Matrix<double, N, N> u = llt.matrixU();
   if (!u.allFinite()) {
     // Entries near the double range overflow inside the factorisation.
-    return Status::Error("information is too large to factor (its square root overflows)");
+    return Status::Error(
+        "information is too large to factor (its square root overflows)");
   }
   *sqrt_information = u;
   return Status::Ok();
@@ -71,8 +72,7 @@ Status SqrtInformationFromCovariance(
     Eigen::Matrix<double, N, N>* sqrt_information) {
   Status s = ValidateSpd<N>(covariance, "covariance");
   if (!s.ok()) return s;
-  const Eigen::Matrix<double, N, N> information =
-      covariance.inverse().eval();
+  const Eigen::Matrix<double, N, N> information = covariance.inverse().eval();
   const Eigen::Matrix<double, N, N> symmetric =
       0.5 * (information + information.transpose());
   return SqrtInformationFromInformation<N>(symmetric, sqrt_information);
@@ -80,8 +80,9 @@ Status SqrtInformationFromCovariance(
 
 /// Whitened residual U * r (templated so that autodiff flows through it).
 template <typename T, int N>
-Eigen::Matrix<T, N, 1> Whiten(const Eigen::Matrix<double, N, N>& sqrt_information,
-                              const Eigen::Matrix<T, N, 1>& residual) {
+Eigen::Matrix<T, N, 1> Whiten(
+    const Eigen::Matrix<double, N, N>& sqrt_information,
+    const Eigen::Matrix<T, N, 1>& residual) {
   return sqrt_information.template cast<T>() * residual;
 }
 

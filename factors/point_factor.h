@@ -29,9 +29,10 @@ class PointFactor {
 
   template <typename T>
   bool operator()(const T* const T_w_a, const T* const p_w, T* residual) const {
-    const Vector2<T> e = ObservePoint(Vector3<T>(Eigen::Map<const Vector3<T>>(T_w_a)),
-                                      Vector2<T>(Eigen::Map<const Vector2<T>>(p_w))) -
-                         p_a_measured_.cast<T>();
+    const Vector2<T> e =
+        ObservePoint(Vector3<T>(Eigen::Map<const Vector3<T>>(T_w_a)),
+                     Vector2<T>(Eigen::Map<const Vector2<T>>(p_w))) -
+        p_a_measured_.cast<T>();
     Eigen::Map<Vector2<T>> r(residual);
     r = Whiten<T, 2>(sqrt_information_, e);
     return true;

@@ -21,8 +21,9 @@ class PosePriorFactor {
 
   template <typename T>
   bool operator()(const T* const T_w_a, T* residual) const {
-    const Vector3<T> e = Between(Vector3<T>(T_w_prior_.cast<T>()),
-                                 Vector3<T>(Eigen::Map<const Vector3<T>>(T_w_a)));
+    const Vector3<T> e =
+        Between(Vector3<T>(T_w_prior_.cast<T>()),
+                Vector3<T>(Eigen::Map<const Vector3<T>>(T_w_a)));
     Eigen::Map<Vector3<T>> r(residual);
     r = Whiten<T, 3>(sqrt_information_, e);
     return true;

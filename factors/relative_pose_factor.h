@@ -1,7 +1,7 @@
 // Relative-pose (odometry / loop-closure) factor between SE(2) poses a and b.
 //
-//   e = Log( T_ab_measured^-1 * T_w_a^-1 * T_w_b )  =  (e_x, e_y, wrap(e_theta))
-//   r = U * e,  U^T U = Omega (information of the measurement)
+//   e = Log( T_ab_measured^-1 * T_w_a^-1 * T_w_b )  =  (e_x, e_y,
+//   wrap(e_theta)) r = U * e,  U^T U = Omega (information of the measurement)
 //
 // This is the g2o / GTSAM error: the translation error is expressed in the
 // MEASUREMENT's frame. (Ceres' pose_graph_2d example expresses it in pose a's

@@ -32,8 +32,9 @@ Status ParseLossSpec(const std::string& text, LossSpec* spec) {
   } else if (name == "dcs") {
     s.kind = LossKind::kDcs;
   } else {
-    return Status::Error("loss '" + text +
-                         "': expected none, huber[:a], cauchy[:a] or dcs[:phi]");
+    return Status::Error(
+        "loss '" + text +
+        "': expected none, huber[:a], cauchy[:a] or dcs[:phi]");
   }
   if (colon != std::string::npos) {
     if (s.kind == LossKind::kNone) {

@@ -14,10 +14,10 @@
 //            false loop closure costs at most 3/2 phi however wrong it is.
 #pragma once
 
+#include <ceres/loss_function.h>
+
 #include <memory>
 #include <string>
-
-#include <ceres/loss_function.h>
 
 #include "factors/status.h"
 

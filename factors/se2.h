@@ -36,8 +36,8 @@ Eigen::Matrix<T, 2, 2> Rotation2(const T& theta) {
 /// T_w_b = T_w_a * T_a_b.
 template <typename T>
 Vector3<T> Compose(const Vector3<T>& T_w_a, const Vector3<T>& T_a_b) {
-  const Vector2<T> t = T_w_a.template head<2>() +
-                       Rotation2(T_w_a(2)) * T_a_b.template head<2>();
+  const Vector2<T> t =
+      T_w_a.template head<2>() + Rotation2(T_w_a(2)) * T_a_b.template head<2>();
   return Vector3<T>(t(0), t(1), WrapAngle(T(T_w_a(2) + T_a_b(2))));
 }
 

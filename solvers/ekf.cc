@@ -231,9 +231,8 @@ Eigen::Vector2d LineariseFeatureObservation(EdgeKind kind,
 void Ekf::Linearise(int j, EdgeKind kind, Eigen::Vector2d* z_hat,
                     Eigen::Matrix<double, 2, 3>* H_pose,
                     Eigen::Matrix2d* H_feature) const {
-  *z_hat = LineariseFeatureObservation(kind, mean_.head<3>(),
-                                       mean_.segment<2>(Offset(j)), H_pose,
-                                       H_feature);
+  *z_hat = LineariseFeatureObservation(
+      kind, mean_.head<3>(), mean_.segment<2>(Offset(j)), H_pose, H_feature);
 }
 
 Eigen::Matrix2d Ekf::InnovationCovariance(int j,

@@ -117,7 +117,8 @@ Status RunSmootherTrace(const Graph& graph, const ComparisonOptions& options,
     first_new_id = std::max(first_new_id, l.id + 1);
   }
   for (const Edge& e : graph.edges) {
-    if (IsLandmarkEdge(e.kind)) first_new_id = std::max(first_new_id, e.other + 1);
+    if (IsLandmarkEdge(e.kind))
+      first_new_id = std::max(first_new_id, e.other + 1);
   }
   SmootherAssociator associator(options.smoother_association, first_new_id);
   if (options.smoother_nn_association) {

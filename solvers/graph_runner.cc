@@ -343,8 +343,9 @@ Status RunIncremental(const Graph& graph, const RunOptions& options,
     if (is_gauge[k]) smoother->SetPoseConstant(p.id);
     auto add_edge = [&](const Edge& e) {
       // A landmark marginalised earlier (policy "+landmarks") starts afresh.
-      if (IsLandmarkEdge(e.kind) && (!smoother->HasLandmark(e.other) ||
-                                     smoother->IsLandmarkMarginalised(e.other))) {
+      if (IsLandmarkEdge(e.kind) &&
+          (!smoother->HasLandmark(e.other) ||
+           smoother->IsLandmarkMarginalised(e.other))) {
         auto it = landmark_vertex.find(e.other);
         LandmarkVertex l;
         l.id = e.other;

@@ -1,5 +1,4 @@
 #include "viz/json.h"
-#include "viz/text_file.h"
 
 #include <cerrno>
 #include <cmath>
@@ -7,6 +6,8 @@
 #include <cstdlib>
 #include <cstring>
 #include <fstream>
+
+#include "viz/text_file.h"
 
 namespace splam {
 

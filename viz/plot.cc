@@ -64,8 +64,8 @@ Status WriteLinePlotSvg(const std::string& path,
   const double ys = NiceStep(y_max - y_min);
   for (double y = std::ceil(y_min / ys) * ys; y <= y_max + 1e-9 * ys; y += ys) {
     canvas.Segment(to_box(x_min, y), to_box(x_max, y), "#ddd", 0.6 * ui);
-    canvas.TextAtWorld(to_box(x_min, y) + Eigen::Vector2d(-1.5, -1.0), Format(y),
-                       11 * ui, "#444", TextAnchor::kEnd);
+    canvas.TextAtWorld(to_box(x_min, y) + Eigen::Vector2d(-1.5, -1.0),
+                       Format(y), 11 * ui, "#444", TextAnchor::kEnd);
   }
   const double xs = NiceStep(x_max - x_min);
   for (double x = std::ceil(x_min / xs) * xs; x <= x_max + 1e-9 * xs; x += xs) {

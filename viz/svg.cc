@@ -1,5 +1,4 @@
 #include "viz/svg.h"
-#include "viz/text_file.h"
 
 #include <Eigen/Eigenvalues>
 #include <algorithm>
@@ -8,6 +7,8 @@
 #include <cstdio>
 #include <cstring>
 #include <fstream>
+
+#include "viz/text_file.h"
 
 namespace splam {
 namespace {

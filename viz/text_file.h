@@ -19,7 +19,9 @@ inline Status WriteTextFile(const std::string& path, const std::string& text,
   }
   file << text;
   file.close();
-  if (!file) return Status::Error(std::string("failed writing ") + what + " to '" + path + "'");
+  if (!file)
+    return Status::Error(std::string("failed writing ") + what + " to '" +
+                         path + "'");
   return Status::Ok();
 }
 

@@ -1,5 +1,6 @@
 // End-to-end tests of the `splam` binary: flags, outputs, errors, exit codes.
 #include <gtest/gtest.h>
+#include <sys/wait.h>
 
 #include <array>
 #include <cstdio>
@@ -7,10 +8,8 @@
 #include <fstream>
 #include <sstream>
 #include <string>
-#include <sys/wait.h>
 
 #include "cli_test_util.h"
-
 #include "datasets/g2o_reader.h"
 
 namespace splam {
@@ -49,14 +48,16 @@ TEST_F(SplamCliTest, SolveWritesEstimateTrajectoryPictureAndSummary) {
   const std::string input = Write("square.g2o", kSquare);
   for (const std::string mode : {"batch", "incremental"}) {
     const std::filesystem::path out = dir_ / mode;
-    Result r = RunSplam("solve --input " + input + " --mode " + mode + " --out " +
-                   out.string());
+    Result r = RunSplam("solve --input " + input + " --mode " + mode +
+                        " --out " + out.string());
     ASSERT_EQ(r.exit_code, 0) << r.output;
     const std::string summary = Slurp(out / "summary.json");
-    for (const char* key : {"\"poses\": 6", "\"landmarks\": 0", "\"factors\": 7",
-                            "\"initial_cost\"", "\"final_cost\"", "\"iterations\"",
-                            "\"seconds\"", "\"max_step_ms\"", "\"converged\": true"}) {
-      EXPECT_NE(summary.find(key), std::string::npos) << key << " in\n" << summary;
+    for (const char* key :
+         {"\"poses\": 6", "\"landmarks\": 0", "\"factors\": 7",
+          "\"initial_cost\"", "\"final_cost\"", "\"iterations\"", "\"seconds\"",
+          "\"max_step_ms\"", "\"converged\": true"}) {
+      EXPECT_NE(summary.find(key), std::string::npos) << key << " in\n"
+                                                      << summary;
     }
     // The estimate is a g2o file splam reads back, with the input's edges.
     Graph g;
@@ -86,26 +87,28 @@ TEST_F(SplamCliTest, SolveWritesEstimateTrajectoryPictureAndSummary) {
 }
 
 TEST_F(SplamCliTest, BadInputIsAClearErrorWithFileAndLine) {
-  const std::string input =
-      Write("bad.g2o", std::string(kSquare) + "EDGE_SE2 5 6 1 0 0 nan 0 0 1 0 1\n");
-  Result r = RunSplam("solve --input " + input + " --out " + (dir_ / "o").string());
+  const std::string input = Write(
+      "bad.g2o", std::string(kSquare) + "EDGE_SE2 5 6 1 0 0 nan 0 0 1 0 1\n");
+  Result r =
+      RunSplam("solve --input " + input + " --out " + (dir_ / "o").string());
   EXPECT_EQ(r.exit_code, 1) << r.output;
   EXPECT_NE(r.output.find("bad.g2o:8"), std::string::npos) << r.output;
   EXPECT_FALSE(std::filesystem::exists(dir_ / "o" / "summary.json"));
 
   r = RunSplam("solve --input " + (dir_ / "missing.g2o").string() + " --out " +
-          (dir_ / "o").string());
+               (dir_ / "o").string());
   EXPECT_EQ(r.exit_code, 1) << r.output;
   EXPECT_NE(r.output.find("missing.g2o"), std::string::npos) << r.output;
 
   r = RunSplam("solve --out " + (dir_ / "o").string());
   EXPECT_EQ(r.exit_code, 2);
-  EXPECT_NE(r.output.find("--input is required"), std::string::npos) << r.output;
+  EXPECT_NE(r.output.find("--input is required"), std::string::npos)
+      << r.output;
   r = RunSplam("solve --input " + input + " --out " + (dir_ / "o").string() +
-          " --mode sideways");
+               " --mode sideways");
   EXPECT_EQ(r.exit_code, 2);
   r = RunSplam("solve --input " + input + " --out " + (dir_ / "o").string() +
-          " --window 0");
+               " --window 0");
   EXPECT_EQ(r.exit_code, 2);
   EXPECT_NE(r.output.find("window_poses"), std::string::npos) << r.output;
 }
@@ -113,31 +116,41 @@ TEST_F(SplamCliTest, BadInputIsAClearErrorWithFileAndLine) {
 TEST_F(SplamCliTest, RobustLossesAndOutlierRejectionAreFlags) {
   // kSquare plus a false closure that says pose 2 is 5 m beside pose 0.
   const std::string input =
-      Write("outlier.g2o", std::string(kSquare) + "EDGE_SE2 0 2 5 5 0 100 0 0 100 0 400\n");
+      Write("outlier.g2o",
+            std::string(kSquare) + "EDGE_SE2 0 2 5 5 0 100 0 0 100 0 400\n");
   const std::string out = (dir_ / "o").string();
   Result r = RunSplam("solve --input " + input + " --out " + out +
                       " --mode batch --outlier-rejection dcs");
   ASSERT_EQ(r.exit_code, 0) << r.output;
-  EXPECT_NE(r.output.find("loop closures 3, rejected (weight < 0.1) 1"), std::string::npos)
+  EXPECT_NE(r.output.find("loop closures 3, rejected (weight < 0.1) 1"),
+            std::string::npos)
       << r.output;
   const std::string summary = Slurp(dir_ / "o" / "summary.json");
-  EXPECT_NE(summary.find("\"loss_loop\": \"dcs:11.3449\""), std::string::npos) << summary;
-  EXPECT_NE(summary.find("\"loss_odom\": \"none\""), std::string::npos) << summary;
-  EXPECT_NE(summary.find("\"loop_closures_rejected\": 1"), std::string::npos) << summary;
+  EXPECT_NE(summary.find("\"loss_loop\": \"dcs:11.3449\""), std::string::npos)
+      << summary;
+  EXPECT_NE(summary.find("\"loss_odom\": \"none\""), std::string::npos)
+      << summary;
+  EXPECT_NE(summary.find("\"loop_closures_rejected\": 1"), std::string::npos)
+      << summary;
 
   r = RunSplam("solve --input " + input + " --out " + out +
                " --mode batch --loss loop=cauchy:0.5,odom=huber:2");
   EXPECT_EQ(r.exit_code, 0) << r.output;
-  EXPECT_NE(Slurp(dir_ / "o" / "summary.json").find("\"loss_loop\": \"cauchy:0.5\""),
-            std::string::npos);
+  EXPECT_NE(
+      Slurp(dir_ / "o" / "summary.json").find("\"loss_loop\": \"cauchy:0.5\""),
+      std::string::npos);
 
-  r = RunSplam("solve --input " + input + " --out " + out + " --outlier-rejection gnc");
+  r = RunSplam("solve --input " + input + " --out " + out +
+               " --outlier-rejection gnc");
   EXPECT_EQ(r.exit_code, 2);
-  EXPECT_NE(r.output.find("--outlier-rejection must be none or dcs"), std::string::npos)
+  EXPECT_NE(r.output.find("--outlier-rejection must be none or dcs"),
+            std::string::npos)
       << r.output;
-  r = RunSplam("solve --input " + input + " --out " + out + " --loss wheel=huber");
+  r = RunSplam("solve --input " + input + " --out " + out +
+               " --loss wheel=huber");
   EXPECT_EQ(r.exit_code, 2);
-  EXPECT_NE(r.output.find("unknown family 'wheel'"), std::string::npos) << r.output;
+  EXPECT_NE(r.output.find("unknown family 'wheel'"), std::string::npos)
+      << r.output;
   r = RunSplam("solve --input " + input + " --out " + out +
                " --loss loop=huber --outlier-rejection dcs");
   EXPECT_EQ(r.exit_code, 2);
@@ -148,9 +161,11 @@ TEST_F(SplamCliTest, RobustLossesAndOutlierRejectionAreFlags) {
 // exit status, on stderr and in summary.json (the outputs are still written).
 TEST_F(SplamCliTest, ASolveThatDoesNotConvergeExitsWith3) {
   const std::string input =
-      Write("hard.g2o", std::string(kSquare) + "EDGE_SE2 0 2 5 5 0 100 0 0 100 0 400\n");
-  Result r = RunSplam("solve --input " + input + " --out " + (dir_ / "o").string() +
-                      " --mode batch --max_iterations 1");
+      Write("hard.g2o",
+            std::string(kSquare) + "EDGE_SE2 0 2 5 5 0 100 0 0 100 0 400\n");
+  Result r =
+      RunSplam("solve --input " + input + " --out " + (dir_ / "o").string() +
+               " --mode batch --max_iterations 1");
   EXPECT_EQ(r.exit_code, 3) << r.output;
   EXPECT_NE(r.output.find("did not converge"), std::string::npos) << r.output;
   const std::string summary = Slurp(dir_ / "o" / "summary.json");
@@ -160,7 +175,8 @@ TEST_F(SplamCliTest, ASolveThatDoesNotConvergeExitsWith3) {
 
 TEST_F(SplamCliTest, IncrementalShowsProgressOnStderr) {
   const std::string input = Write("square.g2o", kSquare);
-  Result r = RunSplam("solve --input " + input + " --out " + (dir_ / "o").string());
+  Result r =
+      RunSplam("solve --input " + input + " --out " + (dir_ / "o").string());
   ASSERT_EQ(r.exit_code, 0) << r.output;
   EXPECT_NE(r.output.find("100%"), std::string::npos) << r.output;
   EXPECT_NE(r.output.find("pose 6/6"), std::string::npos) << r.output;
@@ -172,13 +188,17 @@ TEST_F(SplamCliTest, IncrementalShowsProgressOnStderr) {
 // README).
 TEST_F(SplamCliTest, ConsistencyWritesNeesPlotAndSummary) {
   const std::filesystem::path out = dir_ / "c";
-  Result r = RunSplam("consistency --runs 2 --steps 200 --seed 3 --policies full,lag:10 --out " +
-                      out.string());
+  Result r = RunSplam(
+      "consistency --runs 2 --steps 200 --seed 3 --policies full,lag:10 "
+      "--out " +
+      out.string());
   ASSERT_EQ(r.exit_code, 0) << r.output;
   const std::string summary = Slurp(out / "summary.json");
-  for (const char* key : {"\"anees_low\"", "\"anees_high\"", "\"anees_full\"",
-                          "\"inside_full\"", "\"anees_lag:10\"", "\"inside_lag:10\""}) {
-    EXPECT_NE(summary.find(key), std::string::npos) << key << " in\n" << summary;
+  for (const char* key :
+       {"\"anees_low\"", "\"anees_high\"", "\"anees_full\"", "\"inside_full\"",
+        "\"anees_lag:10\"", "\"inside_lag:10\""}) {
+    EXPECT_NE(summary.find(key), std::string::npos) << key << " in\n"
+                                                    << summary;
   }
   EXPECT_EQ(summary.find("null"), std::string::npos) << summary;
   EXPECT_NE(Slurp(out / "nees.svg").find("<polyline"), std::string::npos);

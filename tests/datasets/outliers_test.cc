@@ -48,7 +48,8 @@ TEST(OutliersTest, AddsTheFractionOfLoopClosuresBetweenNonAdjacentPoses) {
     const Edge& e = g.edges[i];
     EXPECT_EQ(e.kind, EdgeKind::kRelativePose);
     EXPECT_GT(std::abs(e.pose - e.other), 1);
-    EXPECT_LE(e.measurement.head<2>().cwiseAbs().maxCoeff(), o.max_translation_m);
+    EXPECT_LE(e.measurement.head<2>().cwiseAbs().maxCoeff(),
+              o.max_translation_m);
     EXPECT_LE(std::abs(e.measurement(2)), kPi);
     // The information of one of the true closures.
     const double scale = e.information(0, 0);

@@ -27,11 +27,12 @@ TEST(RobustLossTest, BadSpecsAreErrorsThatNameTheSpec) {
   LossSpec s;
   s.kind = LossKind::kHuber;
   s.scale = 2.0;
-  for (const char* bad : {"tukey", "huber:", "huber:-1", "huber:0", "cauchy:nan",
-                          "dcs:1x", "none:1", ""}) {
+  for (const char* bad : {"tukey", "huber:", "huber:-1", "huber:0",
+                          "cauchy:nan", "dcs:1x", "none:1", ""}) {
     const Status st = ParseLossSpec(bad, &s);
     EXPECT_FALSE(st.ok()) << bad;
-    EXPECT_NE(st.message().find(std::string("'") + bad + "'"), std::string::npos)
+    EXPECT_NE(st.message().find(std::string("'") + bad + "'"),
+              std::string::npos)
         << st.message();
   }
   // A rejected spec leaves the output untouched.
@@ -42,7 +43,8 @@ TEST(RobustLossTest, BadSpecsAreErrorsThatNameTheSpec) {
 // rho' and rho'' against central differences of rho, for every kind, on both
 // sides of each kernel's knee.
 TEST(RobustLossTest, DerivativesMatchNumericDifferentiation) {
-  for (const char* text : {"none", "huber:1.3", "cauchy:0.7", "dcs:1", "dcs:11.34"}) {
+  for (const char* text :
+       {"none", "huber:1.3", "cauchy:0.7", "dcs:1", "dcs:11.34"}) {
     LossSpec spec;
     ASSERT_TRUE(ParseLossSpec(text, &spec).ok());
     for (double s : {0.05, 0.5, 0.99, 1.7, 4.0, 10.0, 30.0, 200.0}) {
@@ -51,8 +53,10 @@ TEST(RobustLossTest, DerivativesMatchNumericDifferentiation) {
       EvaluateLoss(spec, s, rho);
       EvaluateLoss(spec, s + h, plus);
       EvaluateLoss(spec, s - h, minus);
-      EXPECT_NEAR(rho[1], (plus[0] - minus[0]) / (2 * h), 1e-6) << text << " s=" << s;
-      EXPECT_NEAR(rho[2], (plus[1] - minus[1]) / (2 * h), 1e-5) << text << " s=" << s;
+      EXPECT_NEAR(rho[1], (plus[0] - minus[0]) / (2 * h), 1e-6)
+          << text << " s=" << s;
+      EXPECT_NEAR(rho[2], (plus[1] - minus[1]) / (2 * h), 1e-5)
+          << text << " s=" << s;
     }
   }
 }

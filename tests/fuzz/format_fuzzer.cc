@@ -1,6 +1,7 @@
 // libFuzzer harness: a file through DetectFormat and ReadDataset, compared
 // with the stream parsers.
-// Invariants: tests/fuzz/harnesses.h. Run: scripts/fuzz.sh (docs/reliability.md).
+// Invariants: tests/fuzz/harnesses.h. Run: scripts/fuzz.sh
+// (docs/reliability.md).
 #include <cstddef>
 #include <cstdint>
 #include <cstdio>
@@ -21,7 +22,8 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   static const splam::fuzz::ScratchFile scratch("format");
   const std::string failure = splam::fuzz::CheckFormat(input, scratch.path());
   if (!failure.empty()) {
-    std::fprintf(stderr, "splam fuzz invariant violated: %s\n", failure.c_str());
+    std::fprintf(stderr, "splam fuzz invariant violated: %s\n",
+                 failure.c_str());
     std::abort();
   }
   return 0;

@@ -1,6 +1,7 @@
 // libFuzzer harness: g2o/TORO text through ParseG2o (and a WriteG2o round
 // trip).
-// Invariants: tests/fuzz/harnesses.h. Run: scripts/fuzz.sh (docs/reliability.md).
+// Invariants: tests/fuzz/harnesses.h. Run: scripts/fuzz.sh
+// (docs/reliability.md).
 #include <cstddef>
 #include <cstdint>
 #include <cstdio>
@@ -20,7 +21,8 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   const std::string_view input(reinterpret_cast<const char*>(data), size);
   const std::string failure = splam::fuzz::CheckG2o(input);
   if (!failure.empty()) {
-    std::fprintf(stderr, "splam fuzz invariant violated: %s\n", failure.c_str());
+    std::fprintf(stderr, "splam fuzz invariant violated: %s\n",
+                 failure.c_str());
     std::abort();
   }
   return 0;

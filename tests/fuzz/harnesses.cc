@@ -7,8 +7,8 @@
 #include <algorithm>
 #include <cctype>
 #include <cmath>
-#include <cstdlib>
 #include <cstdint>
+#include <cstdlib>
 #include <filesystem>
 #include <fstream>
 #include <limits>
@@ -29,8 +29,8 @@
 #include "factors/angle.h"
 #include "factors/graph.h"
 #include "factors/se2.h"
-#include "frontend/line_extraction.h"
 #include "factors/status.h"
+#include "frontend/line_extraction.h"
 #include "solvers/graph_runner.h"
 #include "solvers/smoother.h"
 
@@ -88,7 +88,8 @@ Graph Sentinel() {
 template <typename A, typename B>
 bool SameMatrix(const A& a, const B& b) {
   // Exact, but -0 == 0; no NaN can reach here (checked separately).
-  return a.rows() == b.rows() && a.cols() == b.cols() && (a.array() == b.array()).all();
+  return a.rows() == b.rows() && a.cols() == b.cols() &&
+         (a.array() == b.array()).all();
 }
 
 // "" when the graphs are equal. `compare_lines` and `compare_source` switch
@@ -218,8 +219,9 @@ std::string CheckGraph(const Graph& g, const std::string& source, int lines,
       return what + ": information is not positive definite";
     }
     if (known_issue_checks && !Eigen::MatrixXd(llt.matrixL()).allFinite()) {
-      return what + ": information has a NaN Cholesky factor (not positive "
-                    "definite)";
+      return what +
+             ": information has a NaN Cholesky factor (not positive "
+             "definite)";
     }
   }
   std::set<PoseId> fixed;
@@ -251,12 +253,12 @@ std::string CheckReader(Reader reader, std::string_view input) {
     std::string failure = CheckErrorMessage(s, kSourceName, lines);
     if (failure.empty()) {
       failure = DiffGraphs(graph, Sentinel(), true, true);
-      if (!failure.empty()) failure = "a rejected input changed the graph: " + failure;
+      if (!failure.empty())
+        failure = "a rejected input changed the graph: " + failure;
     }
     return failure;
   }
-  return CheckGraph(graph, kSourceName, lines,
-                    reader == Reader::kVictoriaPark);
+  return CheckGraph(graph, kSourceName, lines, reader == Reader::kVictoriaPark);
 }
 
 // The g2o writer must give back exactly what the reader read.
@@ -276,7 +278,8 @@ std::string CheckG2oRoundTrip(const Graph& graph) {
   }
   std::ostringstream out;
   const Status w = WriteG2o(out, "round-trip", graph, estimate);
-  if (!w.ok()) return "WriteG2o rejected a graph the reader accepted: " + w.message();
+  if (!w.ok())
+    return "WriteG2o rejected a graph the reader accepted: " + w.message();
   std::istringstream in(out.str());
   Graph reread;
   const Status r = ParseG2o(in, "round-trip", &reread);
@@ -302,7 +305,8 @@ std::string CheckVictoriaPark(std::string_view input) {
   return CheckReader(Reader::kVictoriaPark, input);
 }
 
-std::string CheckFormat(std::string_view input, const std::string& scratch_path) {
+std::string CheckFormat(std::string_view input,
+                        const std::string& scratch_path) {
   {
     std::ofstream out(scratch_path, std::ios::binary | std::ios::trunc);
     out.write(input.data(), static_cast<std::streamsize>(input.size()));
@@ -320,10 +324,12 @@ std::string CheckFormat(std::string_view input, const std::string& scratch_path)
     std::string failure = CheckErrorMessage(r, scratch_path, lines);
     if (!failure.empty()) return "format detection: " + failure;
     failure = DiffGraphs(via_file, Sentinel(), true, true);
-    if (!failure.empty()) return "a rejected file changed the graph: " + failure;
+    if (!failure.empty())
+      return "a rejected file changed the graph: " + failure;
     return "";
   }
-  if (detected != DatasetFormat::kG2o && detected != DatasetFormat::kVictoriaPark) {
+  if (detected != DatasetFormat::kG2o &&
+      detected != DatasetFormat::kVictoriaPark) {
     return "ReadDataset reported an unknown format";
   }
   const Reader reader =
@@ -335,16 +341,17 @@ std::string CheckFormat(std::string_view input, const std::string& scratch_path)
            "' vs '" + p.message() + "'";
   }
   std::string failure = DiffGraphs(via_file, via_stream, true, true);
-  if (!failure.empty()) return "ReadDataset and the stream parser differ: " + failure;
+  if (!failure.empty())
+    return "ReadDataset and the stream parser differ: " + failure;
   failure = r.ok() ? CheckGraph(via_file, scratch_path, lines,
                                 reader == Reader::kVictoriaPark)
                    : CheckErrorMessage(r, scratch_path, lines);
   if (!failure.empty()) return "ReadDataset: " + failure;
   // The first tag belongs to one format only: the other reader must refuse.
   Graph other;
-  const Status o = Parse(reader == Reader::kG2o ? Reader::kVictoriaPark
-                                                : Reader::kG2o,
-                         input, scratch_path, &other);
+  const Status o =
+      Parse(reader == Reader::kG2o ? Reader::kVictoriaPark : Reader::kG2o,
+            input, scratch_path, &other);
   if (o.ok()) return "both readers accepted the same input";
   return "";
 }
@@ -380,8 +387,10 @@ bool ParseAndGuess(std::string_view input, Graph* out, std::string* failure) {
   InitialGuessReport report;
   s = CompleteInitialGuess(&graph, &report);
   if (!s.ok()) {
-    if (s.message().compare(0, std::string(kSourceName).size(), kSourceName) != 0) {
-      *failure = "CompleteInitialGuess error does not name the source: " + s.message();
+    if (s.message().compare(0, std::string(kSourceName).size(), kSourceName) !=
+        0) {
+      *failure =
+          "CompleteInitialGuess error does not name the source: " + s.message();
     } else if (!DiffGraphs(graph, parsed, true, true).empty()) {
       *failure = "CompleteInitialGuess failed but changed the graph: " +
                  DiffGraphs(graph, parsed, true, true);
@@ -398,7 +407,8 @@ bool ParseAndGuess(std::string_view input, Graph* out, std::string* failure) {
     }
   }
   for (const LandmarkVertex& l : graph.landmarks) {
-    if (!l.has_initial) *failure = "CompleteInitialGuess left a landmark without value";
+    if (!l.has_initial)
+      *failure = "CompleteInitialGuess left a landmark without value";
   }
   if (!graph.poses.empty() && report.components < 1) {
     *failure = "CompleteInitialGuess reports no component";
@@ -511,7 +521,8 @@ ScratchFile::ScratchFile(const std::string& tag) {
   std::error_code ec;
   std::filesystem::path dir = std::filesystem::temp_directory_path(ec);
   if (ec) dir = "/tmp";
-  path_ = (dir / ("splam-fuzz-" + tag + "-" + std::to_string(getpid()))).string();
+  path_ =
+      (dir / ("splam-fuzz-" + tag + "-" + std::to_string(getpid()))).string();
 }
 
 ScratchFile::~ScratchFile() {
@@ -579,7 +590,8 @@ std::string CheckIncremental(std::string_view input) {
   RunSummary summary;
   const Status s = RunIncremental(graph, options, &smoother, &summary);
   if (!s.ok()) {
-    if (s.message().empty()) return "RunIncremental failed with an empty message";
+    if (s.message().empty())
+      return "RunIncremental failed with an empty message";
     return "";
   }
   if (!finite) return "RunIncremental accepted a non-finite initial guess";
@@ -598,7 +610,6 @@ std::string CheckIncremental(std::string_view input) {
 namespace {
 
 bool IsWrapped(double angle) { return angle > -kPi && angle <= kPi; }
-
 
 bool check_wrapping = true;  // set per input by the laser log and world checks
 
@@ -749,12 +760,14 @@ std::string CheckLaserLog(std::string_view input) {
       failure = CheckErrorMessage(statuses[k], kSourceName, lines);
       if (failure.empty()) {
         failure = DiffLogs(logs[k], SentinelLog());
-        if (!failure.empty()) failure = "a rejected input changed the log: " + failure;
+        if (!failure.empty())
+          failure = "a rejected input changed the log: " + failure;
       }
     } else {
       failure = CheckLog(logs[k], kSourceName, readers[k].format, lines);
     }
-    if (!failure.empty()) failures += (failures.empty() ? "" : " | ") + name + failure;
+    if (!failure.empty())
+      failures += (failures.empty() ? "" : " | ") + name + failure;
   }
   if (!failures.empty()) return failures;
   // "auto" must give what the reader of the format it detects gives.
@@ -773,8 +786,8 @@ std::string CheckLaserLog(std::string_view input) {
   }
   bool matches = false;
   for (int k = 0; k < 3; ++k) {
-    matches = matches || (!statuses[k].ok() &&
-                          statuses[k].message() == a.message());
+    matches =
+        matches || (!statuses[k].ok() && statuses[k].message() == a.message());
   }
   if (!matches) {
     std::string failure = CheckErrorMessage(a, kSourceName, lines);
@@ -819,7 +832,8 @@ std::string DiffWorlds(const World& a, const World& b) {
   };
   if (a.name != b.name) return "name differs";
   if (!SameMatrix(a.bounds_min, b.bounds_min) ||
-      !SameMatrix(a.bounds_max, b.bounds_max) || !SameMatrix(a.start, b.start)) {
+      !SameMatrix(a.bounds_max, b.bounds_max) ||
+      !SameMatrix(a.start, b.start)) {
     return "bounds or start differ";
   }
   if (a.walls.size() != b.walls.size()) return "wall count differs";
@@ -861,8 +875,8 @@ std::string CheckWorldData(const World& w, const std::string& source) {
   }
   for (const auto* m : {&w.points, &w.targets}) {
     for (const auto& [id, p] : *m) {
-      if (!p.allFinite()) return "point or target " + std::to_string(id) +
-                                 " is not finite";
+      if (!p.allFinite())
+        return "point or target " + std::to_string(id) + " is not finite";
     }
   }
   for (const Eigen::Vector2d& p : w.waypoints) {
@@ -902,8 +916,8 @@ std::string CheckWorldData(const World& w, const std::string& source) {
     // The reader groups lines within 1e-6 in alpha and d (alpha and
     // alpha + pi when d ~ 0).
     const double dalpha = std::abs(WrapAngle(own(0) - shared(0)));
-    const bool same = (dalpha < 1e-6 || (shared(1) < 1e-6 &&
-                                         std::abs(dalpha - kPi) < 1e-6)) &&
+    const bool same = (dalpha < 1e-6 ||
+                       (shared(1) < 1e-6 && std::abs(dalpha - kPi) < 1e-6)) &&
                       std::abs(own(1) - shared(1)) < 1e-6;
     if (!same) return what + " is not on its line";
   }
@@ -923,7 +937,8 @@ std::string CheckWorld(std::string_view input) {
     std::string failure = CheckErrorMessage(s, kSourceName, lines);
     if (failure.empty()) {
       failure = DiffWorlds(world, SentinelWorld());
-      if (!failure.empty()) failure = "a rejected input changed the world: " + failure;
+      if (!failure.empty())
+        failure = "a rejected input changed the world: " + failure;
     }
     return failure;
   }
@@ -993,10 +1008,9 @@ void DecodeLineExtractionInput(std::string_view input, LaserScan* scan,
 
   scan->max_range_m = kMaxRange[h[1] & 3];
   scan->min_range_m = (h[1] >> 2) & 1 ? 0.0 : 0.02;
-  const Eigen::Vector3d sensors[] = {Eigen::Vector3d::Zero(),
-                                     Eigen::Vector3d(0.145, 0.0, 0.0),
-                                     Eigen::Vector3d(-0.3, 0.2, 2.5),
-                                     Eigen::Vector3d(0.0, 0.0, kPi)};
+  const Eigen::Vector3d sensors[] = {
+      Eigen::Vector3d::Zero(), Eigen::Vector3d(0.145, 0.0, 0.0),
+      Eigen::Vector3d(-0.3, 0.2, 2.5), Eigen::Vector3d(0.0, 0.0, kPi)};
   scan->T_robot_sensor = sensors[(h[1] >> 3) & 3];
   const int mode = (h[1] >> 5) & 7;
   const double first = -kPi + h[2] * kTwoPi / 256.0;
@@ -1007,8 +1021,8 @@ void DecodeLineExtractionInput(std::string_view input, LaserScan* scan,
   const size_t beams = input.size() > kLineExtractionHeaderBytes
                            ? input.size() - kLineExtractionHeaderBytes
                            : 0;
-  const int n = static_cast<int>(
-      std::min<size_t>(beams, kLineExtractionMaxBeams));
+  const int n =
+      static_cast<int>(std::min<size_t>(beams, kLineExtractionMaxBeams));
   scan->ranges_m.resize(n);
   scan->bearings_rad.resize(n);
   const double step = n > 1 ? fov / (n - 1) : 0.0;
@@ -1016,26 +1030,43 @@ void DecodeLineExtractionInput(std::string_view input, LaserScan* scan,
     const uint8_t b = ByteAt(input, kLineExtractionHeaderBytes + i);
     double r;
     switch (b) {
-      case 0xFF: r = std::numeric_limits<double>::quiet_NaN(); break;
-      case 0xFE: r = std::numeric_limits<double>::infinity(); break;
-      case 0xFD: r = -std::numeric_limits<double>::infinity(); break;
-      case 0xFC: r = scan->max_range_m; break;
-      case 0xFB: r = -level; break;
-      case 0xFA: r = 0.0; break;
-      case 0xF9: r = scan->min_range_m; break;
-      case 0xF8: r = std::nextafter(scan->max_range_m, 0.0); break;
+      case 0xFF:
+        r = std::numeric_limits<double>::quiet_NaN();
+        break;
+      case 0xFE:
+        r = std::numeric_limits<double>::infinity();
+        break;
+      case 0xFD:
+        r = -std::numeric_limits<double>::infinity();
+        break;
+      case 0xFC:
+        r = scan->max_range_m;
+        break;
+      case 0xFB:
+        r = -level;
+        break;
+      case 0xFA:
+        r = 0.0;
+        break;
+      case 0xF9:
+        r = scan->min_range_m;
+        break;
+      case 0xF8:
+        r = std::nextafter(scan->max_range_m, 0.0);
+        break;
       default:
         level += (static_cast<int>(b) - 124) * range_step;
         r = level;
     }
     scan->ranges_m[i] = r;
     const int k = mode == 5 ? i / 2 * 2 : i;
-    scan->bearings_rad[i] = mode == 4 ? first + fov - k * step : first + k * step;
+    scan->bearings_rad[i] =
+        mode == 4 ? first + fov - k * step : first + k * step;
   }
   if (n > 0 && (mode == 6 || mode == 7)) {
-    scan->bearings_rad[h[5] % n] = mode == 6
-                                       ? std::numeric_limits<double>::quiet_NaN()
-                                       : std::numeric_limits<double>::infinity();
+    scan->bearings_rad[h[5] % n] =
+        mode == 6 ? std::numeric_limits<double>::quiet_NaN()
+                  : std::numeric_limits<double>::infinity();
   }
 }
 
@@ -1046,10 +1077,10 @@ std::string Describe(const LineObservation& o) {
   os.precision(17);
   os << "line (" << o.line(0) << ", " << o.line(1) << ") beams ["
      << o.first_beam << ", " << o.last_beam << "] points " << o.num_points
-     << " ends (" << o.endpoint_a.transpose() << ") (" << o.endpoint_b.transpose()
-     << ") rms " << o.rms_residual_m << " cov [" << o.covariance(0, 0) << " "
-     << o.covariance(0, 1) << "; " << o.covariance(1, 0) << " "
-     << o.covariance(1, 1) << "]";
+     << " ends (" << o.endpoint_a.transpose() << ") ("
+     << o.endpoint_b.transpose() << ") rms " << o.rms_residual_m << " cov ["
+     << o.covariance(0, 0) << " " << o.covariance(0, 1) << "; "
+     << o.covariance(1, 0) << " " << o.covariance(1, 1) << "]";
   return os.str();
 }
 
@@ -1060,7 +1091,8 @@ std::string CheckLineExtraction(std::string_view input) {
   LineExtractionOptions options;
   DecodeLineExtractionInput(input, &scan, &options);
   std::string error;
-  if (!options.IsValid(&error)) return "the decoder made invalid options: " + error;
+  if (!options.IsValid(&error))
+    return "the decoder made invalid options: " + error;
   bool finite_bearings = true;
   for (double b : scan.bearings_rad) finite_bearings &= std::isfinite(b);
 
@@ -1069,7 +1101,8 @@ std::string CheckLineExtraction(std::string_view input) {
   std::vector<LineObservation> lines = {sentinel};
   const Status s = ExtractLines(scan, options, &lines);
   if (!s.ok()) {
-    if (finite_bearings) return "ExtractLines rejected a valid scan: " + s.message();
+    if (finite_bearings)
+      return "ExtractLines rejected a valid scan: " + s.message();
     if (s.message().empty() || s.message().find('\n') != std::string::npos) {
       return "ExtractLines error is empty or not one line: " + s.message();
     }
@@ -1121,7 +1154,8 @@ std::string CheckLineExtraction(std::string_view input) {
         o.num_points > o.last_beam - o.first_beam + 1) {
       return what() + ": point count outside [min_points, beams]";
     }
-    if (o.length() < options.min_length_m) return what() + ": shorter than min_length_m";
+    if (o.length() < options.min_length_m)
+      return what() + ": shorter than min_length_m";
     if (o.rms_residual_m < 0.0 ||
         o.rms_residual_m > options.max_rms_sigma * options.sigma_range_m) {
       return what() + ": RMS residual above max_rms_sigma * sigma_range_m";
@@ -1134,17 +1168,18 @@ std::string CheckLineExtraction(std::string_view input) {
     }
     // The end points are the first and last beams' points projected onto
     // the line: they lie next to what the laser measured.
-    const Eigen::Vector2d pa = TransformPoint<double>(scan.T_robot_sensor,
-                                                      scan.Point(o.first_beam));
-    const Eigen::Vector2d pb = TransformPoint<double>(scan.T_robot_sensor,
-                                                      scan.Point(o.last_beam));
+    const Eigen::Vector2d pa =
+        TransformPoint<double>(scan.T_robot_sensor, scan.Point(o.first_beam));
+    const Eigen::Vector2d pb =
+        TransformPoint<double>(scan.T_robot_sensor, scan.Point(o.last_beam));
     const double near = 3.0 * options.sigma_range_m + kTolerance;
     // Reported after the other checks of every line, so that it does not
     // hide them.
-    if (far_end_point.empty() &&
-        ((o.endpoint_a - pa).norm() > near || (o.endpoint_b - pb).norm() > near)) {
+    if (far_end_point.empty() && ((o.endpoint_a - pa).norm() > near ||
+                                  (o.endpoint_b - pb).norm() > near)) {
       far_end_point =
-          what() + ": an end point is more than 3 sigma_r from its beam's point";
+          what() +
+          ": an end point is more than 3 sigma_r from its beam's point";
     }
   }
   return far_end_point;

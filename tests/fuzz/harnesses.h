@@ -1,6 +1,7 @@
-// Fuzz harness bodies, shared by the libFuzzer binaries (tests/fuzz/*_fuzzer.cc)
-// and the regression test that replays the corpus and the regressions in every
-// normal build (tests/fuzz/regression_test.cc). See docs/reliability.md.
+// Fuzz harness bodies, shared by the libFuzzer binaries
+// (tests/fuzz/*_fuzzer.cc) and the regression test that replays the corpus and
+// the regressions in every normal build (tests/fuzz/regression_test.cc). See
+// docs/reliability.md.
 //
 // Each Check* function feeds one input through a reader (and, for the end to
 // end harness, the initial guess and a batch solve) and returns "" when every
@@ -9,7 +10,8 @@
 // caller only has to run the function.
 //
 // Invariants (ARCHITECTURE rule 7):
-//   * a rejected input is a Status error whose message starts "<source>:<line>:"
+//   * a rejected input is a Status error whose message starts
+//   "<source>:<line>:"
 //     with 1 <= line <= max(1, lines in the input), is one line, and leaves
 //     the output Graph untouched;
 //   * an accepted input gives a well-formed Graph: unique ids in one id space,
@@ -51,7 +53,8 @@ std::string CheckG2o(std::string_view input);
 std::string CheckVictoriaPark(std::string_view input);
 /// Writes `input` to `scratch_path` (overwritten) and reads it through
 /// DetectFormat / ReadDataset.
-std::string CheckFormat(std::string_view input, const std::string& scratch_path);
+std::string CheckFormat(std::string_view input,
+                        const std::string& scratch_path);
 std::string CheckEndToEnd(std::string_view input);
 /// As CheckEndToEnd, but RunIncremental (window solves, rollback and
 /// escalation, marginalisation) instead of RunBatch. The marginalisation

@@ -97,7 +97,8 @@ TEST(FuzzRegressionTest, EveryInputPassesEveryHarness) {
     EXPECT_EQ(fuzz::CheckIncremental(input), "") << "incremental harness";
     EXPECT_EQ(fuzz::CheckLaserLog(input), "") << "laser_log harness";
     EXPECT_EQ(fuzz::CheckWorld(input), "") << "world harness";
-    EXPECT_EQ(fuzz::CheckLineExtraction(input), "") << "line_extraction harness";
+    EXPECT_EQ(fuzz::CheckLineExtraction(input), "")
+        << "line_extraction harness";
     ++replayed;
   }
   EXPECT_GT(replayed, 0);
@@ -192,7 +193,8 @@ TEST(FuzzRegressionTest, LineExtractionSeedsDecodeToScansWithLines) {
     SCOPED_TRACE(seed.name);
     LaserScan scan;
     LineExtractionOptions options;
-    fuzz::DecodeLineExtractionInput(ReadBytes(dir / seed.name), &scan, &options);
+    fuzz::DecodeLineExtractionInput(ReadBytes(dir / seed.name), &scan,
+                                    &options);
     EXPECT_EQ(scan.size(), seed.beams);
     std::vector<LineObservation> lines;
     ASSERT_TRUE(ExtractLines(scan, options, &lines).ok());

@@ -1,5 +1,6 @@
 // libFuzzer harness: Victoria Park text through ParseVictoriaPark.
-// Invariants: tests/fuzz/harnesses.h. Run: scripts/fuzz.sh (docs/reliability.md).
+// Invariants: tests/fuzz/harnesses.h. Run: scripts/fuzz.sh
+// (docs/reliability.md).
 #include <cstddef>
 #include <cstdint>
 #include <cstdio>
@@ -19,7 +20,8 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   const std::string_view input(reinterpret_cast<const char*>(data), size);
   const std::string failure = splam::fuzz::CheckVictoriaPark(input);
   if (!failure.empty()) {
-    std::fprintf(stderr, "splam fuzz invariant violated: %s\n", failure.c_str());
+    std::fprintf(stderr, "splam fuzz invariant violated: %s\n",
+                 failure.c_str());
     std::abort();
   }
   return 0;

@@ -32,7 +32,8 @@ TEST(KnownIssuesTest, FixLinesHoldThePoseConstant) {
                             : RunBatch(graph, RunOptions(), &s, &run);
     ASSERT_TRUE(st.ok()) << st.message();
     EXPECT_TRUE(s.IsConstant(1));
-    EXPECT_TRUE(s.Pose(1).isApprox(Eigen::Vector3d(1, 0, 0))) << s.Pose(1).transpose();
+    EXPECT_TRUE(s.Pose(1).isApprox(Eigen::Vector3d(1, 0, 0)))
+        << s.Pose(1).transpose();
     Eigen::MatrixXd cov;
     EXPECT_TRUE(s.MarginalCovariance({0, 2}, {}, &cov).ok());
   }
@@ -74,7 +75,8 @@ TEST(KnownIssuesTest, NonFiniteCostIsNotConverged) {
   if (st.ok()) {
     EXPECT_TRUE(std::isfinite(run.final_cost));
   } else {
-    EXPECT_NE(st.message().find("not finite"), std::string::npos) << st.message();
+    EXPECT_NE(st.message().find("not finite"), std::string::npos)
+        << st.message();
     EXPECT_FALSE(run.converged);
   }
 }

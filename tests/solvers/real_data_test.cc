@@ -26,17 +26,19 @@ bool Load(const std::string& path, Graph* graph) {
   return s.ok();
 }
 
-#define SKIP_IF_ABSENT(path)                                             \
-  if (!std::filesystem::exists(path))                                    \
-  GTEST_SKIP() << path << " is absent (the shared datasets are not here); " \
-                          "skipping"
+#define SKIP_IF_ABSENT(path)                                        \
+  if (!std::filesystem::exists(path))                               \
+  GTEST_SKIP() << path                                              \
+               << " is absent (the shared datasets are not here); " \
+                  "skipping"
 
 // Optima under the g2o error form, cost = 1/2 sum ||whitened r||^2 (GTSAM 4.3
 // and Ceres reach the same values; see the reference table).
 void ExpectBatchReaches(const std::string& relative, double optimum) {
   const std::string path = SharedFile(relative);
   if (!std::filesystem::exists(path)) {
-    GTEST_SKIP() << path << " is absent (the shared datasets are not here); skipping";
+    GTEST_SKIP() << path
+                 << " is absent (the shared datasets are not here); skipping";
   }
   Graph graph;
   ASSERT_TRUE(Load(path, &graph));
@@ -90,8 +92,8 @@ TEST(RealDataTest, W100IncrementalAndBatchAgree) {
 // victoria_park: batch LM from composed odometry stalls far from the optimum
 // (3092.06); incremental processing gets there.
 TEST(RealDataTest, VictoriaParkIncrementalReachesTheOptimum) {
-  const std::string path =
-      std::string(SPLAM_SOURCE_DIR) + "/datasets/victoria_park/victoria_park.txt";
+  const std::string path = std::string(SPLAM_SOURCE_DIR) +
+                           "/datasets/victoria_park/victoria_park.txt";
   Graph graph;
   ASSERT_TRUE(Load(path, &graph));
   EXPECT_EQ(graph.poses.size(), 6969u);

@@ -20,8 +20,8 @@ struct Simulated {
   std::vector<Eigen::Vector3d> truth;
 };
 
-inline Simulated Simulate(int num_poses, int max_loops_per_pose, int num_landmarks,
-                   unsigned seed) {
+inline Simulated Simulate(int num_poses, int max_loops_per_pose,
+                          int num_landmarks, unsigned seed) {
   std::mt19937 rng(seed);
   std::normal_distribution<double> n01(0.0, 1.0);
   std::uniform_real_distribution<double> u01(0.0, 1.0);
@@ -80,13 +80,15 @@ inline Simulated Simulate(int num_poses, int max_loops_per_pose, int num_landmar
       }
     }
     for (int j = 0; j < num_landmarks; ++j) {
-      const Eigen::Vector2d p = InverseTransformPoint<double>(s.truth[i], landmarks[j]);
+      const Eigen::Vector2d p =
+          InverseTransformPoint<double>(s.truth[i], landmarks[j]);
       if (p.norm() > 4.0) continue;
       Edge o;
       o.kind = EdgeKind::kPoint;
       o.pose = i;
       o.other = 100000 + j;
-      o.measurement.head<2>() = p + point_chol * Eigen::Vector2d(n01(rng), n01(rng));
+      o.measurement.head<2>() =
+          p + point_chol * Eigen::Vector2d(n01(rng), n01(rng));
       o.information.topLeftCorner<2, 2>() = point_information;
       s.graph.edges.push_back(o);
     }
