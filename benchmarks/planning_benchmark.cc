@@ -54,7 +54,12 @@ Timing TimeIt(const BearingTargetModel& model, const EetsOptions& options) {
 int Main(int argc, char** argv) {
   const double max_leaves = argc > 1 ? std::atof(argv[1]) : 1e7;
   const double naive_max_leaves = argc > 2 ? std::atof(argv[2]) : 2e5;
-  const TargetScenario2d world = MakeTargetScenario2d({}, 1);
+  TargetScenario2d world;
+  const Status made = MakeTargetScenario2d({}, 1, &world);
+  if (!made.ok()) {
+    std::fprintf(stderr, "planning_benchmark: %s\n", made.message().c_str());
+    return 1;
+  }
   std::printf(
       "| robots | N_omega | D | leaves | median ms | predictions | "
       "threads | naive ms | naive / shared |\n"

@@ -83,6 +83,12 @@ Planner names may carry :N to override --options (eets:9).
 --compare runs more planners on exactly the beliefs the first planner sees
 (they do not move the robots) and tabulates their predicted information
 after D steps per plan, as Table 3-1 does.
+Limits: targets are drawn at random at least 6 m (2d) or 100 m (uav) apart in
+the central half of the area: 6 fit on 19 of seeds 1-20 in 2d (9 on none),
+8 on seeds 1-10 for uav (11 on none); a world that cannot be drawn is an
+error. A joint search (eets, eets+refine)
+of more than 2^32 leaves ((N_omega^robots)^D), or a robot's tree over 1 GiB,
+is refused (planning/eets.h EetsLimits).
 
 writes:
   DIR/summary.json   flat: mean_info (mean over trials of min_j min eig I_j at
@@ -327,6 +333,12 @@ int TargetsCommand(int argc, char** argv) {
       const Status created =
           TargetPlanners().Create(c.name, probe_setup, &probe);
       if (!created.ok()) return Status::Error(flag + ": " + created.message());
+      probe_setup.robots[0].num_options = c.options;
+      std::string too_large;
+      if (!probe_setup.IsValid(&too_large)) {
+        return Status::Error(flag + " " + item + " with --horizon " +
+                             std::to_string(FLAGS_horizon) + ": " + too_large);
+      }
       out->push_back(c);
     }
     return Status::Ok();
@@ -337,10 +349,6 @@ int TargetsCommand(int argc, char** argv) {
   s = parse("--compare", FLAGS_compare, &compare);
   if (!s.ok()) return Fail(s.message(), 2);
   if (columns.empty()) return Fail("--planner is empty", 2);
-  std::error_code ec;
-  std::filesystem::create_directories(FLAGS_out, ec);
-  if (ec) return Fail("cannot create " + FLAGS_out + ": " + ec.message(), 1);
-
   TargetScenario2dOptions world;
   world.robots = FLAGS_robots;
   world.targets = num_targets;
@@ -354,13 +362,24 @@ int TargetsCommand(int argc, char** argv) {
   for (int k = 0; k < FLAGS_trials; ++k) {
     const uint64_t seed = static_cast<uint64_t>(FLAGS_seed + k);
     if (uav) {
-      uav_scenarios.push_back(MakeTargetScenarioUav(uav_world, seed));
-      scenes.push_back(SceneOf(uav_scenarios.back()));
+      uav_scenarios.emplace_back();
+      s = MakeTargetScenarioUav(uav_world, seed, &uav_scenarios.back());
+      if (s.ok()) scenes.push_back(SceneOf(uav_scenarios.back()));
     } else {
-      scenarios.push_back(MakeTargetScenario2d(world, seed));
-      scenes.push_back(SceneOf(scenarios.back()));
+      scenarios.emplace_back();
+      s = MakeTargetScenario2d(world, seed, &scenarios.back());
+      if (s.ok()) scenes.push_back(SceneOf(scenarios.back()));
+    }
+    if (!s.ok()) {
+      return Fail("trial " + std::to_string(k) + " (seed " +
+                      std::to_string(seed) + "): " + s.message() +
+                      "; use fewer --targets or --robots",
+                  2);
     }
   }
+  std::error_code ec;
+  std::filesystem::create_directories(FLAGS_out, ec);
+  if (ec) return Fail("cannot create " + FLAGS_out + ": " + ec.message(), 1);
   const int total = FLAGS_trials * static_cast<int>(columns.size());
   int done = 0;
   for (PlannerColumn& c : columns) {

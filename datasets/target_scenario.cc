@@ -2,6 +2,9 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
+#include <string>
+#include <utility>
 
 #include "factors/bearing_factor.h"
 #include "factors/chi_square.h"
@@ -15,12 +18,22 @@ namespace {
 using Uniform = std::uniform_real_distribution<double>;
 using Normal = std::normal_distribution<double>;
 
+// Rejection sampling gives up after this many draws in a row without a place.
+constexpr int kMaxRejectedDraws = 10000;
+
+std::string Metres(double x) {
+  char buffer[32];
+  std::snprintf(buffer, sizeof(buffer), "%g m", x);
+  return buffer;
+}
+
 // `count` targets uniform in the central half of [0, a]^2, pairwise at least
 // `min_separation` apart.
-std::vector<Eigen::Vector2d> DrawTargets(int count, double a,
-                                         double min_separation, Uniform& unit,
-                                         std::mt19937_64& rng) {
-  std::vector<Eigen::Vector2d> targets;
+Status DrawTargets(int count, double a, double min_separation, Uniform& unit,
+                   std::mt19937_64& rng, std::vector<Eigen::Vector2d>* out) {
+  std::vector<Eigen::Vector2d>& targets = *out;
+  targets.clear();
+  int rejected = 0;
   while (static_cast<int>(targets.size()) < count) {
     const Eigen::Vector2d t(a * (0.25 + 0.5 * unit(rng)),
                             a * (0.25 + 0.5 * unit(rng)));
@@ -28,9 +41,18 @@ std::vector<Eigen::Vector2d> DrawTargets(int count, double a,
     for (const Eigen::Vector2d& o : targets) {
       ok &= (o - t).norm() >= min_separation;
     }
-    if (ok) targets.push_back(t);
+    if (ok) {
+      targets.push_back(t);
+      rejected = 0;
+    } else if (++rejected == kMaxRejectedDraws) {
+      return Status::Error(
+          "no room for " + std::to_string(count) + " targets " +
+          Metres(min_separation) + " apart in the central " + Metres(a / 2) +
+          " square: " + std::to_string(targets.size()) + " placed, then " +
+          std::to_string(kMaxRejectedDraws) + " draws in a row failed");
+    }
   }
-  return targets;
+  return Status::Ok();
 }
 
 // A horizontal prior: axes (major, minor) at a random orientation, the mean
@@ -48,11 +70,15 @@ void DrawHorizontalPrior(const Eigen::Vector2d& truth, double major,
 // `count` start poses on a border strip [0, depth] wide of [0, a]^2, at least
 // `min_distance` from every target, heading roughly at the centre. With
 // `clustered`, every pose after the first is `spacing` * k to its left.
-std::vector<Eigen::Vector3d> DrawBorderStarts(
-    int count, double a, double depth_max, double min_distance,
-    const std::vector<Eigen::Vector2d>& targets, bool clustered, double spacing,
-    Uniform& unit, std::mt19937_64& rng) {
-  std::vector<Eigen::Vector3d> starts;
+Status DrawBorderStarts(int count, double a, double depth_max,
+                        double min_distance,
+                        const std::vector<Eigen::Vector2d>& targets,
+                        bool clustered, double spacing, Uniform& unit,
+                        std::mt19937_64& rng,
+                        std::vector<Eigen::Vector3d>* out) {
+  std::vector<Eigen::Vector3d>& starts = *out;
+  starts.clear();
+  int rejected = 0;
   const Eigen::Vector2d centre(a / 2, a / 2);
   while (static_cast<int>(starts.size()) < count) {
     if (clustered && !starts.empty()) {
@@ -83,24 +109,53 @@ std::vector<Eigen::Vector3d> DrawBorderStarts(
     for (const Eigen::Vector2d& t : targets) {
       ok &= (p - t).norm() >= min_distance;
     }
-    if (!ok) continue;
+    if (!ok) {
+      if (++rejected == kMaxRejectedDraws) {
+        return Status::Error(
+            "no start " + Metres(min_distance) + " from every target within " +
+            Metres(depth_max) +
+            " of the area's border: " + std::to_string(starts.size()) + " of " +
+            std::to_string(count) + " placed, then " +
+            std::to_string(kMaxRejectedDraws) + " draws in a row failed");
+      }
+      continue;
+    }
+    rejected = 0;
     const Eigen::Vector2d in = centre - p;
     const double heading =
         WrapAngle(std::atan2(in.y(), in.x()) + 0.8 * (unit(rng) - 0.5));
     starts.emplace_back(p.x(), p.y(), heading);
   }
-  return starts;
+  return Status::Ok();
+}
+
+// The counts and sizes both worlds need.
+Status CheckWorldSize(int robots, int targets, double area_m) {
+  if (robots < 1 || targets < 1) {
+    return Status::Error("target world: robots and targets must be >= 1 (got " +
+                         std::to_string(robots) + " and " +
+                         std::to_string(targets) + ")");
+  }
+  if (!(area_m > 0.0) || !std::isfinite(area_m)) {
+    return Status::Error("target world: the area must be finite and > 0");
+  }
+  return Status::Ok();
 }
 
 }  // namespace
 
-TargetScenario2d MakeTargetScenario2d(const TargetScenario2dOptions& options,
-                                      uint64_t seed) {
+Status MakeTargetScenario2d(const TargetScenario2dOptions& options,
+                            uint64_t seed, TargetScenario2d* scenario) {
+  Status status =
+      CheckWorldSize(options.robots, options.targets, options.area_m);
+  if (!status.ok()) return status;
   std::mt19937_64 rng(seed);
   Uniform unit(0.0, 1.0);
   Normal n01(0.0, 1.0);
   TargetScenario2d s;
-  s.targets = DrawTargets(options.targets, options.area_m, 6.0, unit, rng);
+  status =
+      DrawTargets(options.targets, options.area_m, 6.0, unit, rng, &s.targets);
+  if (!status.ok()) return Status::Error("2d world: " + status.message());
   for (const Eigen::Vector2d& t : s.targets) {
     Eigen::Vector2d mean;
     Eigen::Matrix2d cov;
@@ -110,10 +165,12 @@ TargetScenario2d MakeTargetScenario2d(const TargetScenario2dOptions& options,
     s.prior_means.push_back(mean);
     s.prior_covariances.push_back(cov);
   }
-  s.robot_start =
+  status =
       DrawBorderStarts(options.robots, options.area_m, 3.0, 8.0, s.targets,
-                       options.clustered_start, 1.5, unit, rng);
-  return s;
+                       options.clustered_start, 1.5, unit, rng, &s.robot_start);
+  if (!status.ok()) return Status::Error("2d world: " + status.message());
+  *scenario = std::move(s);
+  return Status::Ok();
 }
 
 double TargetScenarioUav::NoGoRadius(const Eigen::Matrix3d& covariance) const {
@@ -125,15 +182,19 @@ double TargetScenarioUav::NoGoRadius(const Eigen::Matrix3d& covariance) const {
          safety_distance_m;
 }
 
-TargetScenarioUav MakeTargetScenarioUav(const TargetScenarioUavOptions& options,
-                                        uint64_t seed) {
+Status MakeTargetScenarioUav(const TargetScenarioUavOptions& options,
+                             uint64_t seed, TargetScenarioUav* scenario) {
+  Status status =
+      CheckWorldSize(options.robots, options.targets, options.area_m);
+  if (!status.ok()) return status;
   std::mt19937_64 rng(seed);
   Uniform unit(0.0, 1.0);
   Normal n01(0.0, 1.0);
   TargetScenarioUav s;
-  const std::vector<Eigen::Vector2d> ground =
-      DrawTargets(options.targets, options.area_m,
-                  options.min_target_separation_m, unit, rng);
+  std::vector<Eigen::Vector2d> ground;
+  status = DrawTargets(options.targets, options.area_m,
+                       options.min_target_separation_m, unit, rng, &ground);
+  if (!status.ok()) return Status::Error("uav world: " + status.message());
   const double sv = options.prior_sigma_vertical_m;
   for (const Eigen::Vector2d& t : ground) {
     Eigen::Vector2d mean;
@@ -148,13 +209,15 @@ TargetScenarioUav MakeTargetScenarioUav(const TargetScenarioUavOptions& options,
     cov3(2, 2) = sv * sv;
     s.prior_covariances.push_back(cov3);
   }
-  s.robot_start = DrawBorderStarts(options.robots, options.area_m, 100.0,
-                                   options.min_start_distance_m, ground, false,
-                                   0.0, unit, rng);
+  status = DrawBorderStarts(options.robots, options.area_m, 100.0,
+                            options.min_start_distance_m, ground, false, 0.0,
+                            unit, rng, &s.robot_start);
+  if (!status.ok()) return Status::Error("uav world: " + status.message());
   for (int k = 0; k < options.robots; ++k) {
     s.altitudes_m.push_back(options.first_altitude_m + 50.0 * k);
   }
-  return s;
+  *scenario = std::move(s);
+  return Status::Ok();
 }
 
 bool SimulateUavCamera(const Eigen::Matrix<double, 6, 1>& uav,

@@ -12,6 +12,7 @@
 #include <vector>
 
 #include "factors/angle.h"
+#include "factors/status.h"
 
 namespace splam {
 
@@ -47,9 +48,11 @@ struct TargetScenario2dOptions {
 /// A random world of the 3.8.1 kind: targets in the central half of the area
 /// (>= 6 m apart), robots near the border heading roughly inwards (>= 8 m
 /// from every target), prior means drawn from the prior around the truth.
-/// Deterministic in `seed`.
-TargetScenario2d MakeTargetScenario2d(const TargetScenario2dOptions& options,
-                                      uint64_t seed);
+/// Deterministic in `seed`. An error if the counts or sizes are out of range,
+/// or if 10000 draws in a row find no place for the next target or start
+/// (15 m x 15 m holds about 6 targets 6 m apart at random).
+Status MakeTargetScenario2d(const TargetScenario2dOptions& options,
+                            uint64_t seed, TargetScenario2d* scenario);
 
 /// The UAV world of thesis 3.8.2: UAVs at constant altitude and speed with a
 /// downward camera (factors/uav_camera.h), targets on the ground estimated in
@@ -92,9 +95,9 @@ struct TargetScenarioUavOptions {
 /// A random 3.8.2 world: targets on the ground in the central half of the
 /// area, UAVs within 100 m of its border heading roughly inwards (at least
 /// min_start_distance_m from every target), prior means drawn from the
-/// prior. Deterministic in `seed`.
-TargetScenarioUav MakeTargetScenarioUav(const TargetScenarioUavOptions& options,
-                                        uint64_t seed);
+/// prior. Deterministic in `seed`. Errors as MakeTargetScenario2d.
+Status MakeTargetScenarioUav(const TargetScenarioUavOptions& options,
+                             uint64_t seed, TargetScenarioUav* scenario);
 
 /// A camera measurement (azimuth, elevation) of `target` from the UAV state
 /// (x, y, z, roll, pitch, yaw) with N(0, sigma^2) noise on both, or false if

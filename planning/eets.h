@@ -38,6 +38,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cstdint>
+#include <cstdio>
 #include <limits>
 #include <random>
 #include <string>
@@ -105,6 +106,78 @@ struct EetsOptions {
     return true;
   }
 };
+
+/// The largest search RunEets takes on. Each agent's tree is stored whole
+/// (kMaxAgentTreeBytes), the joint tree's first level keeps a record per
+/// branch (kMaxFirstLevelBranches), and every joint leaf is visited
+/// (kMaxJointLeaves: about a minute per plan at the 2-robot bearing model's
+/// 18 ns per leaf, hours at the point-SLAM model's 4 us). Beyond these a
+/// search would fail to allocate or not end in any useful time, so planners
+/// reject it with EetsSearchFits before searching.
+struct EetsLimits {
+  static constexpr double kMaxAgentTreeBytes = 1024.0 * 1024.0 * 1024.0;
+  static constexpr double kMaxFirstLevelBranches = 1024.0 * 1024.0;
+  static constexpr double kMaxJointLeaves = 4294967296.0;  // 2^32
+};
+
+/// Whether a search of `horizon` levels, where agent a has num_options[a]
+/// controls and each stored agent node takes `agent_node_bytes`, is within
+/// EetsLimits; if not, `error` says which limit and by how much.
+inline bool EetsSizeFits(int horizon, const std::vector<int>& num_options,
+                         double agent_node_bytes, std::string* error) {
+  auto text = [](double x) {
+    char buffer[32];
+    std::snprintf(buffer, sizeof(buffer), x < 1e6 ? "%.0f" : "%.3g", x);
+    return std::string(buffer);
+  };
+  double first = 1.0;
+  for (size_t a = 0; a < num_options.size(); ++a) {
+    const double n = static_cast<double>(num_options[a]);
+    double nodes = 1.0, level = 1.0;  // the root, then N^d nodes at depth d
+    for (int d = 1; d <= horizon; ++d) nodes += (level *= n);
+    const double bytes = nodes * agent_node_bytes;
+    if (bytes > EetsLimits::kMaxAgentTreeBytes) {
+      *error = "the search is too large: agent " + std::to_string(a) +
+               "'s tree of " + std::to_string(num_options[a]) + " options to " +
+               std::to_string(horizon) + " levels has " + text(nodes) +
+               " nodes (" + text(bytes / 1048576.0) +
+               " MiB; at most 1024 MiB); use fewer options or a shorter "
+               "horizon";
+      return false;
+    }
+    first *= n;
+  }
+  if (first > EetsLimits::kMaxFirstLevelBranches) {
+    *error = "the search is too large: " + std::to_string(num_options.size()) +
+             " agents planned jointly " + "have " + text(first) +
+             " joint controls per step (at most 1048576); use fewer agents "
+             "or options";
+    return false;
+  }
+  double leaves = 1.0;
+  for (int d = 0; d < horizon; ++d) leaves *= first;
+  if (leaves > EetsLimits::kMaxJointLeaves) {
+    *error = "the search is too large: " + text(first) +
+             " joint controls per step over " + std::to_string(horizon) +
+             " levels make " + text(leaves) +
+             " leaves (at most 4.29e+09); use a shorter horizon, fewer "
+             "options or fewer agents";
+    return false;
+  }
+  return true;
+}
+
+/// EetsSizeFits for `model` (the Model concept at the top of this file) at
+/// `horizon`.
+template <class Model>
+bool EetsSearchFits(const Model& model, int horizon, std::string* error) {
+  std::vector<int> num_options;
+  for (int a = 0; a < model.num_agents(); ++a) {
+    num_options.push_back(model.num_options(a));
+  }
+  return EetsSizeFits(horizon, num_options,
+                      sizeof(typename Model::AgentNode) + 1.0, error);
+}
 
 struct PlanSummary {
   int64_t tree_nodes = 0;  ///< joint nodes fused (all attempts)
@@ -433,7 +506,8 @@ std::vector<std::vector<int>> Decode(const Model& model,
 
 }  // namespace eets_internal
 
-/// Runs EETS. Options must be valid (CHECKed by callers via IsValid).
+/// Runs EETS. Options must be valid (CHECKed by callers via IsValid), and
+/// the search within EetsLimits (EetsSearchFits).
 template <class Model>
 EetsResult RunEets(const Model& model, const EetsOptions& options) {
   using namespace eets_internal;

@@ -163,7 +163,9 @@ bool ActiveSlamSetup::IsValid(std::string* error) const {
     *error = "motion noise must be >= 0";
     return false;
   }
-  return eets.IsValid(error);
+  if (!eets.IsValid(error)) return false;
+  return EetsSizeFits(eets.horizon, {num_options},
+                      sizeof(PointSlamModel::AgentNode) + 1.0, error);
 }
 
 std::vector<UnicycleControl> ActiveSlamSetup::Controls() const {

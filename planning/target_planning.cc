@@ -177,6 +177,15 @@ bool TargetPlanningSetup::IsValid(std::string* error) const {
     }
   }
   if (!eets.IsValid(error)) return false;
+  // Each robot's own tree; the joint search is checked where it is planned
+  // (the decentralised planner never searches it).
+  for (size_t i = 0; i < robots.size(); ++i) {
+    if (!EetsSizeFits(eets.horizon, {robots[i].num_options},
+                      sizeof(BearingTargetModel::AgentNode) + 1.0, error)) {
+      *error = "robot " + std::to_string(i) + ": " + *error;
+      return false;
+    }
+  }
   if (refine.max_iterations < 0 || !(refine.softmin_fraction > 0.0) ||
       !(refine.nogo_penalty >= 0.0)) {
     *error = "refine options out of range";
@@ -342,6 +351,10 @@ class EetsTargetPlanner : public Planner {
     const Status made =
         MakeBearingTargetModel(setup_, belief, constraints, {}, &model);
     if (!made.ok()) return made;
+    std::string error;
+    if (!EetsSearchFits(*model, setup_.eets.horizon, &error)) {
+      return Status::Error(name() + ": " + error);
+    }
     EetsOptions options = setup_.eets;
     options.seed = setup_.eets.seed + calls_++;
     EetsResult eets = RunEets(*model, options);

@@ -200,6 +200,9 @@ TEST_F(ActiveCliTest, BadFlagsAreClearErrors) {
       {att + "--estimator smoother --drift_tolerance -1" + out,
        "drift_tolerance must be >= 0"},
       {att + "--horizon 0" + out, ""},
+      // Within each flag's range, but a tree that cannot be stored.
+      {att + "--horizon 5 --options 64" + out,
+       "--horizon/--options/--threads: the search is too large"},
       {att + "--attractor_placement sideways" + out, "reachable or line"},
       {att + "--explored_margin_sigma -1" + out,
        "margin (sigma) must be finite and >= 0"},

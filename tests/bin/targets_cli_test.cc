@@ -88,4 +88,35 @@ TEST_F(TargetsCliTest, BadFlagsAreClearErrors) {
   EXPECT_NE(r.output.find("--out is required"), std::string::npos) << r.output;
 }
 
+// Flag values inside each flag's range that together ask for the impossible:
+// a clear error at once, not an allocation failure, nor a run that never ends.
+TEST_F(TargetsCliTest, SearchesAndWorldsThatCannotBeMadeAreClearErrors) {
+  const std::string one = "--out " + dir_.string() + " --steps 1 --trials 1 ";
+  // Each robot's tree: 1024^4 nodes.
+  Result r = RunTargets(one + "--horizon 4 --options 1024");
+  EXPECT_EQ(r.exit_code, 2) << r.output;
+  EXPECT_NE(r.output.find("--planner eets with --horizon 4: robot 0: the "
+                          "search is too large"),
+            std::string::npos)
+      << r.output;
+  // The joint tree: 3^100 controls per step, then (3^2)^12 leaves.
+  for (const std::string flags :
+       {"--robots 100", "--robots 2 --horizon 12 --options 3"}) {
+    r = RunTargets(one + flags);
+    EXPECT_EQ(r.exit_code, 1) << flags << "\n" << r.output;
+    EXPECT_NE(
+        r.output.find("eets trial 0: step 0: eets: the search is too large"),
+        std::string::npos)
+        << flags << "\n"
+        << r.output;
+  }
+  // 16 targets 6 m apart do not fit in the central 15 m x 15 m.
+  r = RunTargets(one + "--targets 16");
+  EXPECT_EQ(r.exit_code, 2) << r.output;
+  EXPECT_NE(r.output.find("no room for 16 targets 6 m apart"),
+            std::string::npos)
+      << r.output;
+  EXPECT_FALSE(std::filesystem::exists(dir_ / "summary.json"));
+}
+
 }  // namespace

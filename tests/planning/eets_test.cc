@@ -267,6 +267,38 @@ BearingTargetModel RandomTargetModel(int robots, int targets, int options,
                             ObjectiveKind::kMinEigenvalue);
 }
 
+// The size limits, computed without overflow for any number of agents.
+TEST(EetsTest, SearchesBeyondTheLimitsAreRefusedWithTheReason) {
+  std::string error;
+  // 5^7 = 78 125 leaves of 40-byte nodes, as the ch4 MPC(7) runs.
+  EXPECT_TRUE(EetsSizeFits(7, {5}, 40.0, &error)) << error;
+  // Agent tree: 1 + 64 + ... + 64^5 = 1.09e9 nodes.
+  EXPECT_FALSE(EetsSizeFits(5, {64}, 40.0, &error));
+  EXPECT_NE(error.find("agent 0's tree of 64 options to 5 levels has 1.09e+09 "
+                       "nodes"),
+            std::string::npos)
+      << error;
+  // Joint first level: 3^100 controls per step.
+  EXPECT_FALSE(EetsSizeFits(1, std::vector<int>(100, 3), 40.0, &error));
+  EXPECT_NE(error.find("100 agents planned jointly have 5.15e+47 joint "
+                       "controls per step"),
+            std::string::npos)
+      << error;
+  // Joint leaves: 2^32 exactly fits, one level more does not.
+  EXPECT_TRUE(EetsSizeFits(4, {16, 16}, 40.0, &error)) << error;
+  EXPECT_FALSE(EetsSizeFits(5, {16, 16}, 40.0, &error));
+  EXPECT_NE(error.find("256 joint controls per step over 5 levels make "
+                       "1.1e+12 leaves"),
+            std::string::npos)
+      << error;
+  // Through the model: its own option counts and node size.
+  LineModel model;
+  model.agents = 2;
+  model.options = 5;
+  EXPECT_TRUE(EetsSearchFits(model, 6, &error)) << error;
+  EXPECT_FALSE(EetsSearchFits(model, 7, &error));  // 25^7 = 6.1e9 leaves
+}
+
 TEST(EetsTest, TargetModelMatchesBruteForce) {
   int searched = 0;
   for (uint64_t seed = 1; seed <= 12; ++seed) {

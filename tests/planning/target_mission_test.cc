@@ -14,7 +14,8 @@ TEST(TargetMissionTest, EetsLocalisesTargetsWithoutEnteringNoGoZones) {
   double eets_info = 0, fixed_info = 0;
   std::vector<double> nees;
   for (int k = 0; k < trials; ++k) {
-    const TargetScenario2d world = MakeTargetScenario2d({}, 100 + k);
+    TargetScenario2d world;
+    ASSERT_TRUE(MakeTargetScenario2d({}, 100 + k, &world).ok());
     for (const char* planner : {"eets", "fixed"}) {
       TargetMissionOptions options;
       options.planner = planner;
@@ -52,7 +53,8 @@ TEST(TargetMissionTest, EetsLocalisesTargetsWithoutEnteringNoGoZones) {
 }
 
 TEST(TargetMissionTest, BadOptionsAreErrors) {
-  const TargetScenario2d world = MakeTargetScenario2d({}, 1);
+  TargetScenario2d world;
+  ASSERT_TRUE(MakeTargetScenario2d({}, 1, &world).ok());
   TargetMissionOptions options;
   options.planner = "nope";
   TargetMissionResult r;
@@ -65,6 +67,66 @@ TEST(TargetMissionTest, BadOptionsAreErrors) {
   const Status s = RunTargetMission(world, options, &r);
   EXPECT_FALSE(s.ok());
   EXPECT_NE(s.message().find("linearisation"), std::string::npos)
+      << s.message();
+}
+
+// A joint search beyond EetsLimits is an error of the joint planner at its
+// first plan; the decentralised planner, which searches each robot's own
+// tree, still runs. 8 robots x 3 options to depth 3: (3^8)^3 = 2.8e11
+// leaves.
+TEST(TargetMissionTest, AJointSearchTooLargeIsAnErrorNotAHang) {
+  TargetScenario2dOptions eight;
+  eight.robots = 8;
+  TargetScenario2d world;
+  ASSERT_TRUE(MakeTargetScenario2d(eight, 1, &world).ok());
+  TargetMissionOptions options;
+  options.steps = 1;
+  options.planner = "eets";
+  TargetMissionResult r;
+  const Status s = RunTargetMission(world, options, &r);
+  ASSERT_FALSE(s.ok());
+  EXPECT_NE(s.message().find("eets: the search is too large: 6561 joint "
+                             "controls per step over 3 levels make 2.82e+11 "
+                             "leaves"),
+            std::string::npos)
+      << s.message();
+  options.planner = "decentralised";
+  EXPECT_TRUE(RunTargetMission(world, options, &r).ok());
+}
+
+// Worlds that cannot be drawn are errors, not endless rejection sampling:
+// the central 15 m x 15 m of the 2D world holds about 6 targets 6 m apart.
+TEST(TargetScenarioTest, WorldsThatDoNotFitAreErrors) {
+  TargetScenario2dOptions o;
+  TargetScenario2d world;
+  o.targets = 6;
+  EXPECT_TRUE(MakeTargetScenario2d(o, 1, &world).ok());
+  EXPECT_EQ(world.targets.size(), 6u);
+  o.targets = 16;
+  Status s = MakeTargetScenario2d(o, 1, &world);
+  ASSERT_FALSE(s.ok());
+  EXPECT_NE(s.message().find("2d world: no room for 16 targets 6 m apart in "
+                             "the central 15 m square"),
+            std::string::npos)
+      << s.message();
+  EXPECT_EQ(world.targets.size(), 6u) << "a failed draw keeps the old world";
+  o.targets = 2;
+  o.robots = 0;
+  EXPECT_FALSE(MakeTargetScenario2d(o, 1, &world).ok());
+  TargetScenarioUavOptions u;
+  TargetScenarioUav uav;
+  u.targets = 16;  // 100 m apart in the central 300 m x 300 m
+  s = MakeTargetScenarioUav(u, 1, &uav);
+  ASSERT_FALSE(s.ok());
+  EXPECT_NE(s.message().find("uav world: no room for 16 targets"),
+            std::string::npos)
+      << s.message();
+  u.targets = 3;
+  u.min_start_distance_m = 1e4;  // no border point is that far from them
+  s = MakeTargetScenarioUav(u, 1, &uav);
+  ASSERT_FALSE(s.ok());
+  EXPECT_NE(s.message().find("no start 10000 m from every target"),
+            std::string::npos)
       << s.message();
 }
 
@@ -102,7 +164,8 @@ TEST(TargetMissionTest, UavScenarioLocalisesTargets) {
   double eets_info = 0, fixed_info = 0, nees_sum = 0, prior_info = 0;
   int shrank = 0, no_feasible = 0, plans = 0, true_violations = 0;
   for (int k = 0; k < trials; ++k) {
-    const TargetScenarioUav world = MakeTargetScenarioUav({}, 40 + k);
+    TargetScenarioUav world;
+    ASSERT_TRUE(MakeTargetScenarioUav({}, 40 + k, &world).ok());
     ASSERT_EQ(world.targets.size(), 3u);
     ASSERT_EQ(world.altitudes_m, (std::vector<double>{200.0, 250.0}));
     for (const char* planner : {"eets", "fixed"}) {
@@ -157,7 +220,8 @@ TEST(TargetMissionTest, UavScenarioStatisticalEifIsConsistent) {
   double eets_info = 0, fixed_info = 0, nees_sum = 0, prior_info = 0;
   int no_feasible = 0, plans = 0, true_violations = 0;
   for (int k = 0; k < trials; ++k) {
-    const TargetScenarioUav world = MakeTargetScenarioUav({}, 40 + k);
+    TargetScenarioUav world;
+    ASSERT_TRUE(MakeTargetScenarioUav({}, 40 + k, &world).ok());
     for (const char* planner : {"eets", "fixed"}) {
       const TargetMissionOptions options = UavMissionOptions(planner, steps, k);
       TargetMissionResult r;
@@ -188,7 +252,8 @@ TEST(TargetMissionTest, UavScenarioStatisticalEifIsConsistent) {
 }
 
 TEST(TargetMissionTest, UavScenarioNeedsOneAltitudePerUav) {
-  TargetScenarioUav world = MakeTargetScenarioUav({}, 1);
+  TargetScenarioUav world;
+  ASSERT_TRUE(MakeTargetScenarioUav({}, 1, &world).ok());
   world.altitudes_m.pop_back();
   TargetMissionOptions options;
   TargetMissionResult r;
