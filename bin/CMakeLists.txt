@@ -2,7 +2,8 @@ add_executable(splam splam_main.cc solve_command.cc consistency_command.cc
                targets_command.cc
                compare_command.cc
                active_command.cc
-               lines_command.cc)
+               lines_command.cc
+               flag_check.cc)
 target_include_directories(splam PRIVATE ${PROJECT_SOURCE_DIR})
 target_link_libraries(splam PRIVATE splam::solvers splam::datasets splam::viz
                       splam::planning_mission splam::planning_active

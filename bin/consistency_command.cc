@@ -78,6 +78,8 @@ int ConsistencyCommand(int argc, char** argv) {
       return 0;
     }
   }
+  const Status flag_syntax = CheckFlagSyntax(argc, argv);
+  if (!flag_syntax.ok()) return Fail(flag_syntax.message(), 2);
   gflags::ParseCommandLineNonHelpFlags(&argc, &argv, /*remove_flags=*/true);
   out_dir = FLAGS_out;
   if (argc > 1)

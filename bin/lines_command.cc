@@ -1137,6 +1137,8 @@ int LinesCommand(int argc, char** argv) {
       return 0;
     }
   }
+  const Status flag_syntax = CheckFlagSyntax(argc, argv);
+  if (!flag_syntax.ok()) return Fail(flag_syntax.message(), 2);
   gflags::ParseCommandLineNonHelpFlags(&argc, &argv, /*remove_flags=*/true);
   if (gflags::GetCommandLineFlagInfoOrDie("world").is_default) FLAGS_world = "";
   if (gflags::GetCommandLineFlagInfoOrDie("association").is_default) {

@@ -2,6 +2,7 @@
 // estimate, a TUM trajectory, an SVG map and a summary.
 #include <gflags/gflags.h>
 
+#include <cctype>
 #include <cstdio>
 #include <filesystem>
 #include <iostream>
@@ -81,8 +82,8 @@ flags:
                       distance (15, 120, 960, ... hops), up to a full solve.
                       Smaller T = closer to the optimum at every step, slower.
   --max_iterations N  iterations per full solve              (default 100)
-  --final_solve B     incremental: full solve at the end      (default true)
-  --progress B        incremental: progress bar on stderr     (default true)
+  --final_solve=B     incremental: full solve at the end      (default true)
+  --progress=B        incremental: progress bar on stderr     (default true)
   --verbose           incremental: log each step whose first window was rejected
   --loss SPEC         robust loss per factor family: FAMILY=LOSS[,FAMILY=LOSS...]
                       families odom, loop (relative poses between poses not
@@ -155,6 +156,8 @@ int SolveCommand(int argc, char** argv) {
     }
   }
   gflags::SetUsageMessage("splam solve --input FILE --out DIR");
+  const Status flag_syntax = CheckFlagSyntax(argc, argv);
+  if (!flag_syntax.ok()) return Fail(flag_syntax.message(), 2);
   gflags::ParseCommandLineNonHelpFlags(&argc, &argv, /*remove_flags=*/true);
   if (argc > 1)
     return Fail(
@@ -206,7 +209,26 @@ int SolveCommand(int argc, char** argv) {
     loop = dcs;
   }
   std::string error;
-  if (!options.smoother.IsValid(&error)) return Fail("bad flags: " + error, 2);
+  if (!options.smoother.IsValid(&error)) {
+    // The smoother names its options; say the flags that set them.
+    for (const auto& [option, flag] :
+         {std::pair<std::string, std::string>{"window_poses", "--window"},
+          {"full_solve_chi2_probability", "--window_probability"},
+          {"boundary_decrease_tolerance", "--boundary_tolerance"},
+          {"max_iterations", "--max_iterations"}}) {
+      for (size_t at = error.find(option); at != std::string::npos;
+           at = error.find(option, at + flag.size())) {
+        const char before = at > 0 ? error[at - 1] : ' ';
+        // Whole names only: not window_max_iterations, nor a flag already.
+        if (std::isalnum(static_cast<unsigned char>(before)) || before == '_' ||
+            before == '-') {
+          continue;
+        }
+        error.replace(at, option.size(), flag);
+      }
+    }
+    return Fail("bad flags: " + error, 2);
+  }
 
   Graph graph;
   Status s;

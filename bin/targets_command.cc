@@ -262,6 +262,8 @@ int TargetsCommand(int argc, char** argv) {
       return 0;
     }
   }
+  const Status flag_syntax = CheckFlagSyntax(argc, argv);
+  if (!flag_syntax.ok()) return Fail(flag_syntax.message(), 2);
   gflags::ParseCommandLineNonHelpFlags(&argc, &argv, /*remove_flags=*/true);
   if (argc > 1)
     return Fail(std::string("unexpected argument '") + argv[1] + "'", 2);

@@ -110,7 +110,48 @@ TEST_F(SplamCliTest, BadInputIsAClearErrorWithFileAndLine) {
   r = RunSplam("solve --input " + input + " --out " + (dir_ / "o").string() +
                " --window 0");
   EXPECT_EQ(r.exit_code, 2);
-  EXPECT_NE(r.output.find("window_poses"), std::string::npos) << r.output;
+  EXPECT_NE(r.output.find("bad flags: --window must be >= 1"),
+            std::string::npos)
+      << r.output;
+}
+
+// What gflags would refuse itself (and exit 1 on) is refused like any other
+// bad flag, with exit status 2 and the flag named, by every command.
+TEST_F(SplamCliTest, FlagSyntaxErrorsExit2AndNameTheFlag) {
+  const std::string out = " --out " + (dir_ / "o").string();
+  for (const char* command :
+       {"solve", "consistency", "targets", "compare", "active", "lines"}) {
+    cli_test::ExpectRefused(std::string(command) + out + " --bogus 1",
+                            "unknown flag --bogus (see --help)");
+  }
+  const std::pair<std::string, std::string> cases[] = {
+      {"solve --input x" + out + " --progress false",
+       "--progress false: a boolean flag takes its value after '=' "
+       "(--progress=false)"},
+      {"solve --input x" + out + " --progress=maybe",
+       "--progress=maybe: expected true or false"},
+      {"solve --input x" + out + " --window nan",
+       "--window nan: expected an integer"},
+      {"solve --input x" + out + " --window 99999999999",
+       "--window 99999999999: expected an integer"},
+      {"targets" + out + " --horizon 3.5",
+       "--horizon 3.5: expected an integer"},
+      {"active --preset ch4-attractor" + out + " --fov_half_deg abc",
+       "--fov_half_deg abc: expected a number"},
+      {"active --preset ch4-attractor" + out + " --trials",
+       "--trials needs a value (an integer)"},
+  };
+  for (const auto& [args, message] : cases) {
+    cli_test::ExpectRefused(args, message);
+  }
+  // The forms gflags accepts still pass the check: --noNAME, NAME=VALUE,
+  // dashes for underscores, a negative number as a value.
+  const Result r =
+      RunSplam("solve --input " + (dir_ / "missing.g2o").string() + out +
+               " --noprogress --final_solve=false --outlier-rejection none "
+               "--boundary_tolerance -1");
+  EXPECT_EQ(r.exit_code, 2) << r.output;  // refused by solve's own check
+  EXPECT_NE(r.output.find("boundary"), std::string::npos) << r.output;
 }
 
 TEST_F(SplamCliTest, RobustLossesAndOutlierRejectionAreFlags) {
