@@ -2,6 +2,7 @@
 // each marginalisation policy, on simulated point-landmark worlds.
 #include <gflags/gflags.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
@@ -89,12 +90,22 @@ int ConsistencyCommand(int argc, char** argv) {
     return Fail("--runs >= 1 and --steps >= 10", 2);
   std::vector<PolicyRun> policies;
   {
-    std::stringstream ss(FLAGS_policies);
-    std::string item;
-    while (std::getline(ss, item, ',')) {
+    const std::string& list = FLAGS_policies;
+    for (size_t start = 0; start <= list.size();) {
+      const size_t comma = std::min(list.find(',', start), list.size());
       PolicyRun p;
-      p.name = item;
-      Status s = ParseMarginalizationPolicy(item, &p.options);
+      p.name = list.substr(start, comma - start);
+      start = comma + 1;
+      if (p.name.empty()) {
+        return Fail("--policies " + list + ": an empty item", 2);
+      }
+      for (const PolicyRun& q : policies) {
+        if (q.name == p.name) {
+          return Fail(
+              "--policies " + list + ": '" + p.name + "' is given twice", 2);
+        }
+      }
+      Status s = ParseMarginalizationPolicy(p.name, &p.options);
       if (!s.ok()) return Fail(s.message(), 2);
       policies.push_back(p);
     }

@@ -213,6 +213,7 @@ const char* FactorFamilyName(FactorFamily family) {
 
 Status ParseFamilyLosses(const std::string& text, SmootherOptions* options) {
   std::array<LossSpec, kNumFactorFamilies> losses = options->losses;
+  std::array<bool, kNumFactorFamilies> given{};
   size_t start = 0;
   while (start <= text.size()) {
     const size_t comma = text.find(',', start);
@@ -233,6 +234,11 @@ Status ParseFamilyLosses(const std::string& text, SmootherOptions* options) {
       return Status::Error("loss item '" + item + "': unknown family '" +
                            family + "' (expected odom, loop, landmark, prior)");
     }
+    if (given[index]) {
+      return Status::Error("loss item '" + item + "': family '" + family +
+                           "' is given twice");
+    }
+    given[index] = true;
     Status s = ParseLossSpec(item.substr(eq + 1), &losses[index]);
     if (!s.ok()) return s;
     if (comma == std::string::npos) break;

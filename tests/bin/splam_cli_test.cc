@@ -140,6 +140,12 @@ TEST_F(SplamCliTest, FlagSyntaxErrorsExit2AndNameTheFlag) {
        "--fov_half_deg abc: expected a number"},
       {"active --preset ch4-attractor" + out + " --trials",
        "--trials needs a value (an integer)"},
+      // Lists: an item twice, or an empty one, is a mistake to report.
+      {"consistency" + out + " --policies full,full",
+       "--policies full,full: 'full' is given twice"},
+      {"consistency" + out + " --policies full,", "an empty item"},
+      {"solve --input x" + out + " --loss odom=huber,odom=cauchy",
+       "family 'odom' is given twice"},
   };
   for (const auto& [args, message] : cases) {
     cli_test::ExpectRefused(args, message);

@@ -85,8 +85,8 @@ TEST(RobustLossSmootherTest, ParsesFamilyLossesAndRejectsBadItems) {
                    3.0);
   EXPECT_EQ(o.losses[static_cast<int>(FactorFamily::kLandmark)].kind,
             LossKind::kNone);
-  for (const char* bad :
-       {"loop", "wheel=huber", "loop=tukey", "loop=huber,", ""}) {
+  for (const char* bad : {"loop", "wheel=huber", "loop=tukey", "loop=huber,",
+                          "", "loop=huber,loop=cauchy"}) {
     SmootherOptions before = o;
     const Status s = ParseFamilyLosses(bad, &o);
     EXPECT_FALSE(s.ok()) << bad;
