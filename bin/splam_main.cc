@@ -1,4 +1,6 @@
 // splam: command-line tools over the splam library. No algorithm lives here.
+#include <glog/logging.h>
+
 #include <cstring>
 #include <iostream>
 #include <string>
@@ -43,6 +45,11 @@ void PrintUsage(std::ostream& os) {
 }  // namespace
 
 int main(int argc, char** argv) {
+  // Ceres logs through glog; without this each run that logs starts with
+  // "WARNING: Logging before InitGoogleLogging() is written to STDERR".
+  // To stderr only, as before it: no log files under /tmp.
+  FLAGS_logtostderr = true;
+  google::InitGoogleLogging("splam");
   if (argc < 2 || std::strcmp(argv[1], "--help") == 0 ||
       std::strcmp(argv[1], "-h") == 0 || std::strcmp(argv[1], "help") == 0) {
     PrintUsage(std::cout);
