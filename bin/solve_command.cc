@@ -82,6 +82,11 @@ flags:
                       distance (15, 120, 960, ... hops), up to a full solve.
                       Smaller T = closer to the optimum at every step, slower.
   --max_iterations N  iterations per full solve              (default 100)
+  --incremental_solver S  incremental: builtin | ceres, the solver of the
+                      solves inside each step (default builtin: Ceres 2.1's
+                      Levenberg-Marquardt rules on dense normal equations, for
+                      solves of at most 120 free dimensions; larger ones and
+                      the final solve use Ceres)
   --final_solve=B     incremental: full solve at the end      (default true)
   --progress=B        incremental: progress bar on stderr     (default true)
   --verbose           incremental: log each step whose first window was rejected
