@@ -2,6 +2,9 @@
 // (argv[0] is the subcommand) and returns the process exit status.
 #pragma once
 
+#include <string>
+#include <vector>
+
 #include "factors/status.h"
 
 namespace splam {
@@ -22,6 +25,11 @@ int LinesCommand(int argc, char** argv);
 /// which gflags would leave behind as a stray argument). Call it before
 /// gflags::ParseCommandLineNonHelpFlags.
 Status CheckFlagSyntax(int argc, char** argv);
+
+/// The items of a comma-separated flag value (none if it is empty); an empty
+/// item or one given twice is an error naming `flag`.
+Status SplitFlagList(const std::string& flag, const std::string& list,
+                     std::vector<std::string>* items);
 
 /// Sets the smoother's incremental knobs from --window_poses,
 /// --window_iterations and --drift_tolerance (the last only if given or

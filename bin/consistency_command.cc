@@ -7,7 +7,6 @@
 #include <cstdio>
 #include <filesystem>
 #include <iostream>
-#include <sstream>
 #include <string>
 #include <vector>
 
@@ -90,22 +89,13 @@ int ConsistencyCommand(int argc, char** argv) {
     return Fail("--runs >= 1 and --steps >= 10", 2);
   std::vector<PolicyRun> policies;
   {
-    const std::string& list = FLAGS_policies;
-    for (size_t start = 0; start <= list.size();) {
-      const size_t comma = std::min(list.find(',', start), list.size());
+    std::vector<std::string> names;
+    const Status listed = SplitFlagList("--policies", FLAGS_policies, &names);
+    if (!listed.ok()) return Fail(listed.message(), 2);
+    for (const std::string& name : names) {
       PolicyRun p;
-      p.name = list.substr(start, comma - start);
-      start = comma + 1;
-      if (p.name.empty()) {
-        return Fail("--policies " + list + ": an empty item", 2);
-      }
-      for (const PolicyRun& q : policies) {
-        if (q.name == p.name) {
-          return Fail(
-              "--policies " + list + ": '" + p.name + "' is given twice", 2);
-        }
-      }
-      Status s = ParseMarginalizationPolicy(p.name, &p.options);
+      p.name = name;
+      Status s = ParseMarginalizationPolicy(name, &p.options);
       if (!s.ok()) return Fail(s.message(), 2);
       policies.push_back(p);
     }

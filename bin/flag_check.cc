@@ -9,6 +9,8 @@
 #include <cstdlib>
 #include <limits>
 #include <string>
+#include <utility>
+#include <vector>
 
 #include "bin/commands.h"
 
@@ -33,23 +35,29 @@ bool IsBoolValue(const std::string& value) {
 bool ParsesAs(const std::string& type, const std::string& value) {
   if (type == "string") return true;
   if (type == "bool") return IsBoolValue(value);
-  if (value.empty() || std::isspace(static_cast<unsigned char>(value[0]))) {
-    return false;
-  }
+  if (value.empty()) return false;
   char* end = nullptr;
   errno = 0;
   if (type == "double") {
     std::strtod(value.c_str(), &end);
     return errno == 0 && *end == '\0';
   }
-  const bool is_unsigned = type[0] == 'u';
-  if (is_unsigned && value[0] == '-') return false;
-  const long long x = std::strtoll(value.c_str(), &end, 0);
+  // As gflags: hexadecimal after a leading 0x, else decimal (so 08 is 8,
+  // and -0x10 is not a number); leading blanks are skipped.
+  const int base = value.size() > 1 && value[0] == '0' &&
+                           (value[1] == 'x' || value[1] == 'X')
+                       ? 16
+                       : 10;
+  const size_t first = value.find_first_not_of(" \t");
+  if (type[0] == 'u' && first != std::string::npos && value[first] == '-') {
+    return false;
+  }
+  const long long x = std::strtoll(value.c_str(), &end, base);
   if (errno != 0 || *end != '\0') {
     // uint64 values above INT64_MAX.
     if (type != "uint64") return false;
     errno = 0;
-    std::strtoull(value.c_str(), &end, 0);
+    std::strtoull(value.c_str(), &end, base);
     return errno == 0 && *end == '\0';
   }
   if (type == "int32") {
@@ -64,6 +72,8 @@ std::string Article(const std::string& type) {
   if (type == "double") return "a number";
   if (type == "bool") return "true or false";
   if (type == "string") return "a value";
+  if (type == "int32") return "a 32-bit integer";
+  if (type == "uint32") return "a non-negative 32-bit integer";
   return type[0] == 'u' ? "a non-negative integer" : "an integer";
 }
 
@@ -115,6 +125,25 @@ Status CheckFlagSyntax(int argc, char** argv) {
       return Status::Error("--" + name + " " + given + ": expected " +
                            Article(info.type));
     }
+  }
+  return Status::Ok();
+}
+
+Status SplitFlagList(const std::string& flag, const std::string& list,
+                     std::vector<std::string>* items) {
+  items->clear();
+  if (list.empty()) return Status::Ok();
+  for (size_t start = 0; start <= list.size();) {
+    const size_t comma = std::min(list.find(',', start), list.size());
+    std::string item = list.substr(start, comma - start);
+    start = comma + 1;
+    if (item.empty())
+      return Status::Error(flag + " " + list + ": an empty item");
+    if (std::find(items->begin(), items->end(), item) != items->end()) {
+      return Status::Error(flag + " " + list + ": '" + item +
+                           "' is given twice");
+    }
+    items->push_back(std::move(item));
   }
   return Status::Ok();
 }

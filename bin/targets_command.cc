@@ -86,9 +86,9 @@ after D steps per plan, as Table 3-1 does.
 Limits: targets are drawn at random at least 6 m (2d) or 100 m (uav) apart in
 the central half of the area: 6 fit on 19 of seeds 1-20 in 2d (9 on none),
 8 on seeds 1-10 for uav (11 on none); a world that cannot be drawn is an
-error. A joint search (eets, eets+refine)
-of more than 2^32 leaves ((N_omega^robots)^D), or a robot's tree over 1 GiB,
-is refused (planning/eets.h EetsLimits).
+error. A joint search (eets, eets+refine) of more than 2^20 joint controls
+per step (N_omega^robots) or 2^32 leaves ((N_omega^robots)^D), or a robot's
+tree over 1 GiB, is refused (planning/eets.h EetsLimits).
 
 writes:
   DIR/summary.json   flat: mean_info (mean over trials of min_j min eig I_j at
@@ -309,9 +309,10 @@ int TargetsCommand(int argc, char** argv) {
     return Fail("--horizon/--threads/--max_doublings: " + error, 2);
   auto parse = [&](const std::string& flag, const std::string& list,
                    std::vector<PlannerColumn>* out) -> Status {
-    std::stringstream ss(list);
-    std::string item;
-    while (std::getline(ss, item, ',')) {
+    std::vector<std::string> items;
+    const Status listed = SplitFlagList(flag, list, &items);
+    if (!listed.ok()) return listed;
+    for (const std::string& item : items) {
       PlannerColumn c;
       c.label = item;
       c.name = item;
@@ -373,10 +374,12 @@ int TargetsCommand(int argc, char** argv) {
       if (s.ok()) scenes.push_back(SceneOf(scenarios.back()));
     }
     if (!s.ok()) {
-      return Fail("trial " + std::to_string(k) + " (seed " +
-                      std::to_string(seed) + "): " + s.message() +
-                      "; use fewer --targets or --robots",
-                  2);
+      const bool targets = s.message().find("no room") != std::string::npos;
+      return Fail(
+          "trial " + std::to_string(k) + " (seed " + std::to_string(seed) +
+              "): " + s.message() +
+              (targets ? "; use fewer --targets" : "; use fewer --robots"),
+          2);
     }
   }
   std::error_code ec;

@@ -111,9 +111,10 @@ struct EetsOptions {
 /// (kMaxAgentTreeBytes), the joint tree's first level keeps a record per
 /// branch (kMaxFirstLevelBranches), and every joint leaf is visited
 /// (kMaxJointLeaves: about a minute per plan at the 2-robot bearing model's
-/// 18 ns per leaf, hours at the point-SLAM model's 4 us). Beyond these a
-/// search would fail to allocate or not end in any useful time, so planners
-/// reject it with EetsSearchFits before searching.
+/// 18 ns per leaf; the single-agent point-SLAM model reaches the tree limit
+/// first, at about 3e7 leaves or 2 minutes at its 4 us per leaf). Beyond
+/// these a search would fail to allocate or not end in any useful time, so
+/// planners reject it with EetsSearchFits before searching.
 struct EetsLimits {
   static constexpr double kMaxAgentTreeBytes = 1024.0 * 1024.0 * 1024.0;
   static constexpr double kMaxFirstLevelBranches = 1024.0 * 1024.0;
@@ -137,8 +138,11 @@ inline bool EetsSizeFits(int horizon, const std::vector<int>& num_options,
     for (int d = 1; d <= horizon; ++d) nodes += (level *= n);
     const double bytes = nodes * agent_node_bytes;
     if (bytes > EetsLimits::kMaxAgentTreeBytes) {
-      *error = "the search is too large: agent " + std::to_string(a) +
-               "'s tree of " + std::to_string(num_options[a]) + " options to " +
+      const std::string whose = num_options.size() == 1
+                                    ? std::string("the")
+                                    : "agent " + std::to_string(a) + "'s";
+      *error = "the search is too large: " + whose + " tree of " +
+               std::to_string(num_options[a]) + " options to " +
                std::to_string(horizon) + " levels has " + text(nodes) +
                " nodes (" + text(bytes / 1048576.0) +
                " MiB; at most 1024 MiB); use fewer options or a shorter "

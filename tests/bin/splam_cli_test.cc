@@ -131,33 +131,39 @@ TEST_F(SplamCliTest, FlagSyntaxErrorsExit2AndNameTheFlag) {
       {"solve --input x" + out + " --progress=maybe",
        "--progress=maybe: expected true or false"},
       {"solve --input x" + out + " --window nan",
-       "--window nan: expected an integer"},
+       "--window nan: expected a 32-bit integer"},
       {"solve --input x" + out + " --window 99999999999",
-       "--window 99999999999: expected an integer"},
+       "--window 99999999999: expected a 32-bit integer"},
       {"targets" + out + " --horizon 3.5",
-       "--horizon 3.5: expected an integer"},
+       "--horizon 3.5: expected a 32-bit integer"},
       {"active --preset ch4-attractor" + out + " --fov_half_deg abc",
        "--fov_half_deg abc: expected a number"},
       {"active --preset ch4-attractor" + out + " --trials",
-       "--trials needs a value (an integer)"},
+       "--trials needs a value (a 32-bit integer)"},
       // Lists: an item twice, or an empty one, is a mistake to report.
       {"consistency" + out + " --policies full,full",
        "--policies full,full: 'full' is given twice"},
       {"consistency" + out + " --policies full,", "an empty item"},
       {"solve --input x" + out + " --loss odom=huber,odom=cauchy",
        "family 'odom' is given twice"},
+      {"targets" + out + " --planner fixed,fixed",
+       "--planner fixed,fixed: 'fixed' is given twice"},
+      {"targets" + out + " --compare eets,", "--compare eets,: an empty item"},
   };
   for (const auto& [args, message] : cases) {
     cli_test::ExpectRefused(args, message);
   }
   // The forms gflags accepts still pass the check: --noNAME, NAME=VALUE,
-  // dashes for underscores, a negative number as a value.
+  // dashes for underscores, decimal with a leading 0, hexadecimal, and a
+  // negative number as a value; solve's own check then refuses the last.
   const Result r =
       RunSplam("solve --input " + (dir_ / "missing.g2o").string() + out +
                " --noprogress --final_solve=false --outlier-rejection none "
-               "--boundary_tolerance -1");
-  EXPECT_EQ(r.exit_code, 2) << r.output;  // refused by solve's own check
-  EXPECT_NE(r.output.find("boundary"), std::string::npos) << r.output;
+               "--window 08 --max_iterations 0x10 --boundary_tolerance -1");
+  EXPECT_EQ(r.exit_code, 2) << r.output;
+  EXPECT_NE(r.output.find("bad flags: --boundary_tolerance must be >= 0"),
+            std::string::npos)
+      << r.output;
 }
 
 TEST_F(SplamCliTest, RobustLossesAndOutlierRejectionAreFlags) {

@@ -274,7 +274,7 @@ TEST(EetsTest, SearchesBeyondTheLimitsAreRefusedWithTheReason) {
   EXPECT_TRUE(EetsSizeFits(7, {5}, 40.0, &error)) << error;
   // Agent tree: 1 + 64 + ... + 64^5 = 1.09e9 nodes.
   EXPECT_FALSE(EetsSizeFits(5, {64}, 40.0, &error));
-  EXPECT_NE(error.find("agent 0's tree of 64 options to 5 levels has 1.09e+09 "
+  EXPECT_NE(error.find("the tree of 64 options to 5 levels has 1.09e+09 "
                        "nodes"),
             std::string::npos)
       << error;
@@ -286,6 +286,9 @@ TEST(EetsTest, SearchesBeyondTheLimitsAreRefusedWithTheReason) {
       << error;
   // Joint leaves: 2^32 exactly fits, one level more does not.
   EXPECT_TRUE(EetsSizeFits(4, {16, 16}, 40.0, &error)) << error;
+  EXPECT_FALSE(EetsSizeFits(4, {16, 1 << 20}, 40.0, &error));
+  EXPECT_NE(error.find("agent 1's tree of 1048576 options"), std::string::npos)
+      << error;
   EXPECT_FALSE(EetsSizeFits(5, {16, 16}, 40.0, &error));
   EXPECT_NE(error.find("256 joint controls per step over 5 levels make "
                        "1.1e+12 leaves"),
